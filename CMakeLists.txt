@@ -1,0 +1,64 @@
+cmake_minimum_required(VERSION 3.25)
+project(Chimera VERSION 0.1.0 LANGUAGES CXX
+        DESCRIPTION "Hybrid rigid-body / particle physics: Bullet rigid bodies and an XPBD particle solver")
+
+option(CHIMERA_BUILD_TESTS "Build Chimera's tests" ${PROJECT_IS_TOP_LEVEL})
+option(CHIMERA_BUILD_BENCHMARKS "Build Chimera's benchmarks (tests/bench)" ${PROJECT_IS_TOP_LEVEL})
+option(CHIMERA_BUILD_DEMOS "Build Chimera's demos" ${PROJECT_IS_TOP_LEVEL})
+option(CHIMERA_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(PROJECT_IS_TOP_LEVEL AND NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+find_package(Eigen3 3.4 REQUIRED CONFIG)
+include(${CMAKE_CURRENT_SOURCE_DIR}/.cmake/ChimeraBullet.cmake)
+
+if(CHIMERA_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+# Warnings and determinism flags, applied PRIVATE to each of our targets.
+function(chimera_target_options target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow -ffp-contract=off)
+endfunction()
+
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+
+add_subdirectory(src)
+add_subdirectory(bridge)
+add_subdirectory(hybrid)
+
+add_library(chimera INTERFACE)
+add_library(chimera::chimera ALIAS chimera)
+target_link_libraries(chimera INTERFACE chimera_pbd chimera_bridge chimera_hybrid)
+set_target_properties(chimera PROPERTIES EXPORT_NAME chimera)
+
+# ---- install: headers, libraries and a package config for find_package(Chimera) ----
+install(TARGETS chimera_pbd chimera_bridge chimera_hybrid chimera EXPORT ChimeraTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY src/include/ bridge/include/ hybrid/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+set(CHIMERA_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/Chimera)
+install(EXPORT ChimeraTargets NAMESPACE chimera:: DESTINATION ${CHIMERA_CMAKE_DIR})
+configure_package_config_file(.cmake/ChimeraConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/ChimeraConfig.cmake
+                              INSTALL_DESTINATION ${CHIMERA_CMAKE_DIR})
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/ChimeraConfigVersion.cmake
+                                 COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/ChimeraConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/ChimeraConfigVersion.cmake
+              .cmake/ChimeraBullet.cmake DESTINATION ${CHIMERA_CMAKE_DIR})
+
+if(CHIMERA_BUILD_TESTS OR CHIMERA_BUILD_BENCHMARKS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(CHIMERA_BUILD_DEMOS)
+  add_subdirectory(demos)
+endif()

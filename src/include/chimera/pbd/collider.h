@@ -1,0 +1,55 @@
+#pragma once
+/// Static collision shapes of the particle world (neutral, no Bullet): plane, box, sphere and
+/// capsule, each with a pose and a friction/restitution material.
+
+#include <chimera/pbd/types.h>
+
+#include <cstdint>
+
+namespace chimera::pbd {
+
+/// Surface material. Friction coefficients are dimensionless, >= 0; restitution in [0, 1].
+/// Where two materials meet, Chimera combines friction by the geometric mean and restitution
+/// by the maximum (Bullet's convention for friction; PhysX's "max" for restitution).
+struct Material {
+  float staticFriction = 0.5f;   ///< mu_s: a contact sticks while |dx_t| < mu_s * depth.
+  float kineticFriction = 0.4f;  ///< mu_k: sliding contacts lose mu_k * depth of tangential motion.
+  float restitution = 0.0f;      ///< e: normal speed after a bounce is e times the speed before.
+};
+
+enum class ColliderType : std::uint8_t { Plane, Box, Sphere, Capsule };
+
+/// A static shape particles collide with. Dimensions in metres.
+/// - Plane: the half-space below `normal . x = offset` is solid (pose ignored).
+/// - Box: half extents along the local axes, placed by `pose`.
+/// - Sphere: `radius` about `pose.position`.
+/// - Capsule: segment of half length `halfHeight` along the local Y axis, inflated by `radius`.
+struct Collider {
+  ColliderType type = ColliderType::Plane;
+  Pose pose;
+  Vec3 normal = Vec3::UnitY();  ///< Plane only: unit outward normal (normalised on add).
+  float offset = 0.0f;          ///< Plane only: normal . x = offset on the surface.
+  Vec3 halfExtents = Vec3::Constant(0.5f);  ///< Box only, each > 0.
+  float radius = 0.5f;                      ///< Sphere and capsule, > 0.
+  float halfHeight = 0.5f;                  ///< Capsule only, >= 0.
+  Material material;
+
+  /// A ground plane through `offset * normal`.
+  static Collider plane(const Vec3& normal, float offset, const Material& m = {});
+  /// A box of half extents `half` placed at `pose`.
+  static Collider box(const Vec3& half, const Pose& pose, const Material& m = {});
+  /// A sphere of radius `r` centred at `centre`.
+  static Collider sphere(float r, const Vec3& centre, const Material& m = {});
+  /// A capsule of radius `r` and segment half length `halfHeight` along local Y.
+  static Collider capsule(float r, float halfHeight, const Pose& pose, const Material& m = {});
+};
+
+/// Signed distance from `p` to the collider surface (negative inside) and the outward unit
+/// normal at the closest surface point. Deterministic fallback normals on medial points.
+struct SurfacePoint {
+  float distance;
+  Vec3 normal;
+};
+SurfacePoint closestSurface(const Collider& c, const Vec3& p);
+
+}  // namespace chimera::pbd

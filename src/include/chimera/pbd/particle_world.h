@@ -1,0 +1,240 @@
+#pragma once
+/// The XPBD particle world: particles in groups (a group is what a body becomes), constraints
+/// inside groups, static colliders, particle-particle contacts between groups, sub-stepping.
+///
+/// One step of length dt is split into `substeps` sub-steps of length h = dt / substeps, each
+/// with a single constraint iteration (Macklin et al., "Small Steps in Physics Simulation",
+/// SCA 2019). Per sub-step: predict (exact for constant acceleration), project internal
+/// constraints, shape matching, contacts with position-level friction, update velocities,
+/// velocity pass (restitution). Group additions and removals happen between steps only.
+
+#include <chimera/pbd/collider.h>
+#include <chimera/pbd/kernels.h>
+#include <chimera/pbd/types.h>
+
+#include <functional>
+#include <memory>
+#include <span>
+#include <vector>
+
+namespace chimera::pbd {
+
+/// Stable handle of a group: an index plus a generation. A default-constructed handle is
+/// invalid; a handle of a removed group is detected as stale, never dereferenced.
+struct GroupHandle {
+  std::uint32_t index = ~0u;
+  std::uint32_t generation = 0;
+  /// False for a default-constructed handle (says nothing about staleness: ask the world).
+  bool isSet() const { return index != ~0u; }
+  friend bool operator==(const GroupHandle&, const GroupHandle&) = default;
+};
+
+/// Stable handle of a static collider (same scheme as GroupHandle).
+struct ColliderHandle {
+  std::uint32_t index = ~0u;
+  std::uint32_t generation = 0;
+  bool isSet() const { return index != ~0u; }
+  friend bool operator==(const ColliderHandle&, const ColliderHandle&) = default;
+};
+
+/// One particle of a group definition.
+struct ParticleDef {
+  Vec3 position = Vec3::Zero();  ///< m, world space.
+  Vec3 velocity = Vec3::Zero();  ///< m/s.
+  float mass = 1.0f;             ///< kg, finite and > 0 (also for pinned particles).
+  float radius = 0.05f;          ///< m, finite and > 0: collision radius.
+  bool pinned = false;           ///< Kinematic: inverse mass 0, moved only by the user.
+};
+
+/// A distance constraint between particles `a` and `b` (indices within the group).
+struct DistanceDef {
+  std::uint32_t a = 0, b = 0;
+  float restLength = -1.0f;  ///< m; negative: the particles' distance in the definition.
+  DistanceKind kind = DistanceKind::Equal;
+  float compliance = 0.0f;  ///< m/N (inverse stiffness); 0 = hard.
+  /// Breaks (stops acting, reported once) when the force |lambda|/h^2 exceeds this, N.
+  float breakForce = std::numeric_limits<float>::infinity();
+  /// Breaks when |length - rest| / rest exceeds this (dimensionless).
+  float breakStrain = std::numeric_limits<float>::infinity();
+};
+
+/// A shape-matching cluster over some particles of the group (all when `particles` is empty).
+/// Rest shape: the particles' positions in the definition. Goal g_i = c + R q_i (Mueller et al.
+/// 2005); particles move toward their goal by `stiffness` per sub-step (1: exactly rigid).
+struct ShapeMatchDef {
+  std::vector<std::uint32_t> particles;
+  float stiffness = 1.0f;  ///< In (0, 1].
+};
+
+/// Tetrahedral volume constraint C = V(x) - V0 over four particles of the group.
+struct VolumeDef {
+  std::uint32_t p[4] = {0, 0, 0, 0};
+  float restVolume = std::numeric_limits<float>::quiet_NaN();  ///< m^3; NaN: from definition.
+  float compliance = 0.0f;                                     ///< m^3/N... per unit volume.
+};
+
+/// Attaches a particle to a kinematic world-space target: C = |x - target| = 0.
+struct AttachmentDef {
+  std::uint32_t particle = 0;
+  Vec3 target = Vec3::Zero();
+  float compliance = 0.0f;  ///< m/N.
+};
+
+/// A user-defined constraint: `evaluate` returns C(x) and writes grad_i C into `grad` (same
+/// length as `particles`). Solved by the general mass-weighted rule (kernels.h).
+struct GeneralDef {
+  std::vector<std::uint32_t> particles;
+  std::function<float(std::span<const Vec3> x, std::span<Vec3> grad)> evaluate;
+  bool inequality = false;  ///< C >= 0 instead of C = 0.
+  float compliance = 0.0f;
+};
+
+/// Everything that makes a group. Indices in constraints refer to `particles`.
+struct GroupDef {
+  std::vector<ParticleDef> particles;
+  std::vector<DistanceDef> distances;
+  std::vector<ShapeMatchDef> shapeMatches;
+  std::vector<VolumeDef> volumes;
+  std::vector<AttachmentDef> attachments;
+  std::vector<GeneralDef> generals;
+  Material material;
+  /// Particles of the same group never collide with each other; other groups' particles do,
+  /// unless this is false.
+  bool collideWithGroups = true;
+  bool collideWithColliders = true;
+};
+
+/// World configuration.
+struct WorldSettings {
+  Vec3 gravity = Vec3(0.0f, -9.81f, 0.0f);  ///< m/s^2.
+  int substeps = 10;                        ///< Sub-steps per step, >= 1.
+  float linearDamping = 0.0f;  ///< 1/s: velocities scaled by max(0, 1 - damping * h).
+  /// Normal speeds below this times |g| h bounce with no restitution (resting contacts stay
+  /// quiet; Mueller et al. 2020 use 2 |g| h).
+  float restitutionThresholdFactor = 2.0f;
+  /// Extra distance (m) at which particle pairs become contact candidates, besides |v| dt.
+  float contactMargin = 0.01f;
+  /// Iterations of initial-overlap resolution before each step (moves x without adding
+  /// velocity, so overlapping particles separate without gaining energy).
+  int preStabilizationIterations = 2;
+};
+
+/// A distance constraint that broke during the last step.
+struct BrokenLink {
+  GroupHandle group;
+  std::uint32_t constraint;  ///< Index of the DistanceDef in the group's definition.
+  std::uint32_t a, b;        ///< Particle indices within the group.
+  float force;               ///< |lambda| / h^2 when it broke, N.
+  float strain;              ///< |length - rest| / rest when it broke.
+};
+
+/// What a step found. The step never throws.
+struct StepReport {
+  /// Groups whose state turned non-finite during the step: they were restored to their state
+  /// at the start of the step, their velocities zeroed, and they are frozen (quarantined) until
+  /// the user sets their state again or removes them.
+  std::vector<GroupHandle> quarantined;
+  std::span<const BrokenLink> brokenLinks;
+  std::uint32_t particleContacts = 0;  ///< Particle-particle candidate pairs this step.
+  std::uint32_t colliderContacts = 0;  ///< Particle-collider contacts in the last sub-step.
+};
+
+/// The particle world. Not thread-safe; no hidden threads; deterministic: the same calls give
+/// bit-identical results.
+class ParticleWorld {
+ public:
+  /// Throws chimera::Error on invalid settings (non-finite gravity, substeps < 1, ...).
+  explicit ParticleWorld(const WorldSettings& settings = {});
+  ~ParticleWorld();
+  ParticleWorld(ParticleWorld&&) noexcept;
+  ParticleWorld& operator=(ParticleWorld&&) noexcept;
+  ParticleWorld(const ParticleWorld&) = delete;
+  ParticleWorld& operator=(const ParticleWorld&) = delete;
+
+  const WorldSettings& settings() const;
+
+  // ---- structure (between steps only) ----
+
+  /// Adds a group. Validates everything (finite values, positive masses and radii, indices in
+  /// range, non-degenerate constraints); throws chimera::Error naming the field and value, and
+  /// leaves the world unchanged on failure.
+  GroupHandle addGroup(const GroupDef& def);
+  /// Removes a group and its constraints. Throws chimera::Error on a stale or unknown handle.
+  /// Warning: spans previously returned by positions()/velocities() are invalidated.
+  void removeGroup(GroupHandle g);
+  /// True when `g` names a live group.
+  bool contains(GroupHandle g) const;
+  /// Live groups in creation order.
+  std::vector<GroupHandle> groups() const;
+
+  /// Adds a static collider. Throws chimera::Error on non-finite or non-positive dimensions.
+  ColliderHandle addCollider(const Collider& c);
+  /// Removes a collider; throws chimera::Error on a stale or unknown handle.
+  void removeCollider(ColliderHandle c);
+  /// Moves a collider (kinematic); throws on a stale handle or non-finite pose.
+  void setColliderPose(ColliderHandle c, const Pose& pose);
+
+  // ---- stepping ----
+
+  /// Advances the world by dt seconds (finite, > 0; else throws chimera::Error before any
+  /// change). Never throws otherwise; see StepReport for quarantined groups and broken links.
+  const StepReport& step(float dt);
+
+  // ---- per-group state ----
+
+  std::uint32_t particleCount(GroupHandle g) const;
+  /// Total live particles.
+  std::uint32_t particleCount() const;
+  /// Current positions of the group's particles (m). Invalidated by addGroup/removeGroup.
+  std::span<const Vec3> positions(GroupHandle g) const;
+  std::span<const Vec3> velocities(GroupHandle g) const;
+  /// Particle masses (kg) as defined (pinned particles keep their mass).
+  std::span<const float> masses(GroupHandle g) const;
+  std::span<const float> inverseMasses(GroupHandle g) const;
+  std::span<const float> radii(GroupHandle g) const;
+  /// Sets all positions / velocities of a group (sizes must match, values finite; else throws,
+  /// unchanged). Lifts a quarantine.
+  void setPositions(GroupHandle g, std::span<const Vec3> x);
+  void setVelocities(GroupHandle g, std::span<const Vec3> v);
+  /// Adds an impulse (N s) to one particle of the group (no effect on pinned particles).
+  void applyImpulse(GroupHandle g, std::uint32_t particle, const Vec3& impulse);
+  /// Moves the kinematic target of an attachment (index within the group's definition).
+  void setAttachmentTarget(GroupHandle g, std::uint32_t attachment, const Vec3& target);
+  /// True while the group is quarantined after a non-finite step.
+  bool isQuarantined(GroupHandle g) const;
+
+  // ---- per-group queries ----
+
+  /// Sum of particle masses, kg (pinned included).
+  float mass(GroupHandle g) const;
+  /// Mass-weighted centroid, m.
+  Vec3 centerOfMass(GroupHandle g) const;
+  /// sum m_i v_i over movable particles, kg m/s.
+  Vec3 linearMomentum(GroupHandle g) const;
+  /// sum m_i (x_i - about) x v_i over movable particles, kg m^2/s.
+  Vec3 angularMomentum(GroupHandle g, const Vec3& about) const;
+  /// Angular momentum about the group's centre of mass.
+  Vec3 angularMomentum(GroupHandle g) const;
+  /// sum 1/2 m_i |v_i|^2 over movable particles, J.
+  float kineticEnergy(GroupHandle g) const;
+  /// Bounds of the particle spheres (positions inflated by radii).
+  Aabb bounds(GroupHandle g) const;
+
+  // ---- constraint state ----
+
+  /// Force estimate |lambda| / h^2 of a distance constraint in the last sub-step, N.
+  float distanceForce(GroupHandle g, std::uint32_t constraint) const;
+  /// True when the distance constraint has broken.
+  bool isBroken(GroupHandle g, std::uint32_t constraint) const;
+  /// Rotation of a shape-matching cluster (warm-started each sub-step), world frame.
+  Quat shapeMatchRotation(GroupHandle g, std::uint32_t cluster) const;
+  /// Residual sum m_i |x_i - g_i|^2 of a shape-matching cluster at the current positions
+  /// (kg m^2), recomputing the best fit rotation.
+  float shapeMatchResidual(GroupHandle g, std::uint32_t cluster) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace chimera::pbd

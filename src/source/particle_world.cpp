@@ -1,0 +1,1161 @@
+// The XPBD particle world.
+//
+// Design. Particles live in flat arrays, one per attribute, and each group owns a contiguous
+// range of them; constraints live in arrays by type, each group owning a contiguous range too,
+// in group creation order. Removing a group erases its ranges and shifts the indices of the
+// groups after it, so sweeps stay sequential and the order of every loop depends only on the
+// order of the user's calls: the solver is deterministic by construction.
+//
+// A step of length dt:
+//   1. find contact candidates once (spatial hash for particle pairs, all colliders for
+//      particles), with a margin of |v| dt so they stay valid for the whole step;
+//   2. pre-stabilise: push initial overlaps apart moving x only, so no velocity is created
+//      (Macklin et al. 2014, section 4.1) and overlapping input cannot gain energy;
+//   3. n sub-steps of one iteration each (Macklin et al. 2019):
+//      predict x += h v + h^2 g / 2 (exact for constant acceleration, so free flight follows the
+//      analytic parabola); internal constraints (XPBD); shape matching; contacts with
+//      position-level friction; v = (x - x*) / h + h g / 2; velocity pass;
+//   4. check every group for non-finite values and quarantine the ones that have them.
+//
+// The velocity pass (Mueller et al. 2020) sets the normal velocity of each contact to -e times
+// its value at the start of the sub-step (0 below a threshold, so resting contacts stay quiet).
+// Rigid clusters (shape matching with stiffness 1) take part as rigid bodies: their particle
+// velocities are projected onto the rigid field V + omega x r (which keeps linear and angular
+// momentum) and contact impulses act on V and omega through the generalised inverse mass
+// 1/M + (r x n)^T I^-1 (r x n). A bounce then turns the whole cluster around, as a rigid body
+// would, instead of only the particles that touch the ground.
+#include <chimera/pbd/particle_world.h>
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include "spatial_hash.h"
+#include "validate.h"
+
+namespace chimera::pbd {
+
+using detail::fail;
+using detail::requireFinite;
+using detail::requireNonNegative;
+using detail::requirePositive;
+
+namespace {
+
+constexpr std::uint32_t kNone = ~0u;
+// PGS sweeps of the velocity pass: enough for the contacts of a rigid cluster to agree.
+constexpr int kVelocityIterations = 4;
+
+struct Range {
+  std::uint32_t first = 0, count = 0;
+  std::uint32_t end() const { return first + count; }
+};
+
+struct DistanceC {
+  std::uint32_t a, b;
+  float rest, compliance, breakForce, breakStrain, lambda;
+  DistanceKind kind;
+  bool broken;
+};
+
+struct VolumeC {
+  std::uint32_t p[4];
+  float rest, compliance, lambda;
+};
+
+struct AttachC {
+  std::uint32_t particle;
+  Vec3 target;
+  float compliance, lambda;
+};
+
+struct ShapeC {
+  Range members;  // into shapeIdx_ / shapeRest_
+  float stiffness;
+  float mass;
+  Quat q;
+  bool rigid;  // stiffness 1 and no pinned member: takes part in the velocity pass as a body
+};
+
+struct GeneralC {
+  Range members;  // into generalIdx_
+  std::function<float(std::span<const Vec3>, std::span<Vec3>)> evaluate;
+  bool inequality;
+  float compliance, lambda;
+};
+
+struct GroupRec {
+  std::uint32_t slot;
+  Range particles, distances, volumes, attachments, shapes, generals;
+  Material material;
+  bool collideGroups, collideColliders, quarantined;
+};
+
+struct Slot {
+  std::uint32_t generation = 0;
+  std::uint32_t dense = kNone;
+};
+
+struct ColliderRec {
+  Collider collider;
+  std::uint32_t generation = 0;
+  bool alive = false;
+};
+
+struct StaticCandidate {
+  std::uint32_t particle, collider;
+};
+
+struct ActiveContact {
+  std::uint32_t a, b;  // b == kNone: a collider
+  Vec3 n;              // unit, pointing from b (or the collider) to a
+  float vnBefore;      // relative normal velocity at the start of the sub-step
+  float restitution;
+};
+
+// Velocity state of a rigid cluster during the velocity pass.
+struct RigidBodyState {
+  Vec3 c = Vec3::Zero(), v = Vec3::Zero(), omega = Vec3::Zero();
+  Mat3 invInertia = Mat3::Zero();
+  float invMass = 0.0f;
+};
+
+float combineFriction(float a, float b) { return std::sqrt(a * b); }
+float combineRestitution(float a, float b) { return std::max(a, b); }
+
+// Inverse of a symmetric positive semi-definite inertia; directions without inertia (a
+// collinear cluster's axis) get none, instead of infinities.
+Mat3 safeInverseInertia(const Mat3& inertia) {
+  Eigen::SelfAdjointEigenSolver<Mat3> eig(inertia);
+  const Vec3 ev = eig.eigenvalues();
+  const float cutoff = std::max(ev.maxCoeff(), 0.0f) * 1e-6f;
+  Vec3 inv = Vec3::Zero();
+  for (int k = 0; k < 3; ++k) inv[k] = ev[k] > cutoff && ev[k] > 0.0f ? 1.0f / ev[k] : 0.0f;
+  return eig.eigenvectors() * inv.asDiagonal() * eig.eigenvectors().transpose();
+}
+
+template <class T>
+void eraseRange(std::vector<T>& v, Range r) {
+  v.erase(v.begin() + r.first, v.begin() + r.end());
+}
+
+}  // namespace
+
+struct ParticleWorld::Impl {
+  WorldSettings settings;
+
+  // Particles (one array per attribute).
+  std::vector<Vec3> x, xPrev, v, vSub, xStart, vStart;
+  std::vector<float> mass, invMass, w, radius;
+  std::vector<std::uint32_t> owner;      // dense group index
+  std::vector<std::uint32_t> rigidOf;    // shape constraint index of a rigid cluster, or kNone
+  std::vector<std::uint8_t> hashActive;  // enters the spatial hash
+
+  // Constraints by type.
+  std::vector<DistanceC> distances;
+  std::vector<VolumeC> volumes;
+  std::vector<AttachC> attachments;
+  std::vector<ShapeC> shapes;
+  std::vector<std::uint32_t> shapeIdx;
+  std::vector<Vec3> shapeRest;
+  std::vector<GeneralC> generals;
+  std::vector<std::uint32_t> generalIdx;
+
+  // Groups and handles.
+  std::vector<GroupRec> groups;
+  std::vector<Slot> slots;
+  std::vector<std::uint32_t> freeSlots;
+  std::vector<ColliderRec> colliders;
+  std::vector<std::uint32_t> freeColliders;
+
+  // Step scratch, reused: no allocation once sizes have been seen.
+  detail::SpatialHash hash;
+  std::vector<detail::CandidatePair> pairs;
+  std::vector<StaticCandidate> statics;
+  std::vector<ActiveContact> active;
+  std::vector<RigidBodyState> bodies;  // parallel to shapes
+  std::vector<BrokenLink> broken;
+  std::vector<Vec3> genX, genGrad;
+  std::vector<Vec3*> genPtr;
+  std::vector<float> genW;
+  StepReport report;
+  float lastH = 1.0f / 600.0f;  // sub-step length of the last step (force estimates)
+
+  // ---- helpers ----
+  GroupRec& group(GroupHandle g) {
+    return groups[denseOf(g)];
+  }
+  const GroupRec& group(GroupHandle g) const { return groups[denseOf(g)]; }
+  std::uint32_t denseOf(GroupHandle g) const {
+    if (g.index >= slots.size() || slots[g.index].dense == kNone ||
+        slots[g.index].generation != g.generation)
+      fail("group handle (index ", g.index, ", generation ", g.generation,
+           ") is unknown or stale");
+    return slots[g.index].dense;
+  }
+  GroupHandle handleOf(std::uint32_t dense) const {
+    const std::uint32_t s = groups[dense].slot;
+    return {s, slots[s].generation};
+  }
+  ColliderRec& colliderRec(ColliderHandle c) {
+    if (c.index >= colliders.size() || !colliders[c.index].alive ||
+        colliders[c.index].generation != c.generation)
+      fail("collider handle (index ", c.index, ", generation ", c.generation,
+           ") is unknown or stale");
+    return colliders[c.index];
+  }
+
+  void validateCollider(const Collider& c) const;
+  void validateGroup(const GroupDef& def) const;
+  GroupHandle add(const GroupDef& def);
+  void remove(GroupHandle g);
+
+  void findCandidates(float dt);
+  void preStabilize();
+  void substep(float h);
+  void predict(float h);
+  void solveDistances(float h);
+  void solveVolumes(float h);
+  void solveAttachments(float h);
+  void solveGenerals(float h);
+  void solveShapes();
+  void solveContacts();
+  void updateVelocities(float h);
+  void velocityPass(float h);
+  void quarantineNonFinite();
+};
+
+// ---------------------------------------------------------------------------------------------
+// Validation and structure
+
+void ParticleWorld::Impl::validateCollider(const Collider& c) const {
+  requireFinite("collider.pose.position", c.pose.position);
+  if (!c.pose.orientation.coeffs().allFinite() || c.pose.orientation.norm() < 1e-6f)
+    fail("collider.pose.orientation must be a finite non-zero quaternion, got ",
+         detail::str(c.pose.orientation.vec()), " w ", c.pose.orientation.w());
+  requireNonNegative("collider.material.staticFriction", c.material.staticFriction);
+  requireNonNegative("collider.material.kineticFriction", c.material.kineticFriction);
+  if (!(c.material.restitution >= 0.0f && c.material.restitution <= 1.0f))
+    fail("collider.material.restitution must be in [0, 1], got ", c.material.restitution);
+  switch (c.type) {
+    case ColliderType::Plane:
+      requireFinite("collider.normal", c.normal);
+      if (c.normal.norm() < 1e-6f) fail("collider.normal must be non-zero, got ", detail::str(c.normal));
+      requireFinite("collider.offset", c.offset);
+      break;
+    case ColliderType::Box:
+      for (int k = 0; k < 3; ++k) requirePositive("collider.halfExtents", c.halfExtents[k]);
+      break;
+    case ColliderType::Sphere:
+      requirePositive("collider.radius", c.radius);
+      break;
+    case ColliderType::Capsule:
+      requirePositive("collider.radius", c.radius);
+      requireNonNegative("collider.halfHeight", c.halfHeight);
+      break;
+  }
+}
+
+void ParticleWorld::Impl::validateGroup(const GroupDef& def) const {
+  const std::size_t n = def.particles.size();
+  if (n == 0) fail("GroupDef.particles must not be empty");
+  for (std::size_t i = 0; i < n; ++i) {
+    const ParticleDef& p = def.particles[i];
+    const std::string f = "GroupDef.particles[" + std::to_string(i) + "]";
+    requireFinite(f + ".position", p.position);
+    requireFinite(f + ".velocity", p.velocity);
+    requirePositive(f + ".mass", p.mass);
+    requirePositive(f + ".radius", p.radius);
+  }
+  requireNonNegative("GroupDef.material.staticFriction", def.material.staticFriction);
+  requireNonNegative("GroupDef.material.kineticFriction", def.material.kineticFriction);
+  if (!(def.material.restitution >= 0.0f && def.material.restitution <= 1.0f))
+    fail("GroupDef.material.restitution must be in [0, 1], got ", def.material.restitution);
+  auto index = [n](const std::string& f, std::uint32_t i) {
+    if (i >= n) fail(f, " = ", i, " is out of range (the group has ", n, " particles)");
+  };
+  for (std::size_t k = 0; k < def.distances.size(); ++k) {
+    const DistanceDef& d = def.distances[k];
+    const std::string f = "GroupDef.distances[" + std::to_string(k) + "]";
+    index(f + ".a", d.a);
+    index(f + ".b", d.b);
+    if (d.a == d.b) fail(f, " joins particle ", d.a, " to itself");
+    const float len = (def.particles[d.a].position - def.particles[d.b].position).norm();
+    if (d.restLength < 0.0f && !(len > 0.0f))
+      fail(f, " joins coincident particles ", d.a, " and ", d.b,
+           " and takes its rest length from them");
+    requireFinite(f + ".restLength", d.restLength);
+    requireNonNegative(f + ".compliance", d.compliance);
+    if (!(d.breakForce > 0.0f)) fail(f, ".breakForce must be > 0 (or infinity), got ", d.breakForce);
+    if (!(d.breakStrain > 0.0f))
+      fail(f, ".breakStrain must be > 0 (or infinity), got ", d.breakStrain);
+    if (d.restLength >= 0.0f && d.restLength == 0.0f && std::isfinite(d.breakStrain))
+      fail(f, ".breakStrain needs a rest length > 0, got restLength 0");
+  }
+  for (std::size_t k = 0; k < def.shapeMatches.size(); ++k) {
+    const ShapeMatchDef& s = def.shapeMatches[k];
+    const std::string f = "GroupDef.shapeMatches[" + std::to_string(k) + "]";
+    if (!(s.stiffness > 0.0f && s.stiffness <= 1.0f))
+      fail(f, ".stiffness must be in (0, 1], got ", s.stiffness);
+    std::vector<std::uint32_t> members = s.particles;
+    if (members.empty()) {
+      members.resize(n);
+      std::iota(members.begin(), members.end(), 0u);
+    }
+    if (members.size() < 2) fail(f, " needs at least 2 particles, got ", members.size());
+    for (std::size_t j = 0; j < members.size(); ++j)
+      index(f + ".particles[" + std::to_string(j) + "]", members[j]);
+    std::vector<std::uint32_t> sorted = members;
+    std::sort(sorted.begin(), sorted.end());
+    if (std::adjacent_find(sorted.begin(), sorted.end()) != sorted.end())
+      fail(f, ".particles lists a particle twice");
+    const Vec3 p0 = def.particles[members[0]].position;
+    bool spread = false;
+    for (std::uint32_t m : members) spread = spread || def.particles[m].position != p0;
+    if (!spread) fail(f, " has all its particles coincident: no rest shape to match");
+  }
+  for (std::size_t k = 0; k < def.volumes.size(); ++k) {
+    const VolumeDef& vd = def.volumes[k];
+    const std::string f = "GroupDef.volumes[" + std::to_string(k) + "]";
+    for (int j = 0; j < 4; ++j) index(f + ".p[" + std::to_string(j) + "]", vd.p[j]);
+    for (int a = 0; a < 4; ++a)
+      for (int b = a + 1; b < 4; ++b)
+        if (vd.p[a] == vd.p[b]) fail(f, " uses particle ", vd.p[a], " twice");
+    if (std::isnan(vd.restVolume)) {
+      const float vol = tetraVolume(def.particles[vd.p[0]].position, def.particles[vd.p[1]].position,
+                                    def.particles[vd.p[2]].position, def.particles[vd.p[3]].position);
+      if (!(std::fabs(vol) > 0.0f)) fail(f, " is a degenerate (flat) tetrahedron: volume ", vol);
+    } else {
+      requireFinite(f + ".restVolume", vd.restVolume);
+    }
+    requireNonNegative(f + ".compliance", vd.compliance);
+  }
+  for (std::size_t k = 0; k < def.attachments.size(); ++k) {
+    const AttachmentDef& a = def.attachments[k];
+    const std::string f = "GroupDef.attachments[" + std::to_string(k) + "]";
+    index(f + ".particle", a.particle);
+    requireFinite(f + ".target", a.target);
+    requireNonNegative(f + ".compliance", a.compliance);
+  }
+  for (std::size_t k = 0; k < def.generals.size(); ++k) {
+    const GeneralDef& gd = def.generals[k];
+    const std::string f = "GroupDef.generals[" + std::to_string(k) + "]";
+    if (gd.particles.empty()) fail(f, ".particles must not be empty");
+    for (std::size_t j = 0; j < gd.particles.size(); ++j)
+      index(f + ".particles[" + std::to_string(j) + "]", gd.particles[j]);
+    if (!gd.evaluate) fail(f, ".evaluate must be set");
+    requireNonNegative(f + ".compliance", gd.compliance);
+  }
+}
+
+GroupHandle ParticleWorld::Impl::add(const GroupDef& def) {
+  validateGroup(def);  // throws before anything changes
+
+  const std::uint32_t dense = static_cast<std::uint32_t>(groups.size());
+  const std::uint32_t base = static_cast<std::uint32_t>(x.size());
+  const std::uint32_t n = static_cast<std::uint32_t>(def.particles.size());
+
+  GroupRec rec;
+  rec.particles = {base, n};
+  rec.material = def.material;
+  rec.collideGroups = def.collideWithGroups;
+  rec.collideColliders = def.collideWithColliders;
+  rec.quarantined = false;
+
+  for (const ParticleDef& p : def.particles) {
+    x.push_back(p.position);
+    xPrev.push_back(p.position);
+    v.push_back(p.pinned ? Vec3::Zero() : p.velocity);
+    vSub.push_back(Vec3::Zero());
+    xStart.push_back(p.position);
+    vStart.push_back(Vec3::Zero());
+    mass.push_back(p.mass);
+    invMass.push_back(p.pinned ? 0.0f : 1.0f / p.mass);
+    w.push_back(invMass.back());
+    radius.push_back(p.radius);
+    owner.push_back(dense);
+    rigidOf.push_back(kNone);
+    hashActive.push_back(def.collideWithGroups ? 1 : 0);
+  }
+
+  rec.distances = {static_cast<std::uint32_t>(distances.size()),
+                   static_cast<std::uint32_t>(def.distances.size())};
+  for (const DistanceDef& d : def.distances) {
+    const float rest =
+        d.restLength >= 0.0f
+            ? d.restLength
+            : (def.particles[d.a].position - def.particles[d.b].position).norm();
+    distances.push_back({base + d.a, base + d.b, rest, d.compliance, d.breakForce, d.breakStrain,
+                         0.0f, d.kind, false});
+  }
+
+  rec.volumes = {static_cast<std::uint32_t>(volumes.size()),
+                 static_cast<std::uint32_t>(def.volumes.size())};
+  for (const VolumeDef& vd : def.volumes) {
+    const float rest =
+        std::isnan(vd.restVolume)
+            ? tetraVolume(def.particles[vd.p[0]].position, def.particles[vd.p[1]].position,
+                          def.particles[vd.p[2]].position, def.particles[vd.p[3]].position)
+            : vd.restVolume;
+    volumes.push_back({{base + vd.p[0], base + vd.p[1], base + vd.p[2], base + vd.p[3]},
+                       rest, vd.compliance, 0.0f});
+  }
+
+  rec.attachments = {static_cast<std::uint32_t>(attachments.size()),
+                     static_cast<std::uint32_t>(def.attachments.size())};
+  for (const AttachmentDef& a : def.attachments)
+    attachments.push_back({base + a.particle, a.target, a.compliance, 0.0f});
+
+  rec.shapes = {static_cast<std::uint32_t>(shapes.size()),
+                static_cast<std::uint32_t>(def.shapeMatches.size())};
+  for (const ShapeMatchDef& s : def.shapeMatches) {
+    ShapeC sc;
+    sc.members = {static_cast<std::uint32_t>(shapeIdx.size()), 0};
+    sc.stiffness = s.stiffness;
+    sc.q = Quat::Identity();
+    sc.mass = 0.0f;
+    Vec3 c = Vec3::Zero();
+    auto each = [&](auto&& f) {
+      if (s.particles.empty())
+        for (std::uint32_t i = 0; i < n; ++i) f(i);
+      else
+        for (std::uint32_t i : s.particles) f(i);
+    };
+    bool anyPinned = false;
+    each([&](std::uint32_t i) {
+      sc.mass += def.particles[i].mass;
+      c += def.particles[i].mass * def.particles[i].position;
+      anyPinned = anyPinned || def.particles[i].pinned;
+    });
+    c /= sc.mass;
+    each([&](std::uint32_t i) {
+      shapeIdx.push_back(base + i);
+      shapeRest.push_back(def.particles[i].position - c);
+      ++sc.members.count;
+    });
+    sc.rigid = s.stiffness >= 1.0f && !anyPinned;
+    const std::uint32_t sIndex = static_cast<std::uint32_t>(shapes.size());
+    if (sc.rigid)
+      each([&](std::uint32_t i) {
+        if (rigidOf[base + i] == kNone) rigidOf[base + i] = sIndex;
+      });
+    shapes.push_back(sc);
+    bodies.push_back({});
+  }
+
+  rec.generals = {static_cast<std::uint32_t>(generals.size()),
+                  static_cast<std::uint32_t>(def.generals.size())};
+  for (const GeneralDef& gd : def.generals) {
+    GeneralC gc{{static_cast<std::uint32_t>(generalIdx.size()),
+                 static_cast<std::uint32_t>(gd.particles.size())},
+                gd.evaluate, gd.inequality, gd.compliance, 0.0f};
+    for (std::uint32_t i : gd.particles) generalIdx.push_back(base + i);
+    generals.push_back(std::move(gc));
+    if (genX.size() < gd.particles.size()) {
+      genX.resize(gd.particles.size());
+      genGrad.resize(gd.particles.size());
+      genPtr.resize(gd.particles.size());
+      genW.resize(gd.particles.size());
+    }
+  }
+  broken.reserve(distances.size());
+
+  std::uint32_t slot;
+  if (!freeSlots.empty()) {
+    slot = freeSlots.back();
+    freeSlots.pop_back();
+  } else {
+    slot = static_cast<std::uint32_t>(slots.size());
+    slots.push_back({});
+  }
+  slots[slot].dense = dense;
+  rec.slot = slot;
+  groups.push_back(rec);
+  return {slot, slots[slot].generation};
+}
+
+void ParticleWorld::Impl::remove(GroupHandle g) {
+  const std::uint32_t dense = denseOf(g);
+  const GroupRec rec = groups[dense];
+  const std::uint32_t pShift = rec.particles.count;
+
+  for (auto* arr : {&x, &xPrev, &v, &vSub, &xStart, &vStart}) eraseRange(*arr, rec.particles);
+  for (auto* arr : {&mass, &invMass, &w, &radius}) eraseRange(*arr, rec.particles);
+  eraseRange(owner, rec.particles);
+  eraseRange(rigidOf, rec.particles);
+  eraseRange(hashActive, rec.particles);
+
+  // Member ranges of shape and general constraints, removed with their owners.
+  Range shapeMembers{0, 0}, generalMembers{0, 0};
+  if (rec.shapes.count) {
+    shapeMembers.first = shapes[rec.shapes.first].members.first;
+    const ShapeC& last = shapes[rec.shapes.end() - 1];
+    shapeMembers.count = last.members.end() - shapeMembers.first;
+  }
+  if (rec.generals.count) {
+    generalMembers.first = generals[rec.generals.first].members.first;
+    const GeneralC& last = generals[rec.generals.end() - 1];
+    generalMembers.count = last.members.end() - generalMembers.first;
+  }
+  eraseRange(distances, rec.distances);
+  eraseRange(volumes, rec.volumes);
+  eraseRange(attachments, rec.attachments);
+  eraseRange(shapes, rec.shapes);
+  eraseRange(bodies, rec.shapes);
+  eraseRange(generals, rec.generals);
+  eraseRange(shapeIdx, shapeMembers);
+  eraseRange(shapeRest, shapeMembers);
+  eraseRange(generalIdx, generalMembers);
+
+  // Everything after the removed group moves down.
+  const std::uint32_t pFirst = rec.particles.first;
+  auto shiftP = [&](std::uint32_t& i) {
+    if (i >= pFirst) i -= pShift;
+  };
+  for (std::uint32_t k = rec.distances.first; k < distances.size(); ++k) {
+    shiftP(distances[k].a);
+    shiftP(distances[k].b);
+  }
+  for (std::uint32_t k = rec.volumes.first; k < volumes.size(); ++k)
+    for (auto& p : volumes[k].p) shiftP(p);
+  for (std::uint32_t k = rec.attachments.first; k < attachments.size(); ++k)
+    shiftP(attachments[k].particle);
+  for (std::uint32_t k = shapeMembers.first; k < shapeIdx.size(); ++k) shiftP(shapeIdx[k]);
+  for (std::uint32_t k = generalMembers.first; k < generalIdx.size(); ++k) shiftP(generalIdx[k]);
+  for (std::uint32_t k = rec.shapes.first; k < shapes.size(); ++k)
+    shapes[k].members.first -= shapeMembers.count;
+  for (std::uint32_t k = rec.generals.first; k < generals.size(); ++k)
+    generals[k].members.first -= generalMembers.count;
+  for (std::uint32_t i = pFirst; i < owner.size(); ++i) {
+    --owner[i];
+    if (rigidOf[i] != kNone) rigidOf[i] -= rec.shapes.count;
+  }
+
+  groups.erase(groups.begin() + dense);
+  for (std::uint32_t k = dense; k < groups.size(); ++k) {
+    GroupRec& r = groups[k];
+    r.particles.first -= pShift;
+    r.distances.first -= rec.distances.count;
+    r.volumes.first -= rec.volumes.count;
+    r.attachments.first -= rec.attachments.count;
+    r.shapes.first -= rec.shapes.count;
+    r.generals.first -= rec.generals.count;
+    slots[r.slot].dense = k;
+  }
+  slots[rec.slot].dense = kNone;
+  ++slots[rec.slot].generation;
+  freeSlots.push_back(rec.slot);
+}
+
+// ---------------------------------------------------------------------------------------------
+// The step
+
+void ParticleWorld::Impl::findCandidates(float dt) {
+  const std::size_t n = x.size();
+  float vmax = 0.0f, rmax = 0.0f;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (w[i] > 0.0f) vmax = std::max(vmax, v[i].norm());
+    rmax = std::max(rmax, radius[i]);
+  }
+  // Anything a particle can travel within the step, both partners moving.
+  const float travel = (vmax + settings.gravity.norm() * dt) * dt;
+  const float margin = settings.contactMargin + 2.0f * travel;
+
+  pairs.clear();
+  if (n > 1) {
+    hash.build(x, hashActive, 2.0f * rmax + margin);
+    hash.findPairs(
+        x, radius, margin,
+        [this](std::uint32_t a, std::uint32_t b) {
+          return owner[a] != owner[b] && (w[a] > 0.0f || w[b] > 0.0f);
+        },
+        pairs);
+  }
+
+  statics.clear();
+  for (std::uint32_t c = 0; c < colliders.size(); ++c) {
+    if (!colliders[c].alive) continue;
+    const Collider& col = colliders[c].collider;
+    for (const GroupRec& g : groups) {
+      if (!g.collideColliders) continue;
+      for (std::uint32_t i = g.particles.first; i < g.particles.end(); ++i) {
+        if (w[i] <= 0.0f) continue;
+        const float reach = radius[i] + settings.contactMargin + travel;
+        if (closestSurface(col, x[i]).distance < reach) statics.push_back({i, c});
+      }
+    }
+  }
+}
+
+void ParticleWorld::Impl::preStabilize() {
+  for (int it = 0; it < settings.preStabilizationIterations; ++it) {
+    for (const detail::CandidatePair& p : pairs) {
+      const float ws = w[p.a] + w[p.b];
+      const Vec3 d = x[p.a] - x[p.b];
+      const float len = d.norm();
+      const float pen = radius[p.a] + radius[p.b] - len;
+      if (pen <= 0.0f || ws <= 0.0f) continue;
+      const Vec3 n = len > 1e-12f ? Vec3(d / len) : Vec3::UnitY();
+      x[p.a] += (pen * w[p.a] / ws) * n;
+      x[p.b] -= (pen * w[p.b] / ws) * n;
+    }
+    for (const StaticCandidate& s : statics) {
+      const SurfacePoint sp = closestSurface(colliders[s.collider].collider, x[s.particle]);
+      const float pen = radius[s.particle] - sp.distance;
+      if (pen > 0.0f) x[s.particle] += pen * sp.normal;
+    }
+  }
+}
+
+void ParticleWorld::Impl::predict(float h) {
+  const Vec3 dg = (0.5f * h * h) * settings.gravity;
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    vSub[i] = v[i];
+    xPrev[i] = x[i];
+    if (w[i] > 0.0f) x[i] += h * v[i] + dg;
+  }
+}
+
+void ParticleWorld::Impl::solveDistances(float h) {
+  const float invH2 = 1.0f / (h * h);
+  for (std::uint32_t k = 0; k < distances.size(); ++k) {
+    DistanceC& d = distances[k];
+    if (d.broken) continue;
+    d.lambda = 0.0f;
+    const float c = solveDistance(x[d.a], w[d.a], x[d.b], w[d.b], d.rest, d.kind,
+                                  d.compliance * invH2, d.lambda);
+    const float force = std::fabs(d.lambda) * invH2;
+    const float strain = d.rest > 0.0f ? std::fabs(c) / d.rest : 0.0f;
+    if (force > d.breakForce || strain > d.breakStrain) {
+      d.broken = true;
+      const std::uint32_t dense = owner[d.a];
+      const GroupRec& g = groups[dense];
+      broken.push_back({handleOf(dense), k - g.distances.first, d.a - g.particles.first,
+                        d.b - g.particles.first, force, strain});
+    }
+  }
+}
+
+void ParticleWorld::Impl::solveVolumes(float h) {
+  const float invH2 = 1.0f / (h * h);
+  for (VolumeC& vc : volumes) {
+    vc.lambda = 0.0f;
+    Vec3* px[4] = {&x[vc.p[0]], &x[vc.p[1]], &x[vc.p[2]], &x[vc.p[3]]};
+    const float pw[4] = {w[vc.p[0]], w[vc.p[1]], w[vc.p[2]], w[vc.p[3]]};
+    solveVolume(px, pw, vc.rest, vc.compliance * invH2, vc.lambda);
+  }
+}
+
+// C = |x - target| (a distance constraint of rest length 0 to a kinematic point).
+void ParticleWorld::Impl::solveAttachments(float h) {
+  const float invH2 = 1.0f / (h * h);
+  for (AttachC& a : attachments) {
+    a.lambda = 0.0f;
+    Vec3 target = a.target;
+    solveDistance(x[a.particle], w[a.particle], target, 0.0f, 0.0f, DistanceKind::Equal,
+                  a.compliance * invH2, a.lambda);
+  }
+}
+
+void ParticleWorld::Impl::solveGenerals(float h) {
+  const float invH2 = 1.0f / (h * h);
+  for (GeneralC& gc : generals) {
+    gc.lambda = 0.0f;
+    const std::uint32_t m = gc.members.count;
+    for (std::uint32_t j = 0; j < m; ++j) {
+      const std::uint32_t i = generalIdx[gc.members.first + j];
+      genX[j] = x[i];
+      genGrad[j] = Vec3::Zero();
+      genPtr[j] = &x[i];
+      genW[j] = w[i];
+    }
+    const float c = gc.evaluate(std::span<const Vec3>(genX.data(), m), std::span<Vec3>(genGrad.data(), m));
+    solveGeneral(std::span<Vec3* const>(genPtr.data(), m), std::span<const float>(genW.data(), m), c,
+                 std::span<const Vec3>(genGrad.data(), m), gc.inequality, gc.compliance * invH2,
+                 gc.lambda);
+  }
+}
+
+// Shape matching (Mueller et al. 2005): goal g_i = c + R q_i, R the rotation part of
+// A = sum m_i p_i q_i^T by warm-started robust extraction. Moves no centroid.
+void ParticleWorld::Impl::solveShapes() {
+  for (ShapeC& s : shapes) {
+    const std::uint32_t b = s.members.first, e = s.members.end();
+    Vec3 c = Vec3::Zero();
+    for (std::uint32_t k = b; k < e; ++k) c += mass[shapeIdx[k]] * x[shapeIdx[k]];
+    c /= s.mass;
+    Mat3 a = Mat3::Zero();
+    for (std::uint32_t k = b; k < e; ++k)
+      a += (mass[shapeIdx[k]] * (x[shapeIdx[k]] - c)) * shapeRest[k].transpose();
+    extractRotation(a, s.q, 20);
+    const Mat3 r = s.q.toRotationMatrix();
+    for (std::uint32_t k = b; k < e; ++k) {
+      const std::uint32_t i = shapeIdx[k];
+      if (w[i] > 0.0f) x[i] += s.stiffness * (c + r * shapeRest[k] - x[i]);
+    }
+  }
+}
+
+// Contacts: C = |xa - xb| - (ra + rb) >= 0 between particles of different groups, and
+// C = distance(x) - r >= 0 against colliders, each followed by position-level friction
+// (Macklin et al. 2014, section 6.1).
+void ParticleWorld::Impl::solveContacts() {
+  active.clear();
+  for (const detail::CandidatePair& p : pairs) {
+    const std::uint32_t a = p.a, b = p.b;
+    const float ws = w[a] + w[b];
+    if (ws <= 0.0f) continue;
+    const Vec3 d = x[a] - x[b];
+    const float len = d.norm();
+    const float pen = radius[a] + radius[b] - len;
+    if (pen <= 0.0f) continue;
+    // Coincident particles of two groups: separate them along +Y, deterministically.
+    const Vec3 n = len > 1e-12f ? Vec3(d / len) : Vec3::UnitY();
+    const float sa = w[a] / ws, sb = w[b] / ws;
+    x[a] += (pen * sa) * n;
+    x[b] -= (pen * sb) * n;
+    const Material& ma = groups[owner[a]].material;
+    const Material& mb = groups[owner[b]].material;
+    const Vec3 rel = (x[a] - xPrev[a]) - (x[b] - xPrev[b]);
+    const Vec3 tangential = rel - n.dot(rel) * n;
+    const float lt = tangential.norm();
+    if (lt > 0.0f) {
+      const float muS = combineFriction(ma.staticFriction, mb.staticFriction);
+      const float muK = combineFriction(ma.kineticFriction, mb.kineticFriction);
+      const Vec3 corr = lt < muS * pen ? tangential : Vec3(tangential * std::min(muK * pen / lt, 1.0f));
+      x[a] -= sa * corr;
+      x[b] += sb * corr;
+    }
+    active.push_back({a, b, n, n.dot(vSub[a] - vSub[b]),
+                      combineRestitution(ma.restitution, mb.restitution)});
+  }
+  for (const StaticCandidate& s : statics) {
+    const std::uint32_t i = s.particle;
+    const Collider& col = colliders[s.collider].collider;
+    const SurfacePoint sp = closestSurface(col, x[i]);
+    const float pen = radius[i] - sp.distance;
+    if (pen <= 0.0f) continue;
+    const Vec3& n = sp.normal;
+    x[i] += pen * n;
+    const Material& m = groups[owner[i]].material;
+    const Vec3 rel = x[i] - xPrev[i];
+    const Vec3 tangential = rel - n.dot(rel) * n;
+    const float lt = tangential.norm();
+    if (lt > 0.0f) {
+      const float muS = combineFriction(m.staticFriction, col.material.staticFriction);
+      const float muK = combineFriction(m.kineticFriction, col.material.kineticFriction);
+      x[i] -= lt < muS * pen ? tangential : Vec3(tangential * std::min(muK * pen / lt, 1.0f));
+    }
+    active.push_back({i, kNone, n, n.dot(vSub[i]),
+                      combineRestitution(m.restitution, col.material.restitution)});
+  }
+}
+
+void ParticleWorld::Impl::updateVelocities(float h) {
+  const float invH = 1.0f / h;
+  const Vec3 dv = (0.5f * h) * settings.gravity;
+  const float keep = std::max(0.0f, 1.0f - settings.linearDamping * h);
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    if (w[i] > 0.0f)
+      v[i] = ((x[i] - xPrev[i]) * invH + dv) * keep;
+    else
+      v[i] = Vec3::Zero();
+  }
+}
+
+void ParticleWorld::Impl::velocityPass(float h) {
+  // Rigid clusters as bodies: project their particle velocities onto V + omega x r.
+  for (std::uint32_t k = 0; k < shapes.size(); ++k) {
+    const ShapeC& s = shapes[k];
+    if (!s.rigid) continue;
+    RigidBodyState& body = bodies[k];
+    Vec3 c = Vec3::Zero(), p = Vec3::Zero();
+    for (std::uint32_t j = s.members.first; j < s.members.end(); ++j) {
+      const std::uint32_t i = shapeIdx[j];
+      c += mass[i] * x[i];
+      p += mass[i] * v[i];
+    }
+    c /= s.mass;
+    Vec3 l = Vec3::Zero();
+    Mat3 inertia = Mat3::Zero();
+    for (std::uint32_t j = s.members.first; j < s.members.end(); ++j) {
+      const std::uint32_t i = shapeIdx[j];
+      const Vec3 r = x[i] - c;
+      l += mass[i] * r.cross(v[i]);
+      inertia += mass[i] * (r.squaredNorm() * Mat3::Identity() - r * r.transpose());
+    }
+    body.c = c;
+    body.v = p / s.mass;
+    body.invMass = 1.0f / s.mass;
+    body.invInertia = safeInverseInertia(inertia);
+    body.omega = body.invInertia * l;
+  }
+
+  const float threshold = settings.restitutionThresholdFactor * settings.gravity.norm() * h;
+  auto pointVelocity = [&](std::uint32_t i) -> Vec3 {
+    const std::uint32_t r = rigidOf[i];
+    if (r == kNone || groups[owner[i]].quarantined) return v[i];
+    const RigidBodyState& b = bodies[r];
+    return b.v + b.omega.cross(x[i] - b.c);
+  };
+  auto inverseMassAlong = [&](std::uint32_t i, const Vec3& n) -> float {
+    const std::uint32_t r = rigidOf[i];
+    if (r == kNone || w[i] <= 0.0f) return w[i];
+    const RigidBodyState& b = bodies[r];
+    const Vec3 rn = (x[i] - b.c).cross(n);
+    return b.invMass + rn.dot(b.invInertia * rn);
+  };
+  auto applyImpulse = [&](std::uint32_t i, const Vec3& impulse) {
+    if (w[i] <= 0.0f) return;
+    const std::uint32_t r = rigidOf[i];
+    if (r == kNone) {
+      v[i] += w[i] * impulse;
+      return;
+    }
+    RigidBodyState& b = bodies[r];
+    b.v += b.invMass * impulse;
+    b.omega += b.invInertia * (x[i] - b.c).cross(impulse);
+  };
+
+  if (!active.empty()) {
+    for (int it = 0; it < kVelocityIterations; ++it) {
+      for (const ActiveContact& ct : active) {
+        // A contact that was separating at the start of the sub-step keeps its velocity.
+        if (ct.vnBefore > 0.0f) continue;
+        const float target = -ct.vnBefore > threshold ? -ct.restitution * ct.vnBefore : 0.0f;
+        const bool pair = ct.b != kNone;
+        const float vn =
+            ct.n.dot(pointVelocity(ct.a) - (pair ? pointVelocity(ct.b) : Vec3::Zero()));
+        const float wsum = inverseMassAlong(ct.a, ct.n) + (pair ? inverseMassAlong(ct.b, ct.n) : 0.0f);
+        if (wsum <= 0.0f) continue;
+        const Vec3 impulse = ((target - vn) / wsum) * ct.n;
+        applyImpulse(ct.a, impulse);
+        if (pair) applyImpulse(ct.b, -impulse);
+      }
+    }
+  }
+
+  for (std::uint32_t k = 0; k < shapes.size(); ++k) {
+    const ShapeC& s = shapes[k];
+    if (!s.rigid) continue;
+    const RigidBodyState& b = bodies[k];
+    for (std::uint32_t j = s.members.first; j < s.members.end(); ++j) {
+      const std::uint32_t i = shapeIdx[j];
+      if (rigidOf[i] == k && w[i] > 0.0f) v[i] = b.v + b.omega.cross(x[i] - b.c);
+    }
+  }
+}
+
+void ParticleWorld::Impl::substep(float h) {
+  predict(h);
+  solveDistances(h);
+  solveVolumes(h);
+  solveAttachments(h);
+  solveGenerals(h);
+  solveShapes();
+  solveContacts();
+  updateVelocities(h);
+  velocityPass(h);
+}
+
+void ParticleWorld::Impl::quarantineNonFinite() {
+  for (std::uint32_t gi = 0; gi < groups.size(); ++gi) {
+    GroupRec& g = groups[gi];
+    bool ok = true;
+    for (std::uint32_t i = g.particles.first; i < g.particles.end() && ok; ++i)
+      ok = x[i].allFinite() && v[i].allFinite();
+    if (ok) continue;
+    for (std::uint32_t i = g.particles.first; i < g.particles.end(); ++i) {
+      x[i] = xStart[i];
+      xPrev[i] = xStart[i];
+      v[i] = Vec3::Zero();
+      w[i] = 0.0f;
+    }
+    g.quarantined = true;
+    report.quarantined.push_back(handleOf(gi));
+  }
+  // A quarantined group is frozen: make sure its lambdas are finite too.
+  for (DistanceC& d : distances)
+    if (!std::isfinite(d.lambda)) d.lambda = 0.0f;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Public interface
+
+ParticleWorld::ParticleWorld(const WorldSettings& s) : impl_(std::make_unique<Impl>()) {
+  requireFinite("WorldSettings.gravity", s.gravity);
+  if (s.substeps < 1) fail("WorldSettings.substeps must be >= 1, got ", s.substeps);
+  requireNonNegative("WorldSettings.linearDamping", s.linearDamping);
+  requireNonNegative("WorldSettings.restitutionThresholdFactor", s.restitutionThresholdFactor);
+  requireNonNegative("WorldSettings.contactMargin", s.contactMargin);
+  if (s.preStabilizationIterations < 0)
+    fail("WorldSettings.preStabilizationIterations must be >= 0, got ",
+         s.preStabilizationIterations);
+  impl_->settings = s;
+}
+
+ParticleWorld::~ParticleWorld() = default;
+ParticleWorld::ParticleWorld(ParticleWorld&&) noexcept = default;
+ParticleWorld& ParticleWorld::operator=(ParticleWorld&&) noexcept = default;
+
+const WorldSettings& ParticleWorld::settings() const { return impl_->settings; }
+
+GroupHandle ParticleWorld::addGroup(const GroupDef& def) { return impl_->add(def); }
+void ParticleWorld::removeGroup(GroupHandle g) { impl_->remove(g); }
+
+bool ParticleWorld::contains(GroupHandle g) const {
+  return g.index < impl_->slots.size() && impl_->slots[g.index].dense != kNone &&
+         impl_->slots[g.index].generation == g.generation;
+}
+
+std::vector<GroupHandle> ParticleWorld::groups() const {
+  std::vector<GroupHandle> out;
+  out.reserve(impl_->groups.size());
+  for (std::uint32_t k = 0; k < impl_->groups.size(); ++k) out.push_back(impl_->handleOf(k));
+  return out;
+}
+
+ColliderHandle ParticleWorld::addCollider(const Collider& c) {
+  impl_->validateCollider(c);
+  Collider stored = c;
+  stored.normal.normalize();
+  stored.pose.orientation.normalize();
+  std::uint32_t index;
+  if (!impl_->freeColliders.empty()) {
+    index = impl_->freeColliders.back();
+    impl_->freeColliders.pop_back();
+  } else {
+    index = static_cast<std::uint32_t>(impl_->colliders.size());
+    impl_->colliders.push_back({});
+  }
+  ColliderRec& rec = impl_->colliders[index];
+  rec.collider = stored;
+  rec.alive = true;
+  return {index, rec.generation};
+}
+
+void ParticleWorld::removeCollider(ColliderHandle c) {
+  ColliderRec& rec = impl_->colliderRec(c);
+  rec.alive = false;
+  ++rec.generation;
+  impl_->freeColliders.push_back(c.index);
+}
+
+void ParticleWorld::setColliderPose(ColliderHandle c, const Pose& pose) {
+  ColliderRec& rec = impl_->colliderRec(c);
+  Collider moved = rec.collider;
+  moved.pose = pose;
+  impl_->validateCollider(moved);
+  moved.pose.orientation.normalize();
+  rec.collider = moved;
+}
+
+const StepReport& ParticleWorld::step(float dt) {
+  if (!(std::isfinite(dt) && dt > 0.0f)) fail("step(dt): dt must be finite and > 0, got ", dt);
+  Impl& m = *impl_;
+  m.report.quarantined.clear();
+  m.broken.clear();
+  std::copy(m.x.begin(), m.x.end(), m.xStart.begin());
+  std::copy(m.v.begin(), m.v.end(), m.vStart.begin());
+  const float h = dt / static_cast<float>(m.settings.substeps);
+  m.lastH = h;
+  m.findCandidates(dt);
+  m.preStabilize();
+  for (int s = 0; s < m.settings.substeps; ++s) m.substep(h);
+  m.quarantineNonFinite();
+  m.report.brokenLinks = std::span<const BrokenLink>(m.broken.data(), m.broken.size());
+  m.report.particleContacts = static_cast<std::uint32_t>(m.pairs.size());
+  std::uint32_t colliderContacts = 0;
+  for (const ActiveContact& c : m.active) colliderContacts += c.b == kNone ? 1u : 0u;
+  m.report.colliderContacts = colliderContacts;
+  return m.report;
+}
+
+std::uint32_t ParticleWorld::particleCount(GroupHandle g) const {
+  return impl_->group(g).particles.count;
+}
+std::uint32_t ParticleWorld::particleCount() const {
+  return static_cast<std::uint32_t>(impl_->x.size());
+}
+
+std::span<const Vec3> ParticleWorld::positions(GroupHandle g) const {
+  const Range r = impl_->group(g).particles;
+  return {impl_->x.data() + r.first, r.count};
+}
+std::span<const Vec3> ParticleWorld::velocities(GroupHandle g) const {
+  const Range r = impl_->group(g).particles;
+  return {impl_->v.data() + r.first, r.count};
+}
+std::span<const float> ParticleWorld::masses(GroupHandle g) const {
+  const Range r = impl_->group(g).particles;
+  return {impl_->mass.data() + r.first, r.count};
+}
+std::span<const float> ParticleWorld::inverseMasses(GroupHandle g) const {
+  const Range r = impl_->group(g).particles;
+  return {impl_->w.data() + r.first, r.count};
+}
+std::span<const float> ParticleWorld::radii(GroupHandle g) const {
+  const Range r = impl_->group(g).particles;
+  return {impl_->radius.data() + r.first, r.count};
+}
+
+void ParticleWorld::setPositions(GroupHandle g, std::span<const Vec3> x) {
+  GroupRec& rec = impl_->group(g);
+  if (x.size() != rec.particles.count)
+    fail("setPositions: got ", x.size(), " positions for a group of ", rec.particles.count);
+  for (std::size_t i = 0; i < x.size(); ++i)
+    requireFinite("setPositions: x[" + std::to_string(i) + "]", x[i]);
+  for (std::uint32_t k = 0; k < rec.particles.count; ++k) {
+    const std::uint32_t i = rec.particles.first + k;
+    impl_->x[i] = x[k];
+    impl_->xPrev[i] = x[k];
+    impl_->w[i] = impl_->invMass[i];
+  }
+  rec.quarantined = false;
+}
+
+void ParticleWorld::setVelocities(GroupHandle g, std::span<const Vec3> v) {
+  GroupRec& rec = impl_->group(g);
+  if (v.size() != rec.particles.count)
+    fail("setVelocities: got ", v.size(), " velocities for a group of ", rec.particles.count);
+  for (std::size_t i = 0; i < v.size(); ++i)
+    requireFinite("setVelocities: v[" + std::to_string(i) + "]", v[i]);
+  for (std::uint32_t k = 0; k < rec.particles.count; ++k) {
+    const std::uint32_t i = rec.particles.first + k;
+    impl_->w[i] = impl_->invMass[i];
+    impl_->v[i] = impl_->w[i] > 0.0f ? v[k] : Vec3::Zero();
+  }
+  rec.quarantined = false;
+}
+
+void ParticleWorld::applyImpulse(GroupHandle g, std::uint32_t particle, const Vec3& impulse) {
+  const GroupRec& rec = impl_->group(g);
+  if (particle >= rec.particles.count)
+    fail("applyImpulse: particle ", particle, " is out of range (the group has ",
+         rec.particles.count, ")");
+  requireFinite("applyImpulse: impulse", impulse);
+  const std::uint32_t i = rec.particles.first + particle;
+  impl_->v[i] += impl_->w[i] * impulse;
+}
+
+void ParticleWorld::setAttachmentTarget(GroupHandle g, std::uint32_t attachment,
+                                        const Vec3& target) {
+  const GroupRec& rec = impl_->group(g);
+  if (attachment >= rec.attachments.count)
+    fail("setAttachmentTarget: attachment ", attachment, " is out of range (the group has ",
+         rec.attachments.count, ")");
+  requireFinite("setAttachmentTarget: target", target);
+  impl_->attachments[rec.attachments.first + attachment].target = target;
+}
+
+bool ParticleWorld::isQuarantined(GroupHandle g) const { return impl_->group(g).quarantined; }
+
+float ParticleWorld::mass(GroupHandle g) const {
+  const Range r = impl_->group(g).particles;
+  float m = 0.0f;
+  for (std::uint32_t i = r.first; i < r.end(); ++i) m += impl_->mass[i];
+  return m;
+}
+
+Vec3 ParticleWorld::centerOfMass(GroupHandle g) const {
+  const Range r = impl_->group(g).particles;
+  Vec3 c = Vec3::Zero();
+  float m = 0.0f;
+  for (std::uint32_t i = r.first; i < r.end(); ++i) {
+    c += impl_->mass[i] * impl_->x[i];
+    m += impl_->mass[i];
+  }
+  return c / m;
+}
+
+Vec3 ParticleWorld::linearMomentum(GroupHandle g) const {
+  const Range r = impl_->group(g).particles;
+  Vec3 p = Vec3::Zero();
+  for (std::uint32_t i = r.first; i < r.end(); ++i)
+    if (impl_->w[i] > 0.0f) p += impl_->mass[i] * impl_->v[i];
+  return p;
+}
+
+Vec3 ParticleWorld::angularMomentum(GroupHandle g, const Vec3& about) const {
+  const Range r = impl_->group(g).particles;
+  Vec3 l = Vec3::Zero();
+  for (std::uint32_t i = r.first; i < r.end(); ++i)
+    if (impl_->w[i] > 0.0f) l += impl_->mass[i] * (impl_->x[i] - about).cross(impl_->v[i]);
+  return l;
+}
+
+Vec3 ParticleWorld::angularMomentum(GroupHandle g) const {
+  return angularMomentum(g, centerOfMass(g));
+}
+
+float ParticleWorld::kineticEnergy(GroupHandle g) const {
+  const Range r = impl_->group(g).particles;
+  float e = 0.0f;
+  for (std::uint32_t i = r.first; i < r.end(); ++i)
+    if (impl_->w[i] > 0.0f) e += 0.5f * impl_->mass[i] * impl_->v[i].squaredNorm();
+  return e;
+}
+
+Aabb ParticleWorld::bounds(GroupHandle g) const {
+  const Range r = impl_->group(g).particles;
+  Aabb box;
+  for (std::uint32_t i = r.first; i < r.end(); ++i) {
+    const Vec3 rad = Vec3::Constant(impl_->radius[i]);
+    box.min = box.min.cwiseMin(impl_->x[i] - rad);
+    box.max = box.max.cwiseMax(impl_->x[i] + rad);
+  }
+  return box;
+}
+
+float ParticleWorld::distanceForce(GroupHandle g, std::uint32_t constraint) const {
+  const GroupRec& rec = impl_->group(g);
+  if (constraint >= rec.distances.count)
+    fail("distanceForce: constraint ", constraint, " is out of range (the group has ",
+         rec.distances.count, ")");
+  return std::fabs(impl_->distances[rec.distances.first + constraint].lambda) /
+         (impl_->lastH * impl_->lastH);
+}
+
+bool ParticleWorld::isBroken(GroupHandle g, std::uint32_t constraint) const {
+  const GroupRec& rec = impl_->group(g);
+  if (constraint >= rec.distances.count)
+    fail("isBroken: constraint ", constraint, " is out of range (the group has ",
+         rec.distances.count, ")");
+  return impl_->distances[rec.distances.first + constraint].broken;
+}
+
+Quat ParticleWorld::shapeMatchRotation(GroupHandle g, std::uint32_t cluster) const {
+  const GroupRec& rec = impl_->group(g);
+  if (cluster >= rec.shapes.count)
+    fail("shapeMatchRotation: cluster ", cluster, " is out of range (the group has ",
+         rec.shapes.count, ")");
+  return impl_->shapes[rec.shapes.first + cluster].q;
+}
+
+float ParticleWorld::shapeMatchResidual(GroupHandle g, std::uint32_t cluster) const {
+  const GroupRec& rec = impl_->group(g);
+  if (cluster >= rec.shapes.count)
+    fail("shapeMatchResidual: cluster ", cluster, " is out of range (the group has ",
+         rec.shapes.count, ")");
+  const Impl& m = *impl_;
+  const ShapeC& s = m.shapes[rec.shapes.first + cluster];
+  Vec3 c = Vec3::Zero();
+  for (std::uint32_t k = s.members.first; k < s.members.end(); ++k)
+    c += m.mass[m.shapeIdx[k]] * m.x[m.shapeIdx[k]];
+  c /= s.mass;
+  Mat3 a = Mat3::Zero();
+  for (std::uint32_t k = s.members.first; k < s.members.end(); ++k)
+    a += (m.mass[m.shapeIdx[k]] * (m.x[m.shapeIdx[k]] - c)) * m.shapeRest[k].transpose();
+  Quat q = s.q;
+  extractRotation(a, q, 50);
+  const Mat3 r = q.toRotationMatrix();
+  float residual = 0.0f;
+  for (std::uint32_t k = s.members.first; k < s.members.end(); ++k) {
+    const std::uint32_t i = m.shapeIdx[k];
+    residual += m.mass[i] * (m.x[i] - (c + r * m.shapeRest[k])).squaredNorm();
+  }
+  return residual;
+}
+
+}  // namespace chimera::pbd

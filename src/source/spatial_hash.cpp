@@ -1,0 +1,40 @@
+#include "spatial_hash.h"
+
+#include <bit>
+#include <cmath>
+
+namespace chimera::pbd::detail {
+
+void SpatialHash::build(std::span<const Vec3> x, std::span<const std::uint8_t> active,
+                        float cellSize) {
+  const std::size_t n = x.size();
+  invCell_ = 1.0f / cellSize;
+  // About two buckets per particle keeps chains short.
+  const std::uint32_t table = std::bit_ceil(static_cast<std::uint32_t>(std::max<std::size_t>(2 * n, 16)));
+  mask_ = table - 1;
+  bucketStart_.assign(table + 1, 0);
+  cell_.resize(n);
+  bucket_.resize(n);
+  sorted_.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!active[i]) {
+      bucket_[i] = ~0u;
+      continue;
+    }
+    const Vec3 s = x[i] * invCell_;
+    cell_[i] = Eigen::Vector3i(static_cast<int>(std::floor(s.x())), static_cast<int>(std::floor(s.y())),
+                               static_cast<int>(std::floor(s.z())));
+    bucket_[i] = bucketOf(cell_[i].x(), cell_[i].y(), cell_[i].z());
+    ++bucketStart_[bucket_[i] + 1];
+  }
+  for (std::uint32_t b = 0; b < table; ++b) bucketStart_[b + 1] += bucketStart_[b];
+  // Stable counting sort: a moving cursor per bucket, particles in index order.
+  std::vector<std::uint32_t>& cursor = scratch_;
+  cursor.assign(bucketStart_.begin(), bucketStart_.end() - 1);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (bucket_[i] == ~0u) continue;
+    sorted_[cursor[bucket_[i]]++] = static_cast<std::uint32_t>(i);
+  }
+}
+
+}  // namespace chimera::pbd::detail

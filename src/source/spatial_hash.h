@@ -1,0 +1,74 @@
+#pragma once
+// Uniform-grid spatial hash for particle-particle contact candidates (private to src/).
+// Cells of one size are hashed into a power-of-two table, particles counting-sorted by bucket
+// (stable, so the output order depends only on the input: deterministic). Each particle visits
+// the 27 cells around its own and compares integer cell coordinates, so a pair is reported once
+// even when two cells share a bucket. All storage is reused between builds: no allocation once
+// the particle count has been seen.
+
+#include <chimera/pbd/types.h>
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+namespace chimera::pbd::detail {
+
+struct CandidatePair {
+  std::uint32_t a, b;  // a < b, global particle indices
+};
+
+class SpatialHash {
+ public:
+  /// Sorts `x` into cells of edge `cellSize` (> 0). Only particles with `active[i]` != 0 enter.
+  void build(std::span<const Vec3> x, std::span<const std::uint8_t> active, float cellSize);
+
+  /// Appends to `out` every pair (a < b) of active particles closer than
+  /// radius[a] + radius[b] + margin for which accept(a, b) is true. Requires cellSize >=
+  /// the largest such cutoff (the caller's job), or pairs are missed.
+  template <class Accept>
+  void findPairs(std::span<const Vec3> x, std::span<const float> radius, float margin,
+                 Accept&& accept, std::vector<CandidatePair>& out) const;
+
+ private:
+  std::uint32_t bucketOf(int ix, int iy, int iz) const {
+    const std::uint32_t h = static_cast<std::uint32_t>(ix) * 73856093u ^
+                            static_cast<std::uint32_t>(iy) * 19349663u ^
+                            static_cast<std::uint32_t>(iz) * 83492791u;
+    return h & mask_;
+  }
+
+  float invCell_ = 1.0f;
+  std::uint32_t mask_ = 0;
+  std::vector<std::uint32_t> bucketStart_;  // size table + 1
+  std::vector<std::uint32_t> sorted_;       // particle indices by bucket
+  std::vector<Eigen::Vector3i> cell_;       // cell coordinates per particle
+  std::vector<std::uint32_t> bucket_;       // bucket per particle (~0u when inactive)
+  std::vector<std::uint32_t> scratch_;      // counting-sort cursors
+};
+
+template <class Accept>
+void SpatialHash::findPairs(std::span<const Vec3> x, std::span<const float> radius, float margin,
+                            Accept&& accept, std::vector<CandidatePair>& out) const {
+  const std::uint32_t n = static_cast<std::uint32_t>(x.size());
+  for (std::uint32_t a = 0; a < n; ++a) {
+    if (bucket_[a] == ~0u) continue;
+    const Eigen::Vector3i ca = cell_[a];
+    for (int dz = -1; dz <= 1; ++dz)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          const Eigen::Vector3i cb = ca + Eigen::Vector3i(dx, dy, dz);
+          const std::uint32_t bucket = bucketOf(cb.x(), cb.y(), cb.z());
+          for (std::uint32_t k = bucketStart_[bucket]; k < bucketStart_[bucket + 1]; ++k) {
+            const std::uint32_t b = sorted_[k];
+            if (b <= a || cell_[b] != cb) continue;
+            const float cutoff = radius[a] + radius[b] + margin;
+            if ((x[a] - x[b]).squaredNorm() >= cutoff * cutoff) continue;
+            if (!accept(a, b)) continue;
+            out.push_back({a, b});
+          }
+        }
+  }
+}
+
+}  // namespace chimera::pbd::detail

@@ -1,0 +1,45 @@
+#pragma once
+// Input validation helpers (private): every rejection throws chimera::Error whose message
+// names the field and its value.
+
+#include <chimera/pbd/error.h>
+#include <chimera/pbd/types.h>
+
+#include <cmath>
+#include <sstream>
+#include <string>
+
+namespace chimera::pbd::detail {
+
+template <class... Parts>
+[[noreturn]] void fail(const Parts&... parts) {
+  std::ostringstream s;
+  s.precision(9);
+  (s << ... << parts);
+  throw Error(s.str());
+}
+
+inline std::string str(const Vec3& v) {
+  std::ostringstream s;
+  s.precision(9);
+  s << "(" << v.x() << ", " << v.y() << ", " << v.z() << ")";
+  return s.str();
+}
+
+inline bool finite(const Vec3& v) { return v.allFinite(); }
+inline bool finite(float f) { return std::isfinite(f); }
+
+inline void requireFinite(const std::string& field, const Vec3& v) {
+  if (!finite(v)) fail(field, " must be finite, got ", str(v));
+}
+inline void requireFinite(const std::string& field, float f) {
+  if (!finite(f)) fail(field, " must be finite, got ", f);
+}
+inline void requirePositive(const std::string& field, float f) {
+  if (!(std::isfinite(f) && f > 0.0f)) fail(field, " must be finite and > 0, got ", f);
+}
+inline void requireNonNegative(const std::string& field, float f) {
+  if (!(std::isfinite(f) && f >= 0.0f)) fail(field, " must be finite and >= 0, got ", f);
+}
+
+}  // namespace chimera::pbd::detail

@@ -1,0 +1,23 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# One test executable per module; each test file is one concept.
+add_executable(chimera_pbd_tests
+  pbd/test_kernels.cpp
+  pbd/test_world.cpp
+  pbd/test_constraints.cpp
+  pbd/test_contacts.cpp
+  pbd/test_bad_input.cpp)
+target_link_libraries(chimera_pbd_tests PRIVATE chimera::pbd GTest::gtest_main)
+chimera_target_options(chimera_pbd_tests)
+gtest_discover_tests(chimera_pbd_tests DISCOVERY_TIMEOUT 60)
+
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bridge/CMakeLists.txt)
+  add_subdirectory(bridge)
+endif()
+if(CHIMERA_BUILD_BENCHMARKS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench/CMakeLists.txt)
+  add_subdirectory(bench)
+endif()
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/install/CMakeLists.txt)
+  add_subdirectory(install)
+endif()
