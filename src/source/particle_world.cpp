@@ -112,17 +112,33 @@ struct ActiveContact {
   Vec3 n;              // unit, pointing from b (or the collider) to a
   float vnBefore;      // relative normal velocity at the start of the sub-step
   float restitution;
+  float kineticFriction;
+  float positionImpulse;  // normal impulse of the position-level correction, pen / (h w), N s
+  float normalImpulse;    // accumulated by the velocity pass, N s
+  Vec3 frictionImpulse;   // accumulated by the velocity pass, N s
 };
 
 // Velocity state of a rigid cluster during the velocity pass.
+// The momenta P and L are the authority, carried from sub-step to sub-step and changed only by
+// impulses (gravity, and m_i (x_i - x~_i) / h for every position correction). Deriving them
+// from the particles' chord velocities (x - x*) / h instead would feed the rounding of the
+// positions back into the velocities (a random walk: ~1 mm of drift in 2 s of free flight)
+// and lose a fraction (omega h)^2 / 6 of the spin per sub-step.
 struct RigidBodyState {
   Vec3 c = Vec3::Zero(), v = Vec3::Zero(), omega = Vec3::Zero();
-  Mat3 invInertia = Mat3::Zero();
-  float invMass = 0.0f;
+  Vec3 momentum = Vec3::Zero();
+  Vec3 angularMomentum = Vec3::Zero();  // about c
+  Mat3 inertia = Mat3::Zero(), invInertia = Mat3::Zero();
+  float mass = 0.0f, invMass = 0.0f;  // of the particles the body owns
+  bool tracked = false;               // false: take P and L from the particle velocities
 };
 
-float combineFriction(float a, float b) { return std::sqrt(a * b); }
-float combineRestitution(float a, float b) { return std::max(a, b); }
+float combineFriction(float a, float b) {
+  return std::sqrt(a * b);
+}
+float combineRestitution(float a, float b) {
+  return std::max(a, b);
+}
 
 // Inverse of a symmetric positive semi-definite inertia; directions without inertia (a
 // collinear cluster's axis) get none, instead of infinities.
@@ -146,7 +162,9 @@ struct ParticleWorld::Impl {
   WorldSettings settings;
 
   // Particles (one array per attribute).
-  std::vector<Vec3> x, xPrev, v, vSub, xStart, vStart;
+  // corr: the sub-step's position corrections as intended (not as rounded into x); velocities
+  // come from it, so rounding of the positions never turns into momentum.
+  std::vector<Vec3> x, xPrev, corr, v, vSub, xStart, vStart;
   std::vector<float> mass, invMass, w, radius;
   std::vector<std::uint32_t> owner;      // dense group index
   std::vector<std::uint32_t> rigidOf;    // shape constraint index of a rigid cluster, or kNone
@@ -177,21 +195,17 @@ struct ParticleWorld::Impl {
   std::vector<RigidBodyState> bodies;  // parallel to shapes
   std::vector<BrokenLink> broken;
   std::vector<Vec3> genX, genGrad;
-  std::vector<Vec3*> genPtr;
   std::vector<float> genW;
   StepReport report;
   float lastH = 1.0f / 600.0f;  // sub-step length of the last step (force estimates)
 
   // ---- helpers ----
-  GroupRec& group(GroupHandle g) {
-    return groups[denseOf(g)];
-  }
+  GroupRec& group(GroupHandle g) { return groups[denseOf(g)]; }
   const GroupRec& group(GroupHandle g) const { return groups[denseOf(g)]; }
   std::uint32_t denseOf(GroupHandle g) const {
     if (g.index >= slots.size() || slots[g.index].dense == kNone ||
         slots[g.index].generation != g.generation)
-      fail("group handle (index ", g.index, ", generation ", g.generation,
-           ") is unknown or stale");
+      fail("group handle (index ", g.index, ", generation ", g.generation, ") is unknown or stale");
     return slots[g.index].dense;
   }
   GroupHandle handleOf(std::uint32_t dense) const {
@@ -220,10 +234,20 @@ struct ParticleWorld::Impl {
   void solveAttachments(float h);
   void solveGenerals(float h);
   void solveShapes();
-  void solveContacts();
+  void solveContacts(float h);
   void updateVelocities(float h);
   void velocityPass(float h);
   void quarantineNonFinite();
+  void measureBody(std::uint32_t k);
+  bool isLiveBody(std::uint32_t k) const;
+  void move(std::uint32_t i, const Vec3& d) {
+    x[i] += d;
+    corr[i] += d;
+  }
+  // The user changed the group's state: its rigid clusters re-derive L from velocities.
+  void untrack(const GroupRec& g) {
+    for (std::uint32_t k = g.shapes.first; k < g.shapes.end(); ++k) bodies[k].tracked = false;
+  }
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -241,7 +265,8 @@ void ParticleWorld::Impl::validateCollider(const Collider& c) const {
   switch (c.type) {
     case ColliderType::Plane:
       requireFinite("collider.normal", c.normal);
-      if (c.normal.norm() < 1e-6f) fail("collider.normal must be non-zero, got ", detail::str(c.normal));
+      if (c.normal.norm() < 1e-6f)
+        fail("collider.normal must be non-zero, got ", detail::str(c.normal));
       requireFinite("collider.offset", c.offset);
       break;
     case ColliderType::Box:
@@ -287,7 +312,8 @@ void ParticleWorld::Impl::validateGroup(const GroupDef& def) const {
            " and takes its rest length from them");
     requireFinite(f + ".restLength", d.restLength);
     requireNonNegative(f + ".compliance", d.compliance);
-    if (!(d.breakForce > 0.0f)) fail(f, ".breakForce must be > 0 (or infinity), got ", d.breakForce);
+    if (!(d.breakForce > 0.0f))
+      fail(f, ".breakForce must be > 0 (or infinity), got ", d.breakForce);
     if (!(d.breakStrain > 0.0f))
       fail(f, ".breakStrain must be > 0 (or infinity), got ", d.breakStrain);
     if (d.restLength >= 0.0f && d.restLength == 0.0f && std::isfinite(d.breakStrain))
@@ -323,8 +349,9 @@ void ParticleWorld::Impl::validateGroup(const GroupDef& def) const {
       for (int b = a + 1; b < 4; ++b)
         if (vd.p[a] == vd.p[b]) fail(f, " uses particle ", vd.p[a], " twice");
     if (std::isnan(vd.restVolume)) {
-      const float vol = tetraVolume(def.particles[vd.p[0]].position, def.particles[vd.p[1]].position,
-                                    def.particles[vd.p[2]].position, def.particles[vd.p[3]].position);
+      const float vol =
+          tetraVolume(def.particles[vd.p[0]].position, def.particles[vd.p[1]].position,
+                      def.particles[vd.p[2]].position, def.particles[vd.p[3]].position);
       if (!(std::fabs(vol) > 0.0f)) fail(f, " is a degenerate (flat) tetrahedron: volume ", vol);
     } else {
       requireFinite(f + ".restVolume", vd.restVolume);
@@ -366,6 +393,7 @@ GroupHandle ParticleWorld::Impl::add(const GroupDef& def) {
   for (const ParticleDef& p : def.particles) {
     x.push_back(p.position);
     xPrev.push_back(p.position);
+    corr.push_back(Vec3::Zero());
     v.push_back(p.pinned ? Vec3::Zero() : p.velocity);
     vSub.push_back(Vec3::Zero());
     xStart.push_back(p.position);
@@ -382,10 +410,9 @@ GroupHandle ParticleWorld::Impl::add(const GroupDef& def) {
   rec.distances = {static_cast<std::uint32_t>(distances.size()),
                    static_cast<std::uint32_t>(def.distances.size())};
   for (const DistanceDef& d : def.distances) {
-    const float rest =
-        d.restLength >= 0.0f
-            ? d.restLength
-            : (def.particles[d.a].position - def.particles[d.b].position).norm();
+    const float rest = d.restLength >= 0.0f
+                           ? d.restLength
+                           : (def.particles[d.a].position - def.particles[d.b].position).norm();
     distances.push_back({base + d.a, base + d.b, rest, d.compliance, d.breakForce, d.breakStrain,
                          0.0f, d.kind, false});
   }
@@ -399,7 +426,9 @@ GroupHandle ParticleWorld::Impl::add(const GroupDef& def) {
                           def.particles[vd.p[2]].position, def.particles[vd.p[3]].position)
             : vd.restVolume;
     volumes.push_back({{base + vd.p[0], base + vd.p[1], base + vd.p[2], base + vd.p[3]},
-                       rest, vd.compliance, 0.0f});
+                       rest,
+                       vd.compliance,
+                       0.0f});
   }
 
   rec.attachments = {static_cast<std::uint32_t>(attachments.size()),
@@ -441,7 +470,13 @@ GroupHandle ParticleWorld::Impl::add(const GroupDef& def) {
         if (rigidOf[base + i] == kNone) rigidOf[base + i] = sIndex;
       });
     shapes.push_back(sc);
-    bodies.push_back({});
+    RigidBodyState body;
+    if (sc.rigid)
+      each([&](std::uint32_t i) {
+        if (rigidOf[base + i] == sIndex) body.mass += def.particles[i].mass;
+      });
+    body.invMass = body.mass > 0.0f ? 1.0f / body.mass : 0.0f;
+    bodies.push_back(body);
   }
 
   rec.generals = {static_cast<std::uint32_t>(generals.size()),
@@ -449,13 +484,15 @@ GroupHandle ParticleWorld::Impl::add(const GroupDef& def) {
   for (const GeneralDef& gd : def.generals) {
     GeneralC gc{{static_cast<std::uint32_t>(generalIdx.size()),
                  static_cast<std::uint32_t>(gd.particles.size())},
-                gd.evaluate, gd.inequality, gd.compliance, 0.0f};
+                gd.evaluate,
+                gd.inequality,
+                gd.compliance,
+                0.0f};
     for (std::uint32_t i : gd.particles) generalIdx.push_back(base + i);
     generals.push_back(std::move(gc));
     if (genX.size() < gd.particles.size()) {
       genX.resize(gd.particles.size());
       genGrad.resize(gd.particles.size());
-      genPtr.resize(gd.particles.size());
       genW.resize(gd.particles.size());
     }
   }
@@ -480,7 +517,8 @@ void ParticleWorld::Impl::remove(GroupHandle g) {
   const GroupRec rec = groups[dense];
   const std::uint32_t pShift = rec.particles.count;
 
-  for (auto* arr : {&x, &xPrev, &v, &vSub, &xStart, &vStart}) eraseRange(*arr, rec.particles);
+  for (auto* arr : {&x, &xPrev, &corr, &v, &vSub, &xStart, &vStart})
+    eraseRange(*arr, rec.particles);
   for (auto* arr : {&mass, &invMass, &w, &radius}) eraseRange(*arr, rec.particles);
   eraseRange(owner, rec.particles);
   eraseRange(rigidOf, rec.particles);
@@ -608,12 +646,68 @@ void ParticleWorld::Impl::preStabilize() {
   }
 }
 
+void ParticleWorld::Impl::measureBody(std::uint32_t k) {
+  const ShapeC& s = shapes[k];
+  RigidBodyState& b = bodies[k];
+  const Vec3 origin = x[shapeIdx[s.members.first]];  // small offsets: less rounding
+  Vec3 c = Vec3::Zero();
+  for (std::uint32_t j = s.members.first; j < s.members.end(); ++j) {
+    const std::uint32_t i = shapeIdx[j];
+    if (rigidOf[i] == k) c += mass[i] * (x[i] - origin);
+  }
+  b.c = origin + c / b.mass;
+  b.inertia = Mat3::Zero();
+  for (std::uint32_t j = s.members.first; j < s.members.end(); ++j) {
+    const std::uint32_t i = shapeIdx[j];
+    if (rigidOf[i] != k) continue;
+    const Vec3 r = x[i] - b.c;
+    b.inertia += mass[i] * (r.squaredNorm() * Mat3::Identity() - r * r.transpose());
+  }
+  b.invInertia = safeInverseInertia(b.inertia);
+  if (!b.tracked) {
+    b.momentum = Vec3::Zero();
+    b.angularMomentum = Vec3::Zero();
+    for (std::uint32_t j = s.members.first; j < s.members.end(); ++j) {
+      const std::uint32_t i = shapeIdx[j];
+      if (rigidOf[i] != k) continue;
+      b.momentum += mass[i] * v[i];
+      b.angularMomentum += mass[i] * (x[i] - b.c).cross(v[i]);
+    }
+    b.tracked = true;
+  }
+}
+
+bool ParticleWorld::Impl::isLiveBody(std::uint32_t k) const {
+  return shapes[k].rigid && !groups[owner[shapeIdx[shapes[k].members.first]]].quarantined;
+}
+
+// Free particles: x += h v + h^2 g / 2. Particles of rigid clusters move as their body would:
+// c += h V + h^2 g / 2 and a rotation by omega h about c, so free flight needs no correction.
 void ParticleWorld::Impl::predict(float h) {
   const Vec3 dg = (0.5f * h * h) * settings.gravity;
+  for (std::uint32_t k = 0; k < shapes.size(); ++k)
+    if (isLiveBody(k)) measureBody(k);  // at the positions before the move
   for (std::size_t i = 0; i < x.size(); ++i) {
     vSub[i] = v[i];
     xPrev[i] = x[i];
     if (w[i] > 0.0f) x[i] += h * v[i] + dg;
+    corr[i] = Vec3::Zero();
+  }
+  for (std::uint32_t k = 0; k < shapes.size(); ++k) {
+    if (!isLiveBody(k)) continue;
+    RigidBodyState& b = bodies[k];
+    b.v = b.momentum * b.invMass;
+    b.omega = b.invInertia * b.angularMomentum;
+    const float angle = b.omega.norm() * h;
+    const Mat3 rot = angle > 0.0f ? Mat3(Eigen::AngleAxisf(angle, b.omega.normalized()))
+                                  : Mat3(Mat3::Identity());
+    const Vec3 move = h * b.v + dg;
+    const ShapeC& s = shapes[k];
+    for (std::uint32_t j = s.members.first; j < s.members.end(); ++j) {
+      const std::uint32_t i = shapeIdx[j];
+      if (rigidOf[i] != k) continue;
+      x[i] = b.c + move + rot * (xPrev[i] - b.c);
+    }
   }
 }
 
@@ -623,8 +717,11 @@ void ParticleWorld::Impl::solveDistances(float h) {
     DistanceC& d = distances[k];
     if (d.broken) continue;
     d.lambda = 0.0f;
+    Vec3 da, db;
     const float c = solveDistance(x[d.a], w[d.a], x[d.b], w[d.b], d.rest, d.kind,
-                                  d.compliance * invH2, d.lambda);
+                                  d.compliance * invH2, d.lambda, da, db);
+    move(d.a, da);
+    move(d.b, db);
     const float force = std::fabs(d.lambda) * invH2;
     const float strain = d.rest > 0.0f ? std::fabs(c) / d.rest : 0.0f;
     if (force > d.breakForce || strain > d.breakStrain) {
@@ -641,9 +738,11 @@ void ParticleWorld::Impl::solveVolumes(float h) {
   const float invH2 = 1.0f / (h * h);
   for (VolumeC& vc : volumes) {
     vc.lambda = 0.0f;
-    Vec3* px[4] = {&x[vc.p[0]], &x[vc.p[1]], &x[vc.p[2]], &x[vc.p[3]]};
+    const Vec3 px[4] = {x[vc.p[0]], x[vc.p[1]], x[vc.p[2]], x[vc.p[3]]};
     const float pw[4] = {w[vc.p[0]], w[vc.p[1]], w[vc.p[2]], w[vc.p[3]]};
-    solveVolume(px, pw, vc.rest, vc.compliance * invH2, vc.lambda);
+    Vec3 dx[4];
+    solveVolume(px, pw, vc.rest, vc.compliance * invH2, vc.lambda, dx);
+    for (int j = 0; j < 4; ++j) move(vc.p[j], dx[j]);
   }
 }
 
@@ -652,9 +751,10 @@ void ParticleWorld::Impl::solveAttachments(float h) {
   const float invH2 = 1.0f / (h * h);
   for (AttachC& a : attachments) {
     a.lambda = 0.0f;
-    Vec3 target = a.target;
-    solveDistance(x[a.particle], w[a.particle], target, 0.0f, 0.0f, DistanceKind::Equal,
-                  a.compliance * invH2, a.lambda);
+    Vec3 dx, unused;
+    solveDistance(x[a.particle], w[a.particle], a.target, 0.0f, 0.0f, DistanceKind::Equal,
+                  a.compliance * invH2, a.lambda, dx, unused);
+    move(a.particle, dx);
   }
 }
 
@@ -667,40 +767,72 @@ void ParticleWorld::Impl::solveGenerals(float h) {
       const std::uint32_t i = generalIdx[gc.members.first + j];
       genX[j] = x[i];
       genGrad[j] = Vec3::Zero();
-      genPtr[j] = &x[i];
       genW[j] = w[i];
     }
-    const float c = gc.evaluate(std::span<const Vec3>(genX.data(), m), std::span<Vec3>(genGrad.data(), m));
-    solveGeneral(std::span<Vec3* const>(genPtr.data(), m), std::span<const float>(genW.data(), m), c,
-                 std::span<const Vec3>(genGrad.data(), m), gc.inequality, gc.compliance * invH2,
-                 gc.lambda);
+    const float c =
+        gc.evaluate(std::span<const Vec3>(genX.data(), m), std::span<Vec3>(genGrad.data(), m));
+    const float dlambda = solveGeneral(std::span<const float>(genW.data(), m), c,
+                                       std::span<const Vec3>(genGrad.data(), m), gc.inequality,
+                                       gc.compliance * invH2, gc.lambda);
+    for (std::uint32_t j = 0; j < m; ++j)
+      move(generalIdx[gc.members.first + j], (genW[j] * dlambda) * genGrad[j]);
   }
 }
 
 // Shape matching (Mueller et al. 2005): goal g_i = c + R q_i, R the rotation part of
-// A = sum m_i p_i q_i^T by warm-started robust extraction. Moves no centroid.
+// A = sum m_i p_i q_i^T by warm-started robust extraction. In exact arithmetic the move
+// d_i = k (g_i - x_i) changes neither the centroid nor the angular momentum. In single
+// precision the centroid's rounding would shift every particle alike, a systematic drift of
+// momentum (about 1e-4 relative per step), so the residual net translation and rotation of the
+// d_i are removed explicitly: both are then conserved to rounding of the small d_i themselves.
 void ParticleWorld::Impl::solveShapes() {
   for (ShapeC& s : shapes) {
     const std::uint32_t b = s.members.first, e = s.members.end();
+    const Vec3 origin = x[shapeIdx[b]];  // offsets from a member keep the sums small
     Vec3 c = Vec3::Zero();
-    for (std::uint32_t k = b; k < e; ++k) c += mass[shapeIdx[k]] * x[shapeIdx[k]];
+    for (std::uint32_t k = b; k < e; ++k) c += mass[shapeIdx[k]] * (x[shapeIdx[k]] - origin);
     c /= s.mass;
     Mat3 a = Mat3::Zero();
     for (std::uint32_t k = b; k < e; ++k)
-      a += (mass[shapeIdx[k]] * (x[shapeIdx[k]] - c)) * shapeRest[k].transpose();
+      a += (mass[shapeIdx[k]] * (x[shapeIdx[k]] - origin - c)) * shapeRest[k].transpose();
     extractRotation(a, s.q, 20);
     const Mat3 r = s.q.toRotationMatrix();
+    Vec3 meanMove = Vec3::Zero(), torque = Vec3::Zero();
+    Mat3 inertia = Mat3::Zero();
     for (std::uint32_t k = b; k < e; ++k) {
       const std::uint32_t i = shapeIdx[k];
-      if (w[i] > 0.0f) x[i] += s.stiffness * (c + r * shapeRest[k] - x[i]);
+      const Vec3 p = x[i] - origin - c;
+      const Vec3 d = s.stiffness * (r * shapeRest[k] - p);
+      meanMove += mass[i] * d;
+      torque += mass[i] * p.cross(d);
+      inertia += mass[i] * (p.squaredNorm() * Mat3::Identity() - p * p.transpose());
+    }
+    meanMove /= s.mass;
+    const Vec3 spin = safeInverseInertia(inertia) * torque;
+    const std::uint32_t self = static_cast<std::uint32_t>(&s - shapes.data());
+    for (std::uint32_t k = b; k < e; ++k) {
+      const std::uint32_t i = shapeIdx[k];
+      if (w[i] <= 0.0f) continue;
+      const Vec3 p = x[i] - origin - c;
+      const Vec3 d = s.stiffness * (r * shapeRest[k] - p);
+      // A rigid body's own shape matching exerts no net impulse on it: its (rounding-level)
+      // displacement stays out of the corrections the velocity pass turns into impulses.
+      if (rigidOf[i] == self)
+        x[i] += d - meanMove - spin.cross(p);
+      else
+        move(i, d - meanMove - spin.cross(p));
     }
   }
 }
 
 // Contacts: C = |xa - xb| - (ra + rb) >= 0 between particles of different groups, and
-// C = distance(x) - r >= 0 against colliders, each followed by position-level friction
-// (Macklin et al. 2014, section 6.1).
-void ParticleWorld::Impl::solveContacts() {
+// C = distance(x) - r >= 0 against colliders. Static friction acts at position level
+// (Macklin et al. 2014, section 6.1: a contact whose tangential displacement is below
+// mu_s * depth sticks); kinetic friction acts in the velocity pass, bounded by mu_k times the
+// contact's whole normal impulse (position correction plus velocity pass), as in Mueller et
+// al. 2020. Doing the kinetic part at position level alone would see only the positional share
+// of the normal impulse and brake too little.
+void ParticleWorld::Impl::solveContacts(float h) {
   active.clear();
   for (const detail::CandidatePair& p : pairs) {
     const std::uint32_t a = p.a, b = p.b;
@@ -713,22 +845,20 @@ void ParticleWorld::Impl::solveContacts() {
     // Coincident particles of two groups: separate them along +Y, deterministically.
     const Vec3 n = len > 1e-12f ? Vec3(d / len) : Vec3::UnitY();
     const float sa = w[a] / ws, sb = w[b] / ws;
-    x[a] += (pen * sa) * n;
-    x[b] -= (pen * sb) * n;
+    move(a, (pen * sa) * n);
+    move(b, (-pen * sb) * n);
     const Material& ma = groups[owner[a]].material;
     const Material& mb = groups[owner[b]].material;
     const Vec3 rel = (x[a] - xPrev[a]) - (x[b] - xPrev[b]);
     const Vec3 tangential = rel - n.dot(rel) * n;
-    const float lt = tangential.norm();
-    if (lt > 0.0f) {
-      const float muS = combineFriction(ma.staticFriction, mb.staticFriction);
-      const float muK = combineFriction(ma.kineticFriction, mb.kineticFriction);
-      const Vec3 corr = lt < muS * pen ? tangential : Vec3(tangential * std::min(muK * pen / lt, 1.0f));
-      x[a] -= sa * corr;
-      x[b] += sb * corr;
+    if (tangential.norm() < combineFriction(ma.staticFriction, mb.staticFriction) * pen) {
+      move(a, -sa * tangential);
+      move(b, sb * tangential);
     }
     active.push_back({a, b, n, n.dot(vSub[a] - vSub[b]),
-                      combineRestitution(ma.restitution, mb.restitution)});
+                      combineRestitution(ma.restitution, mb.restitution),
+                      combineFriction(ma.kineticFriction, mb.kineticFriction), pen / (h * ws), 0.0f,
+                      Vec3::Zero()});
   }
   for (const StaticCandidate& s : statics) {
     const std::uint32_t i = s.particle;
@@ -737,59 +867,54 @@ void ParticleWorld::Impl::solveContacts() {
     const float pen = radius[i] - sp.distance;
     if (pen <= 0.0f) continue;
     const Vec3& n = sp.normal;
-    x[i] += pen * n;
+    move(i, pen * n);
     const Material& m = groups[owner[i]].material;
     const Vec3 rel = x[i] - xPrev[i];
     const Vec3 tangential = rel - n.dot(rel) * n;
-    const float lt = tangential.norm();
-    if (lt > 0.0f) {
-      const float muS = combineFriction(m.staticFriction, col.material.staticFriction);
-      const float muK = combineFriction(m.kineticFriction, col.material.kineticFriction);
-      x[i] -= lt < muS * pen ? tangential : Vec3(tangential * std::min(muK * pen / lt, 1.0f));
-    }
+    if (tangential.norm() < combineFriction(m.staticFriction, col.material.staticFriction) * pen)
+      move(i, -tangential);
     active.push_back({i, kNone, n, n.dot(vSub[i]),
-                      combineRestitution(m.restitution, col.material.restitution)});
+                      combineRestitution(m.restitution, col.material.restitution),
+                      combineFriction(m.kineticFriction, col.material.kineticFriction),
+                      pen / (h * w[i]), 0.0f, Vec3::Zero()});
   }
 }
 
 void ParticleWorld::Impl::updateVelocities(float h) {
+  // v = (x - x*) / h + h g / 2 with x - x* = h v + h^2 g / 2 + corrections, written so that
+  // the rounding of x does not enter.
   const float invH = 1.0f / h;
-  const Vec3 dv = (0.5f * h) * settings.gravity;
+  const Vec3 dv = h * settings.gravity;
   const float keep = std::max(0.0f, 1.0f - settings.linearDamping * h);
   for (std::size_t i = 0; i < x.size(); ++i) {
     if (w[i] > 0.0f)
-      v[i] = ((x[i] - xPrev[i]) * invH + dv) * keep;
+      v[i] = (v[i] + dv + corr[i] * invH) * keep;
     else
       v[i] = Vec3::Zero();
   }
 }
 
 void ParticleWorld::Impl::velocityPass(float h) {
-  // Rigid clusters as bodies: project their particle velocities onto V + omega x r.
+  // Rigid clusters as bodies: momenta plus this sub-step's impulses.
+  const float invH = 1.0f / h;
   for (std::uint32_t k = 0; k < shapes.size(); ++k) {
+    if (!isLiveBody(k)) continue;
+    RigidBodyState& b = bodies[k];
+    measureBody(k);
+    Vec3 impulse = Vec3::Zero(), angularImpulse = Vec3::Zero();
     const ShapeC& s = shapes[k];
-    if (!s.rigid) continue;
-    RigidBodyState& body = bodies[k];
-    Vec3 c = Vec3::Zero(), p = Vec3::Zero();
     for (std::uint32_t j = s.members.first; j < s.members.end(); ++j) {
       const std::uint32_t i = shapeIdx[j];
-      c += mass[i] * x[i];
-      p += mass[i] * v[i];
+      if (rigidOf[i] != k) continue;
+      const Vec3 j_i = (mass[i] * invH) * corr[i];
+      impulse += j_i;
+      angularImpulse += (x[i] - b.c).cross(j_i);
     }
-    c /= s.mass;
-    Vec3 l = Vec3::Zero();
-    Mat3 inertia = Mat3::Zero();
-    for (std::uint32_t j = s.members.first; j < s.members.end(); ++j) {
-      const std::uint32_t i = shapeIdx[j];
-      const Vec3 r = x[i] - c;
-      l += mass[i] * r.cross(v[i]);
-      inertia += mass[i] * (r.squaredNorm() * Mat3::Identity() - r * r.transpose());
-    }
-    body.c = c;
-    body.v = p / s.mass;
-    body.invMass = 1.0f / s.mass;
-    body.invInertia = safeInverseInertia(inertia);
-    body.omega = body.invInertia * l;
+    const float keep = std::max(0.0f, 1.0f - settings.linearDamping * h);
+    b.momentum = (b.momentum + b.mass * h * settings.gravity + impulse) * keep;
+    b.angularMomentum = (b.angularMomentum + angularImpulse) * keep;
+    b.v = b.momentum * b.invMass;
+    b.omega = b.invInertia * b.angularMomentum;
   }
 
   const float threshold = settings.restitutionThresholdFactor * settings.gravity.norm() * h;
@@ -820,30 +945,60 @@ void ParticleWorld::Impl::velocityPass(float h) {
 
   if (!active.empty()) {
     for (int it = 0; it < kVelocityIterations; ++it) {
-      for (const ActiveContact& ct : active) {
-        // A contact that was separating at the start of the sub-step keeps its velocity.
-        if (ct.vnBefore > 0.0f) continue;
-        const float target = -ct.vnBefore > threshold ? -ct.restitution * ct.vnBefore : 0.0f;
+      for (ActiveContact& ct : active) {
         const bool pair = ct.b != kNone;
-        const float vn =
-            ct.n.dot(pointVelocity(ct.a) - (pair ? pointVelocity(ct.b) : Vec3::Zero()));
-        const float wsum = inverseMassAlong(ct.a, ct.n) + (pair ? inverseMassAlong(ct.b, ct.n) : 0.0f);
-        if (wsum <= 0.0f) continue;
-        const Vec3 impulse = ((target - vn) / wsum) * ct.n;
-        applyImpulse(ct.a, impulse);
-        if (pair) applyImpulse(ct.b, -impulse);
+        auto relative = [&] {
+          return Vec3(pointVelocity(ct.a) - (pair ? pointVelocity(ct.b) : Vec3::Zero()));
+        };
+        auto inverseMass = [&](const Vec3& dir) {
+          return inverseMassAlong(ct.a, dir) + (pair ? inverseMassAlong(ct.b, dir) : 0.0f);
+        };
+        auto push = [&](const Vec3& impulse) {
+          applyImpulse(ct.a, impulse);
+          if (pair) applyImpulse(ct.b, -impulse);
+        };
+        // Normal: restitution (Mueller et al. 2020). A contact that was separating at the
+        // start of the sub-step keeps its normal velocity.
+        if (ct.vnBefore <= 0.0f) {
+          const float target = -ct.vnBefore > threshold ? -ct.restitution * ct.vnBefore : 0.0f;
+          const float wn = inverseMass(ct.n);
+          if (wn > 0.0f) {
+            const float j = (target - ct.n.dot(relative())) / wn;
+            ct.normalImpulse += j;
+            push(j * ct.n);
+          }
+        }
+        // Kinetic friction: remove tangential velocity, at most mu_k times the normal impulse.
+        const Vec3 vr = relative();
+        const Vec3 vt = vr - ct.n.dot(vr) * ct.n;
+        const float speed = vt.norm();
+        if (speed > 0.0f) {
+          const Vec3 t = vt / speed;
+          const float wt = inverseMass(t);
+          if (wt > 0.0f) {
+            const float limit =
+                ct.kineticFriction * std::max(ct.positionImpulse + ct.normalImpulse, 0.0f);
+            Vec3 total = ct.frictionImpulse - (speed / wt) * t;
+            const float mag = total.norm();
+            if (mag > limit) total *= limit / mag;
+            push(total - ct.frictionImpulse);
+            ct.frictionImpulse = total;
+          }
+        }
       }
     }
   }
 
   for (std::uint32_t k = 0; k < shapes.size(); ++k) {
+    if (!isLiveBody(k)) continue;
+    RigidBodyState& b = bodies[k];
     const ShapeC& s = shapes[k];
-    if (!s.rigid) continue;
-    const RigidBodyState& b = bodies[k];
     for (std::uint32_t j = s.members.first; j < s.members.end(); ++j) {
       const std::uint32_t i = shapeIdx[j];
-      if (rigidOf[i] == k && w[i] > 0.0f) v[i] = b.v + b.omega.cross(x[i] - b.c);
+      if (rigidOf[i] == k) v[i] = b.v + b.omega.cross(x[i] - b.c);
     }
+    b.momentum = b.mass * b.v;
+    b.angularMomentum = b.inertia * b.omega;
   }
 }
 
@@ -854,7 +1009,7 @@ void ParticleWorld::Impl::substep(float h) {
   solveAttachments(h);
   solveGenerals(h);
   solveShapes();
-  solveContacts();
+  solveContacts(h);
   updateVelocities(h);
   velocityPass(h);
 }
@@ -873,6 +1028,7 @@ void ParticleWorld::Impl::quarantineNonFinite() {
       w[i] = 0.0f;
     }
     g.quarantined = true;
+    untrack(g);
     report.quarantined.push_back(handleOf(gi));
   }
   // A quarantined group is frozen: make sure its lambdas are finite too.
@@ -899,10 +1055,16 @@ ParticleWorld::~ParticleWorld() = default;
 ParticleWorld::ParticleWorld(ParticleWorld&&) noexcept = default;
 ParticleWorld& ParticleWorld::operator=(ParticleWorld&&) noexcept = default;
 
-const WorldSettings& ParticleWorld::settings() const { return impl_->settings; }
+const WorldSettings& ParticleWorld::settings() const {
+  return impl_->settings;
+}
 
-GroupHandle ParticleWorld::addGroup(const GroupDef& def) { return impl_->add(def); }
-void ParticleWorld::removeGroup(GroupHandle g) { impl_->remove(g); }
+GroupHandle ParticleWorld::addGroup(const GroupDef& def) {
+  return impl_->add(def);
+}
+void ParticleWorld::removeGroup(GroupHandle g) {
+  impl_->remove(g);
+}
 
 bool ParticleWorld::contains(GroupHandle g) const {
   return g.index < impl_->slots.size() && impl_->slots[g.index].dense != kNone &&
@@ -1013,6 +1175,7 @@ void ParticleWorld::setPositions(GroupHandle g, std::span<const Vec3> x) {
     impl_->w[i] = impl_->invMass[i];
   }
   rec.quarantined = false;
+  impl_->untrack(rec);
 }
 
 void ParticleWorld::setVelocities(GroupHandle g, std::span<const Vec3> v) {
@@ -1027,6 +1190,7 @@ void ParticleWorld::setVelocities(GroupHandle g, std::span<const Vec3> v) {
     impl_->v[i] = impl_->w[i] > 0.0f ? v[k] : Vec3::Zero();
   }
   rec.quarantined = false;
+  impl_->untrack(rec);
 }
 
 void ParticleWorld::applyImpulse(GroupHandle g, std::uint32_t particle, const Vec3& impulse) {
@@ -1037,6 +1201,7 @@ void ParticleWorld::applyImpulse(GroupHandle g, std::uint32_t particle, const Ve
   requireFinite("applyImpulse: impulse", impulse);
   const std::uint32_t i = rec.particles.first + particle;
   impl_->v[i] += impl_->w[i] * impulse;
+  impl_->untrack(rec);
 }
 
 void ParticleWorld::setAttachmentTarget(GroupHandle g, std::uint32_t attachment,
@@ -1049,7 +1214,9 @@ void ParticleWorld::setAttachmentTarget(GroupHandle g, std::uint32_t attachment,
   impl_->attachments[rec.attachments.first + attachment].target = target;
 }
 
-bool ParticleWorld::isQuarantined(GroupHandle g) const { return impl_->group(g).quarantined; }
+bool ParticleWorld::isQuarantined(GroupHandle g) const {
+  return impl_->group(g).quarantined;
+}
 
 float ParticleWorld::mass(GroupHandle g) const {
   const Range r = impl_->group(g).particles;

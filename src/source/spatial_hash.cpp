@@ -10,7 +10,8 @@ void SpatialHash::build(std::span<const Vec3> x, std::span<const std::uint8_t> a
   const std::size_t n = x.size();
   invCell_ = 1.0f / cellSize;
   // About two buckets per particle keeps chains short.
-  const std::uint32_t table = std::bit_ceil(static_cast<std::uint32_t>(std::max<std::size_t>(2 * n, 16)));
+  const std::uint32_t table =
+      std::bit_ceil(static_cast<std::uint32_t>(std::max<std::size_t>(2 * n, 16)));
   mask_ = table - 1;
   bucketStart_.assign(table + 1, 0);
   cell_.resize(n);
@@ -22,8 +23,9 @@ void SpatialHash::build(std::span<const Vec3> x, std::span<const std::uint8_t> a
       continue;
     }
     const Vec3 s = x[i] * invCell_;
-    cell_[i] = Eigen::Vector3i(static_cast<int>(std::floor(s.x())), static_cast<int>(std::floor(s.y())),
-                               static_cast<int>(std::floor(s.z())));
+    cell_[i] =
+        Eigen::Vector3i(static_cast<int>(std::floor(s.x())), static_cast<int>(std::floor(s.y())),
+                        static_cast<int>(std::floor(s.z())));
     bucket_[i] = bucketOf(cell_[i].x(), cell_[i].y(), cell_[i].z());
     ++bucketStart_[bucket_[i] + 1];
   }

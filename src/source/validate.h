@@ -26,8 +26,12 @@ inline std::string str(const Vec3& v) {
   return s.str();
 }
 
-inline bool finite(const Vec3& v) { return v.allFinite(); }
-inline bool finite(float f) { return std::isfinite(f); }
+inline bool finite(const Vec3& v) {
+  return v.allFinite();
+}
+inline bool finite(float f) {
+  return std::isfinite(f);
+}
 
 inline void requireFinite(const std::string& field, const Vec3& v) {
   if (!finite(v)) fail(field, " must be finite, got ", str(v));

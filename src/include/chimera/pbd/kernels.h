@@ -31,24 +31,30 @@ void projectDistanceExact(Vec3& xa, float wa, Vec3& xb, float wb, float restLeng
 
 /// One XPBD iteration of a distance constraint. `alphaTilde` = compliance / h^2;
 /// `lambda` is the constraint's accumulated multiplier this sub-step (updated).
-/// Returns the constraint value C before the correction. Inequality kinds project only when
-/// violated. Coincident particles: no change, returns C.
-float solveDistance(Vec3& xa, float wa, Vec3& xb, float wb, float restLength, DistanceKind kind,
-                    float alphaTilde, float& lambda);
+/// Writes the position corrections to `da`, `db` (zero when inactive) and returns the
+/// constraint value C before the correction. Inequality kinds project only when violated.
+/// Coincident particles: no correction. Kernels return corrections instead of moving the
+/// particles so that the solver can add them to both the positions and the sub-step's
+/// displacement: velocities then come from the intended displacements, not from differences of
+/// rounded positions (which would let single-precision rounding drift the momentum).
+float solveDistance(const Vec3& xa, float wa, const Vec3& xb, float wb, float restLength,
+                    DistanceKind kind, float alphaTilde, float& lambda, Vec3& da, Vec3& db);
 
 /// One XPBD iteration of a general constraint given its value `c` and gradients `grad`
-/// (one per particle in `x`). With `inequality`, projects only while c < 0.
-/// Returns dlambda (0 when nothing moved, or when the gradients vanish).
-float solveGeneral(std::span<Vec3* const> x, std::span<const float> w, float c,
-                   std::span<const Vec3> grad, bool inequality, float alphaTilde, float& lambda);
+/// (one per particle, inverse masses `w`). With `inequality`, acts only while c < 0.
+/// Returns dlambda (0 when nothing moves, or when the gradients vanish); the correction of
+/// particle i is w[i] * dlambda * grad[i].
+float solveGeneral(std::span<const float> w, float c, std::span<const Vec3> grad, bool inequality,
+                   float alphaTilde, float& lambda);
 
 /// Signed volume of the tetrahedron (x0, x1, x2, x3): (x1-x0) x (x2-x0) . (x3-x0) / 6.
 float tetraVolume(const Vec3& x0, const Vec3& x1, const Vec3& x2, const Vec3& x3);
 
-/// One XPBD iteration of the tetrahedral volume constraint C = V(x) - V0.
-/// Degenerate gradients (all particles collinear/coincident): no change.
-float solveVolume(Vec3* x[4], const float w[4], float restVolume, float alphaTilde,
-                  float& lambda);
+/// One XPBD iteration of the tetrahedral volume constraint C = V(x) - V0; writes the four
+/// corrections to `corr` and returns C before the correction. Degenerate gradients (all
+/// particles collinear or coincident): zero corrections.
+float solveVolume(const Vec3 x[4], const float w[4], float restVolume, float alphaTilde,
+                  float& lambda, Vec3 corr[4]);
 
 /// Robust rotation extraction (Mueller, Bender, Chentanez, Macklin, MIG 2016): refines `q`
 /// (warm start, updated in place, kept normalised) toward the rotation part of A in at most

@@ -108,7 +108,7 @@ struct GroupDef {
 struct WorldSettings {
   Vec3 gravity = Vec3(0.0f, -9.81f, 0.0f);  ///< m/s^2.
   int substeps = 10;                        ///< Sub-steps per step, >= 1.
-  float linearDamping = 0.0f;  ///< 1/s: velocities scaled by max(0, 1 - damping * h).
+  float linearDamping = 0.0f;               ///< 1/s: velocities scaled by max(0, 1 - damping * h).
   /// Normal speeds below this times |g| h bounce with no restitution (resting contacts stay
   /// quiet; Mueller et al. 2020 use 2 |g| h).
   float restitutionThresholdFactor = 2.0f;
