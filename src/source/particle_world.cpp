@@ -44,8 +44,13 @@ using detail::requirePositive;
 namespace {
 
 constexpr std::uint32_t kNone = ~0u;
-// PGS sweeps of the velocity pass: enough for the contacts of a rigid cluster to agree.
-constexpr int kVelocityIterations = 4;
+// Sweeps of the velocity pass (alternating direction, warm-started), until no contact's
+// velocity changes by more than kVelocityTolerance in a sweep. Resting contacts, warm-started,
+// settle in a few; an impact of a rigid cluster on many coplanar contacts takes ~30 (each
+// impulse at a corner mostly spins the body, which the next contact undoes).
+constexpr int kMinVelocityIterations = 2;
+constexpr int kMaxVelocityIterations = 48;
+constexpr float kVelocityTolerance = 1e-4f;  // m/s
 
 struct Range {
   std::uint32_t first = 0, count = 0;
@@ -116,6 +121,7 @@ struct ActiveContact {
   float positionImpulse;  // normal impulse of the position-level correction, pen / (h w), N s
   float normalImpulse;    // accumulated by the velocity pass, N s
   Vec3 frictionImpulse;   // accumulated by the velocity pass, N s
+  std::uint32_t slot;     // candidate index: pairs first, then statics (for warm starting)
 };
 
 // Velocity state of a rigid cluster during the velocity pass.
@@ -164,7 +170,9 @@ struct ParticleWorld::Impl {
   // Particles (one array per attribute).
   // corr: the sub-step's position corrections as intended (not as rounded into x); velocities
   // come from it, so rounding of the positions never turns into momentum.
-  std::vector<Vec3> x, xPrev, corr, v, vSub, xStart, vStart;
+  // xHome: where the particle would be without this sub-step's motion (x* plus the rigid
+  // shape matching that only restores a body's shape); overlaps there are old overlaps.
+  std::vector<Vec3> x, xPrev, xHome, corr, v, vSub, xStart, vStart;
   std::vector<float> mass, invMass, w, radius;
   std::vector<std::uint32_t> owner;      // dense group index
   std::vector<std::uint32_t> rigidOf;    // shape constraint index of a rigid cluster, or kNone
@@ -192,6 +200,12 @@ struct ParticleWorld::Impl {
   std::vector<detail::CandidatePair> pairs;
   std::vector<StaticCandidate> statics;
   std::vector<ActiveContact> active;
+  // Warm starting of the velocity pass: the impulses each candidate contact ended the last
+  // sub-step with, valid when its stamp is the previous sub-step's number.
+  std::vector<float> warmNormal;
+  std::vector<Vec3> warmFriction;
+  std::vector<std::uint32_t> warmStamp;
+  std::uint32_t substepCount = 0;
   std::vector<RigidBodyState> bodies;  // parallel to shapes
   std::vector<BrokenLink> broken;
   std::vector<Vec3> genX, genGrad;
@@ -243,6 +257,14 @@ struct ParticleWorld::Impl {
   void move(std::uint32_t i, const Vec3& d) {
     x[i] += d;
     corr[i] += d;
+  }
+  // A contact correction `d` of which the part `old` resolves an overlap that was already there
+  // when the sub-step began: that part moves the particle without giving it velocity
+  // (pre-stabilisation, Macklin et al. 2014), so overlapping starts cannot gain energy.
+  void separate(std::uint32_t i, const Vec3& d, const Vec3& old) {
+    x[i] += d;
+    xHome[i] += old;
+    corr[i] += d - old;
   }
   // The user changed the group's state: its rigid clusters re-derive L from velocities.
   void untrack(const GroupRec& g) {
@@ -394,6 +416,7 @@ GroupHandle ParticleWorld::Impl::add(const GroupDef& def) {
     x.push_back(p.position);
     xPrev.push_back(p.position);
     corr.push_back(Vec3::Zero());
+    xHome.push_back(p.position);
     v.push_back(p.pinned ? Vec3::Zero() : p.velocity);
     vSub.push_back(Vec3::Zero());
     xStart.push_back(p.position);
@@ -517,7 +540,7 @@ void ParticleWorld::Impl::remove(GroupHandle g) {
   const GroupRec rec = groups[dense];
   const std::uint32_t pShift = rec.particles.count;
 
-  for (auto* arr : {&x, &xPrev, &corr, &v, &vSub, &xStart, &vStart})
+  for (auto* arr : {&x, &xPrev, &xHome, &corr, &v, &vSub, &xStart, &vStart})
     eraseRange(*arr, rec.particles);
   for (auto* arr : {&mass, &invMass, &w, &radius}) eraseRange(*arr, rec.particles);
   eraseRange(owner, rec.particles);
@@ -624,16 +647,28 @@ void ParticleWorld::Impl::findCandidates(float dt) {
       }
     }
   }
+  // Candidates are new each step: no warm start carries over from the last one.
+  const std::size_t candidates = pairs.size() + statics.size();
+  warmNormal.resize(candidates);
+  warmFriction.resize(candidates);
+  warmStamp.assign(candidates, 0u);
+  ++substepCount;  // makes every stamp stale
 }
 
+// Moves positions only: velocities come from the sub-steps' corrections, so nothing done
+// here can add energy. Shape matching between the sweeps lets a rigid cluster leave an overlap
+// as a whole instead of being squashed against it.
 void ParticleWorld::Impl::preStabilize() {
   for (int it = 0; it < settings.preStabilizationIterations; ++it) {
+    if (it > 0) solveShapes();
+    float deepest = 0.0f;
     for (const detail::CandidatePair& p : pairs) {
       const float ws = w[p.a] + w[p.b];
       const Vec3 d = x[p.a] - x[p.b];
       const float len = d.norm();
       const float pen = radius[p.a] + radius[p.b] - len;
       if (pen <= 0.0f || ws <= 0.0f) continue;
+      deepest = std::max(deepest, pen);
       const Vec3 n = len > 1e-12f ? Vec3(d / len) : Vec3::UnitY();
       x[p.a] += (pen * w[p.a] / ws) * n;
       x[p.b] -= (pen * w[p.b] / ws) * n;
@@ -641,8 +676,11 @@ void ParticleWorld::Impl::preStabilize() {
     for (const StaticCandidate& s : statics) {
       const SurfacePoint sp = closestSurface(colliders[s.collider].collider, x[s.particle]);
       const float pen = radius[s.particle] - sp.distance;
-      if (pen > 0.0f) x[s.particle] += pen * sp.normal;
+      if (pen <= 0.0f) continue;
+      deepest = std::max(deepest, pen);
+      x[s.particle] += pen * sp.normal;
     }
+    if (deepest <= settings.preStabilizationTolerance) break;
   }
 }
 
@@ -690,6 +728,7 @@ void ParticleWorld::Impl::predict(float h) {
   for (std::size_t i = 0; i < x.size(); ++i) {
     vSub[i] = v[i];
     xPrev[i] = x[i];
+    xHome[i] = x[i];
     if (w[i] > 0.0f) x[i] += h * v[i] + dg;
     corr[i] = Vec3::Zero();
   }
@@ -817,16 +856,18 @@ void ParticleWorld::Impl::solveShapes() {
       const Vec3 d = s.stiffness * (r * shapeRest[k] - p);
       // A rigid body's own shape matching exerts no net impulse on it: its (rounding-level)
       // displacement stays out of the corrections the velocity pass turns into impulses.
-      if (rigidOf[i] == self)
+      if (rigidOf[i] == self) {
         x[i] += d - meanMove - spin.cross(p);
-      else
+        xHome[i] += d - meanMove - spin.cross(p);
+      } else
         move(i, d - meanMove - spin.cross(p));
     }
   }
 }
 
 // Contacts: C = |xa - xb| - (ra + rb) >= 0 between particles of different groups, and
-// C = distance(x) - r >= 0 against colliders. Static friction acts at position level
+// C = distance(x) - r >= 0 against colliders. Overlap present at the start of the sub-step is
+// resolved without velocity (see separate()). Static friction acts at position level
 // (Macklin et al. 2014, section 6.1: a contact whose tangential displacement is below
 // mu_s * depth sticks); kinetic friction acts in the velocity pass, bounded by mu_k times the
 // contact's whole normal impulse (position correction plus velocity pass), as in Mueller et
@@ -834,8 +875,8 @@ void ParticleWorld::Impl::solveShapes() {
 // of the normal impulse and brake too little.
 void ParticleWorld::Impl::solveContacts(float h) {
   active.clear();
-  for (const detail::CandidatePair& p : pairs) {
-    const std::uint32_t a = p.a, b = p.b;
+  for (std::uint32_t slot = 0; slot < pairs.size(); ++slot) {
+    const std::uint32_t a = pairs[slot].a, b = pairs[slot].b;
     const float ws = w[a] + w[b];
     if (ws <= 0.0f) continue;
     const Vec3 d = x[a] - x[b];
@@ -845,8 +886,9 @@ void ParticleWorld::Impl::solveContacts(float h) {
     // Coincident particles of two groups: separate them along +Y, deterministically.
     const Vec3 n = len > 1e-12f ? Vec3(d / len) : Vec3::UnitY();
     const float sa = w[a] / ws, sb = w[b] / ws;
-    move(a, (pen * sa) * n);
-    move(b, (-pen * sb) * n);
+    const float old = std::clamp(radius[a] + radius[b] - (xHome[a] - xHome[b]).norm(), 0.0f, pen);
+    separate(a, (pen * sa) * n, (old * sa) * n);
+    separate(b, (-pen * sb) * n, (-old * sb) * n);
     const Material& ma = groups[owner[a]].material;
     const Material& mb = groups[owner[b]].material;
     const Vec3 rel = (x[a] - xPrev[a]) - (x[b] - xPrev[b]);
@@ -857,26 +899,28 @@ void ParticleWorld::Impl::solveContacts(float h) {
     }
     active.push_back({a, b, n, n.dot(vSub[a] - vSub[b]),
                       combineRestitution(ma.restitution, mb.restitution),
-                      combineFriction(ma.kineticFriction, mb.kineticFriction), pen / (h * ws), 0.0f,
-                      Vec3::Zero()});
+                      combineFriction(ma.kineticFriction, mb.kineticFriction),
+                      (pen - old) / (h * ws), 0.0f, Vec3::Zero(), slot});
   }
-  for (const StaticCandidate& s : statics) {
+  for (std::uint32_t k = 0; k < statics.size(); ++k) {
+    const StaticCandidate& s = statics[k];
     const std::uint32_t i = s.particle;
     const Collider& col = colliders[s.collider].collider;
     const SurfacePoint sp = closestSurface(col, x[i]);
     const float pen = radius[i] - sp.distance;
     if (pen <= 0.0f) continue;
     const Vec3& n = sp.normal;
-    move(i, pen * n);
+    const float old = std::clamp(radius[i] - closestSurface(col, xHome[i]).distance, 0.0f, pen);
+    separate(i, pen * n, old * n);
     const Material& m = groups[owner[i]].material;
     const Vec3 rel = x[i] - xPrev[i];
     const Vec3 tangential = rel - n.dot(rel) * n;
     if (tangential.norm() < combineFriction(m.staticFriction, col.material.staticFriction) * pen)
       move(i, -tangential);
-    active.push_back({i, kNone, n, n.dot(vSub[i]),
-                      combineRestitution(m.restitution, col.material.restitution),
-                      combineFriction(m.kineticFriction, col.material.kineticFriction),
-                      pen / (h * w[i]), 0.0f, Vec3::Zero()});
+    active.push_back(
+        {i, kNone, n, n.dot(vSub[i]), combineRestitution(m.restitution, col.material.restitution),
+         combineFriction(m.kineticFriction, col.material.kineticFriction), (pen - old) / (h * w[i]),
+         0.0f, Vec3::Zero(), static_cast<std::uint32_t>(pairs.size()) + k});
   }
 }
 
@@ -917,7 +961,10 @@ void ParticleWorld::Impl::velocityPass(float h) {
     b.omega = b.invInertia * b.angularMomentum;
   }
 
-  const float threshold = settings.restitutionThresholdFactor * settings.gravity.norm() * h;
+  // Speeds below this count as resting (Mueller et al. 2020: 2 |g| h); the 1 mm/s floor keeps
+  // rounding noise from counting as separation when there is no gravity.
+  const float threshold =
+      std::max(settings.restitutionThresholdFactor * settings.gravity.norm() * h, 1e-3f);
   auto pointVelocity = [&](std::uint32_t i) -> Vec3 {
     const std::uint32_t r = rigidOf[i];
     if (r == kNone || groups[owner[i]].quarantined) return v[i];
@@ -943,9 +990,31 @@ void ParticleWorld::Impl::velocityPass(float h) {
     b.omega += b.invInertia * (x[i] - b.c).cross(impulse);
   };
 
+  ++substepCount;
   if (!active.empty()) {
-    for (int it = 0; it < kVelocityIterations; ++it) {
-      for (ActiveContact& ct : active) {
+    // Warm start: contacts that were active in the previous sub-step begin from the impulses
+    // they ended it with (within this sub-step's limits). Sequential impulses on a stack
+    // converge slowly from zero, and the lean an unconverged pass leaves builds up.
+    // Only resting contacts: a bounce's impulse happens once, and a separating contact keeps
+    // its velocity (below), so neither may be replayed.
+    for (ActiveContact& ct : active) {
+      if (warmStamp[ct.slot] + 1 != substepCount || std::fabs(ct.vnBefore) > threshold) continue;
+      ct.normalImpulse = std::max(warmNormal[ct.slot], -ct.positionImpulse);
+      const float limit =
+          ct.kineticFriction * std::max(ct.positionImpulse + ct.normalImpulse, 0.0f);
+      Vec3 f = warmFriction[ct.slot] - ct.n.dot(warmFriction[ct.slot]) * ct.n;
+      if (f.norm() > limit) f *= limit / f.norm();
+      ct.frictionImpulse = f;
+      const Vec3 impulse = ct.normalImpulse * ct.n + f;
+      applyImpulse(ct.a, impulse);
+      if (ct.b != kNone) applyImpulse(ct.b, -impulse);
+    }
+    for (int it = 0; it < kMaxVelocityIterations; ++it) {
+      float largestChange = 0.0f;
+      // Symmetric Gauss-Seidel: alternate the sweep direction, so that no contact order is
+      // favoured (one-way sweeps lean a stack toward the side solved first).
+      for (std::size_t q = 0; q < active.size(); ++q) {
+        ActiveContact& ct = active[it % 2 == 0 ? q : active.size() - 1 - q];
         const bool pair = ct.b != kNone;
         auto relative = [&] {
           return Vec3(pointVelocity(ct.a) - (pair ? pointVelocity(ct.b) : Vec3::Zero()));
@@ -957,15 +1026,21 @@ void ParticleWorld::Impl::velocityPass(float h) {
           applyImpulse(ct.a, impulse);
           if (pair) applyImpulse(ct.b, -impulse);
         };
-        // Normal: restitution (Mueller et al. 2020). A contact that was separating at the
-        // start of the sub-step keeps its normal velocity.
-        if (ct.vnBefore <= 0.0f) {
+        // Normal: restitution (Mueller et al. 2020). A contact that was clearly separating at
+        // the start of the sub-step keeps its normal velocity; slower ones (resting contacts,
+        // rounding noise) are set to the target, which takes back any separation speed the
+        // position correction gave them.
+        if (ct.vnBefore <= threshold) {
           const float target = -ct.vnBefore > threshold ? -ct.restitution * ct.vnBefore : 0.0f;
           const float wn = inverseMass(ct.n);
           if (wn > 0.0f) {
-            const float j = (target - ct.n.dot(relative())) / wn;
-            ct.normalImpulse += j;
-            push(j * ct.n);
+            // Accumulated and clamped: the velocity pass may take back the push of the
+            // position correction but never pull (no adhesion).
+            const float total = std::max(ct.normalImpulse + (target - ct.n.dot(relative())) / wn,
+                                         -ct.positionImpulse);
+            push((total - ct.normalImpulse) * ct.n);
+            largestChange = std::max(largestChange, std::fabs(total - ct.normalImpulse) * wn);
+            ct.normalImpulse = total;
           }
         }
         // Kinetic friction: remove tangential velocity, at most mu_k times the normal impulse.
@@ -982,11 +1057,19 @@ void ParticleWorld::Impl::velocityPass(float h) {
             const float mag = total.norm();
             if (mag > limit) total *= limit / mag;
             push(total - ct.frictionImpulse);
+            largestChange = std::max(largestChange, (total - ct.frictionImpulse).norm() * wt);
             ct.frictionImpulse = total;
           }
         }
       }
+      if (it + 1 >= kMinVelocityIterations && largestChange < kVelocityTolerance) break;
     }
+  }
+
+  for (const ActiveContact& ct : active) {
+    warmNormal[ct.slot] = ct.normalImpulse;
+    warmFriction[ct.slot] = ct.frictionImpulse;
+    warmStamp[ct.slot] = substepCount;
   }
 
   for (std::uint32_t k = 0; k < shapes.size(); ++k) {
@@ -1045,6 +1128,7 @@ ParticleWorld::ParticleWorld(const WorldSettings& s) : impl_(std::make_unique<Im
   requireNonNegative("WorldSettings.linearDamping", s.linearDamping);
   requireNonNegative("WorldSettings.restitutionThresholdFactor", s.restitutionThresholdFactor);
   requireNonNegative("WorldSettings.contactMargin", s.contactMargin);
+  requireNonNegative("WorldSettings.preStabilizationTolerance", s.preStabilizationTolerance);
   if (s.preStabilizationIterations < 0)
     fail("WorldSettings.preStabilizationIterations must be >= 0, got ",
          s.preStabilizationIterations);

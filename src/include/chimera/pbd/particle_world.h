@@ -114,9 +114,13 @@ struct WorldSettings {
   float restitutionThresholdFactor = 2.0f;
   /// Extra distance (m) at which particle pairs become contact candidates, besides |v| dt.
   float contactMargin = 0.01f;
-  /// Iterations of initial-overlap resolution before each step (moves x without adding
-  /// velocity, so overlapping particles separate without gaining energy).
-  int preStabilizationIterations = 2;
+  /// Most iterations of overlap resolution before each step (moves positions without adding
+  /// velocity, alternating with shape matching so rigid clusters leave overlaps whole, until
+  /// the deepest overlap is below `preStabilizationTolerance`). Overlapping starts separate
+  /// without gaining energy.
+  int preStabilizationIterations = 32;
+  /// m: overlap depth at which pre-stabilisation stops (resting contacts sit below it).
+  float preStabilizationTolerance = 1e-4f;
 };
 
 /// A distance constraint that broke during the last step.
