@@ -47,10 +47,12 @@ constexpr std::uint32_t kNone = ~0u;
 // Sweeps of the velocity pass (alternating direction, warm-started), until no contact's
 // velocity changes by more than kVelocityTolerance in a sweep. Resting contacts, warm-started,
 // settle in a few; an impact of a rigid cluster on many coplanar contacts takes ~30 (each
-// impulse at a corner mostly spins the body, which the next contact undoes).
+// impulse at a corner mostly spins the body, which the next contact undoes). Contacts between
+// free particles have no such coupling: they take part in the first kMinVelocityIterations
+// sweeps only, so a granular pile does not pay for the rigid bodies' convergence.
 constexpr int kMinVelocityIterations = 2;
-constexpr int kMaxVelocityIterations = 48;
-constexpr float kVelocityTolerance = 1e-4f;  // m/s
+constexpr int kMaxVelocityIterations = 32;
+constexpr float kVelocityTolerance = 1e-3f;  // m/s
 
 struct Range {
   std::uint32_t first = 0, count = 0;
@@ -1016,6 +1018,9 @@ void ParticleWorld::Impl::velocityPass(float h) {
       for (std::size_t q = 0; q < active.size(); ++q) {
         ActiveContact& ct = active[it % 2 == 0 ? q : active.size() - 1 - q];
         const bool pair = ct.b != kNone;
+        if (it >= kMinVelocityIterations && rigidOf[ct.a] == kNone &&
+            (!pair || rigidOf[ct.b] == kNone))
+          continue;
         auto relative = [&] {
           return Vec3(pointVelocity(ct.a) - (pair ? pointVelocity(ct.b) : Vec3::Zero()));
         };

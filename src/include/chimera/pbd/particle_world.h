@@ -9,6 +9,7 @@
 /// velocity pass (restitution). Group additions and removals happen between steps only.
 
 #include <chimera/pbd/collider.h>
+#include <chimera/pbd/error.h>
 #include <chimera/pbd/kernels.h>
 #include <chimera/pbd/types.h>
 
