@@ -1,0 +1,37 @@
+#pragma once
+/// Fracture: the connected components of a cluster's unbroken links become rigid fragments.
+
+#include <chimera/bridge/conversion.h>
+
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <vector>
+
+namespace chimera::bridge {
+
+/// One fragment of a broken cluster.
+struct Fragment {
+  std::vector<std::uint32_t> particles;  ///< Indices into the parent's particles, ascending.
+  /// Mass, centre of mass and momenta of exactly those particles; orientation = principal frame
+  /// of their inertia (identity-aligned for a single particle).
+  RigidState state;
+  ShapeDesc shape;  ///< Convex hull of the particles (margin = particle radius); a sphere of
+                    ///< the particle radius for a single particle.
+  /// Template for turning the fragment back into particles; null when the fragment is flat
+  /// (fewer than 4 particles, or coplanar), whose inertia then includes each particle's solid
+  /// sphere inertia 2/5 m r^2 so the rigid body is well posed.
+  std::shared_ptr<const ClusterTemplate> cluster;
+  ConversionReport report;  ///< Per fragment: momenta before (particles) and after (rigid).
+};
+
+/// Splits a cluster along its broken links: union of the particles joined by unbroken links of
+/// t.links (those whose index is not in `brokenLinks`), one fragment per component, ordered by
+/// their smallest particle index. Per fragment linear and angular momentum are exact (so the
+/// total linear momentum is too, and the total angular momentum about any point).
+/// Throws chimera::Error on size mismatch, non-finite input or a link index out of range.
+std::vector<Fragment> splitFragments(const ClusterTemplate& t, std::span<const pbd::Vec3> x,
+                                     std::span<const pbd::Vec3> v,
+                                     std::span<const std::uint32_t> brokenLinks);
+
+}  // namespace chimera::bridge

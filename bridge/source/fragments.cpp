@@ -1,0 +1,145 @@
+// Fragments of a broken cluster: connected components of the unbroken links (PHYSICS.md 9).
+#include <chimera/bridge/fragments.h>
+
+#include "moments.h"
+
+#include <algorithm>
+#include <numeric>
+
+namespace chimera::bridge {
+
+using detail::fail;
+using detail::Mat3d;
+
+namespace {
+
+std::uint32_t findRoot(std::vector<std::uint32_t>& parent, std::uint32_t i) {
+  while (parent[i] != i) {
+    parent[i] = parent[parent[i]];  // path halving
+    i = parent[i];
+  }
+  return i;
+}
+
+Fragment makeFragment(const ClusterTemplate& t, std::vector<std::uint32_t> ids,
+                      std::span<const Vec3> x, std::span<const Vec3> v,
+                      const std::vector<bool>& broken) {
+  const float radius = t.settings.particleRadius;
+  std::vector<Vec3> fx, fv;
+  std::vector<float> fm;
+  for (std::uint32_t i : ids) {
+    fx.push_back(x[i]);
+    fv.push_back(v[i]);
+    fm.push_back(t.masses[i]);
+  }
+  const auto sums = detail::particleSums(fx, fv, fm);
+  Mat3d second = Mat3d::Zero();
+  for (std::size_t k = 0; k < fx.size(); ++k) {
+    const Vec3d q = fx[k].cast<double>() - sums.com;
+    second += double(fm[k]) * q * q.transpose();
+  }
+  const Vec3d spread = Eigen::SelfAdjointEigenSolver<Mat3d>(second).eigenvalues();
+  const bool solid = fx.size() >= 4 && spread[0] > 1e-8 * spread[2];
+  Mat3d inertia = second.trace() * Mat3d::Identity() - second;
+  // A flat fragment has a vanishing principal moment: give every particle its own solid
+  // sphere inertia so omega = I^-1 L stays finite (this only lowers the rigid kinetic energy).
+  if (!solid) inertia += 0.4 * sums.mass * double(radius) * radius * Mat3d::Identity();
+  const detail::Principal p = detail::principal(inertia);
+
+  Fragment f;
+  f.particles = std::move(ids);
+  RigidState& s = f.state;
+  s.mass = float(sums.mass);
+  s.inertia = p.moments.cast<float>();
+  s.position = sums.com.cast<float>();
+  s.orientation = Quat(p.axes.cast<float>()).normalized();
+  s.linearVelocity = (sums.momentum / sums.mass).cast<float>();
+  s.angularVelocity =
+      (p.axes * (p.axes.transpose() * sums.angularMomentum).cwiseQuotient(p.moments)).cast<float>();
+
+  std::vector<Vec3> local(fx.size());
+  for (std::size_t k = 0; k < fx.size(); ++k)
+    local[k] = (p.axes.transpose() * (fx[k].cast<double>() - sums.com)).cast<float>();
+  if (fx.size() == 1) {
+    f.shape = ShapeDesc::sphere(radius);
+  } else if (!solid) {
+    std::vector<ShapeChild> balls;
+    for (const Vec3& q : local)
+      balls.push_back({Pose{q, Quat::Identity()}, ShapeDesc::sphere(radius)});
+    f.shape = ShapeDesc::compound(std::move(balls));
+  } else {
+    f.shape = ShapeDesc::convexHull(local, radius);
+    auto ct = std::make_shared<ClusterTemplate>();
+    ct->shape = f.shape;
+    ct->massProperties = s.massProperties();
+    ct->settings = t.settings;
+    ct->restOffsets = local;
+    ct->masses = fm;
+    // Links inside the fragment, renumbered, rest lengths = their lengths at the split.
+    std::vector<std::int64_t> newIndex(t.size(), -1);
+    for (std::size_t k = 0; k < f.particles.size(); ++k) newIndex[f.particles[k]] = std::int64_t(k);
+    for (std::size_t l = 0; l < t.links.size(); ++l) {
+      if (broken[l]) continue;
+      const std::int64_t a = newIndex[t.links[l].a], b = newIndex[t.links[l].b];
+      if (a < 0 || b < 0) continue;
+      ct->links.push_back({std::uint32_t(a), std::uint32_t(b), (local[a] - local[b]).norm()});
+    }
+    f.cluster = std::move(ct);
+  }
+
+  f.report.linearMomentumBefore = sums.momentum;
+  f.report.angularMomentumBefore = sums.angularMomentum;
+  f.report.kineticEnergyBefore = sums.kineticEnergy;
+  f.report.linearMomentumAfter = s.linearMomentum();
+  f.report.angularMomentumAfter = s.angularMomentum();
+  f.report.kineticEnergyAfter = s.kineticEnergy();
+  f.report.deformationEnergy = f.report.kineticEnergyBefore - f.report.kineticEnergyAfter;
+  f.report.energyGained =
+      f.report.kineticEnergyAfter > f.report.kineticEnergyBefore * (1.0 + 1e-6) + 1e-12;
+  return f;
+}
+
+}  // namespace
+
+std::vector<Fragment> splitFragments(const ClusterTemplate& t, std::span<const Vec3> x,
+                                     std::span<const Vec3> v,
+                                     std::span<const std::uint32_t> brokenLinks) {
+  if (t.size() == 0) fail("splitFragments: the cluster has no particles");
+  if (x.size() != t.size() || v.size() != t.size())
+    fail("splitFragments: positions and velocities need ", t.size(), " elements, got ", x.size(),
+         " and ", v.size());
+  for (std::size_t i = 0; i < x.size(); ++i)
+    if (!x[i].allFinite() || !v[i].allFinite())
+      fail("splitFragments: particle ", i, " has a non-finite position or velocity");
+  std::vector<bool> broken(t.links.size(), false);
+  for (std::uint32_t l : brokenLinks) {
+    if (l >= t.links.size())
+      fail("splitFragments: brokenLinks contains ", l, ", the cluster has ", t.links.size(),
+           " links");
+    broken[l] = true;
+  }
+  std::vector<std::uint32_t> parent(t.size());
+  std::iota(parent.begin(), parent.end(), 0u);
+  for (std::size_t l = 0; l < t.links.size(); ++l) {
+    if (broken[l]) continue;
+    const std::uint32_t a = findRoot(parent, t.links[l].a), b = findRoot(parent, t.links[l].b);
+    if (a != b) parent[std::max(a, b)] = std::min(a, b);  // smallest index is the root
+  }
+  // Components in order of their smallest particle index (deterministic).
+  std::vector<std::int64_t> slot(t.size(), -1);
+  std::vector<std::vector<std::uint32_t>> comps;
+  for (std::uint32_t i = 0; i < t.size(); ++i) {
+    const std::uint32_t r = findRoot(parent, i);
+    if (slot[r] < 0) {
+      slot[r] = std::int64_t(comps.size());
+      comps.emplace_back();
+    }
+    comps[std::size_t(slot[r])].push_back(i);
+  }
+  std::vector<Fragment> out;
+  out.reserve(comps.size());
+  for (auto& c : comps) out.push_back(makeFragment(t, std::move(c), x, v, broken));
+  return out;
+}
+
+}  // namespace chimera::bridge

@@ -1,0 +1,99 @@
+// Fracture: fragments of a cluster whose links broke.
+#include "bridge_fixtures.h"
+
+namespace chimera::bridge::test {
+namespace {
+
+struct SpinningBar {
+  std::shared_ptr<const ClusterTemplate> t;
+  std::vector<Vec3> x, v;
+  SpinningBar() {
+    const ShapeDesc bar = ShapeDesc::box(Vec3(0.6f, 0.2f, 0.15f));
+    auto st = settingsFor(0.05f, ClusterModel::DistanceNetwork);
+    st.breakable = true;
+    st.breakForce = 100.0f;
+    t = buildClusterTemplate(bar, {6.0f, bulletLocalInertia(bar, 6.0f)}, st);
+    RigidState s = movingBody(bar, 6.0f);
+    const Particles p = particlesOf(rigidToCluster(*t, s));
+    x = p.x;
+    v = p.v;
+    // Add some deterministic vibration so the parts are not simply rigid.
+    Rng rng(7);
+    for (Vec3& vi : v) vi += rng.vec(-0.3, 0.3);
+  }
+  std::vector<std::uint32_t> linksCrossing(float plane) const {
+    std::vector<std::uint32_t> out;
+    for (std::uint32_t l = 0; l < t->links.size(); ++l)
+      if ((t->restOffsets[t->links[l].a].x() < plane) !=
+          (t->restOffsets[t->links[l].b].x() < plane))
+        out.push_back(l);
+    return out;
+  }
+};
+
+// Breaking every link across x = 0.1 (body frame) splits the bar in two; fragment masses add
+// up to the parent's (1e-6 relative), each fragment carries exactly its particles' momentum and
+// angular momentum (1e-5 relative), and the fragments' total linear momentum and total angular
+// momentum about the origin (c_f x P_f + L_f) equal the parent's particles' (1e-5 relative).
+TEST(Fragments, SplitInTwoConservesMassAndMomenta) {
+  const SpinningBar bar;
+  const auto frags = splitFragments(*bar.t, bar.x, bar.v, bar.linksCrossing(0.1f));
+  ASSERT_EQ(frags.size(), 2u);
+  double mass = 0;
+  Vec3d p = Vec3d::Zero(), l = Vec3d::Zero();
+  for (const Fragment& f : frags) {
+    mass += f.state.mass;
+    p += f.state.linearMomentum();
+    l +=
+        f.state.position.cast<double>().cross(f.state.linearMomentum()) + f.state.angularMomentum();
+    EXPECT_LE(relErr(f.report.linearMomentumAfter, f.report.linearMomentumBefore), 1e-5);
+    EXPECT_LE(relErr(f.report.angularMomentumAfter, f.report.angularMomentumBefore), 1e-5);
+    EXPECT_FALSE(f.report.energyGained);
+    EXPECT_EQ(f.shape.type, ShapeType::ConvexHull);
+    ASSERT_NE(f.cluster, nullptr);
+    EXPECT_LE(relErr(particleInertia(*f.cluster),
+                     Eigen::Matrix3d(f.state.inertia.cast<double>().asDiagonal())),
+              1e-5);
+  }
+  EXPECT_EQ(frags[0].particles.size() + frags[1].particles.size(), bar.t->size());
+  // Parent totals from the particles.
+  double pm = 0;
+  Vec3d pp = Vec3d::Zero(), pl = Vec3d::Zero();
+  for (std::size_t i = 0; i < bar.x.size(); ++i) {
+    const double mi = bar.t->masses[i];
+    pm += mi;
+    pp += mi * bar.v[i].cast<double>();
+    pl += mi * bar.x[i].cast<double>().cross(bar.v[i].cast<double>());
+  }
+  EXPECT_LE(relErr(mass, pm), 1e-6);
+  EXPECT_LE(relErr(p, pp), 1e-5);
+  EXPECT_LE(relErr(l, pl), 1e-5);
+}
+
+// No broken link: one fragment, the whole cluster.
+TEST(Fragments, UnbrokenClusterIsOneFragment) {
+  const SpinningBar bar;
+  const auto frags = splitFragments(*bar.t, bar.x, bar.v, {});
+  ASSERT_EQ(frags.size(), 1u);
+  EXPECT_EQ(frags[0].particles.size(), bar.t->size());
+}
+
+// Every link broken: one fragment per particle, each a sphere with its solid-sphere inertia
+// 2/5 m r^2 (well posed, finite), momentum exact.
+TEST(Fragments, SingleParticleFragmentsAreSpheres) {
+  const SpinningBar bar;
+  std::vector<std::uint32_t> all(bar.t->links.size());
+  for (std::uint32_t i = 0; i < all.size(); ++i) all[i] = i;
+  const auto frags = splitFragments(*bar.t, bar.x, bar.v, all);
+  ASSERT_EQ(frags.size(), bar.t->size());
+  for (const Fragment& f : frags) {
+    EXPECT_EQ(f.shape.type, ShapeType::Sphere);
+    EXPECT_EQ(f.cluster, nullptr);
+    EXPECT_NEAR(f.state.inertia.x(), 0.4f * f.state.mass * 0.05f * 0.05f, 1e-9f);
+    EXPECT_TRUE(f.state.angularVelocity.allFinite());
+    EXPECT_LE((f.state.linearVelocity - bar.v[f.particles[0]]).norm(), 1e-6f);
+  }
+}
+
+}  // namespace
+}  // namespace chimera::bridge::test
