@@ -1,10 +1,13 @@
 #pragma once
-/// Static collision shapes of the particle world (neutral, no Bullet): plane, box, sphere and
-/// capsule, each with a pose and a friction/restitution material.
+/// Collision shapes of the particle world (neutral, no Bullet): plane, box, sphere, capsule,
+/// cylinder, cone and convex hull, each with a pose and a friction/restitution material. They
+/// serve as static colliders and as the shapes of rigid proxies (dynamic bodies, see
+/// particle_world.h).
 
 #include <chimera/pbd/types.h>
 
 #include <cstdint>
+#include <vector>
 
 namespace chimera::pbd {
 
@@ -17,13 +20,19 @@ struct Material {
   float restitution = 0.0f;      ///< e: normal speed after a bounce is e times the speed before.
 };
 
-enum class ColliderType : std::uint8_t { Plane, Box, Sphere, Capsule };
+enum class ColliderType : std::uint8_t { Plane, Box, Sphere, Capsule, Cylinder, Cone, ConvexHull };
 
 /// A static shape particles collide with. Dimensions in metres.
 /// - Plane: the half-space below `normal . x = offset` is solid (pose ignored).
 /// - Box: half extents along the local axes, placed by `pose`.
 /// - Sphere: `radius` about `pose.position`.
 /// - Capsule: segment of half length `halfHeight` along the local Y axis, inflated by `radius`.
+/// - Cylinder: radius `radius`, half length `halfHeight` along local Y.
+/// - Cone: base radius `radius` at local y = -halfHeight, apex at y = +halfHeight.
+/// - ConvexHull: the intersection of the half-spaces `planes` (local frame; xyz: outward unit
+///   normal, w: offset, inside where n . x <= w). Distance outside is the largest plane
+///   distance, exact over faces and an underestimate near edges and corners (contacts start a
+///   little early there, never late).
 struct Collider {
   ColliderType type = ColliderType::Plane;
   Pose pose;
@@ -31,7 +40,8 @@ struct Collider {
   float offset = 0.0f;          ///< Plane only: normal . x = offset on the surface.
   Vec3 halfExtents = Vec3::Constant(0.5f);  ///< Box only, each > 0.
   float radius = 0.5f;                      ///< Sphere and capsule, > 0.
-  float halfHeight = 0.5f;                  ///< Capsule only, >= 0.
+  float halfHeight = 0.5f;                  ///< Capsule (>= 0), cylinder and cone (> 0).
+  std::vector<Eigen::Vector4f> planes;      ///< ConvexHull only: at least 4, bounded.
   Material material;
 
   /// A ground plane through `offset * normal`.
@@ -42,6 +52,13 @@ struct Collider {
   static Collider sphere(float r, const Vec3& centre, const Material& m = {});
   /// A capsule of radius `r` and segment half length `halfHeight` along local Y.
   static Collider capsule(float r, float halfHeight, const Pose& pose, const Material& m = {});
+  /// A cylinder of radius `r` and half length `halfHeight` along local Y.
+  static Collider cylinder(float r, float halfHeight, const Pose& pose, const Material& m = {});
+  /// A cone of base radius `r` (at y = -halfHeight) and apex at y = +halfHeight.
+  static Collider cone(float r, float halfHeight, const Pose& pose, const Material& m = {});
+  /// A convex hull given by its face planes (see above).
+  static Collider convexHull(std::vector<Eigen::Vector4f> planes, const Pose& pose,
+                             const Material& m = {});
 };
 
 /// Signed distance from `p` to the collider surface (negative inside) and the outward unit

@@ -38,6 +38,38 @@ struct ColliderHandle {
   friend bool operator==(const ColliderHandle&, const ColliderHandle&) = default;
 };
 
+/// Stable handle of a rigid proxy (same scheme as GroupHandle).
+struct ProxyHandle {
+  std::uint32_t index = ~0u;
+  std::uint32_t generation = 0;
+  bool isSet() const { return index != ~0u; }
+  friend bool operator==(const ProxyHandle&, const ProxyHandle&) = default;
+};
+
+/// A rigid body the particles touch both ways: a snapshot of a body simulated elsewhere (a
+/// Bullet body, for HybridWorld), refreshed by the owner before each step. During the step it
+/// moves with its velocities, and every particle contact acts on it through its generalised
+/// inverse mass 1/M + (r x n)^T I^-1 (r x n) (Mueller et al. 2020), changing its velocities for
+/// the following sub-steps. The impulses the particles exerted are summed for the owner to
+/// apply to the real body after the step, so particle + body momentum is conserved.
+struct RigidProxyDef {
+  /// Its shapes, each posed in the body frame (origin at the centre of mass): one for a simple
+  /// body, several for a compound.
+  std::vector<Collider> shapes;
+  float mass = 1.0f;                       ///< kg, > 0; or 0 for a kinematic body.
+  Vec3 inertia = Vec3::Ones();             ///< Principal inertia in the body frame, kg m^2, > 0.
+  Pose pose;                               ///< Centre of mass and orientation.
+  Vec3 linearVelocity = Vec3::Zero();      ///< m/s.
+  Vec3 angularVelocity = Vec3::Zero();     ///< rad/s, world frame.
+  Material material;
+};
+
+/// What the particles did to a proxy during the last step.
+struct ProxyImpulse {
+  Vec3 linear = Vec3::Zero();   ///< N s.
+  Vec3 angular = Vec3::Zero();  ///< N m s about the centre of mass, world frame.
+};
+
 /// One particle of a group definition.
 struct ParticleDef {
   Vec3 position = Vec3::Zero();  ///< m, world space.
@@ -178,6 +210,30 @@ class ParticleWorld {
   void removeCollider(ColliderHandle c);
   /// Moves a collider (kinematic); throws on a stale handle or non-finite pose.
   void setColliderPose(ColliderHandle c, const Pose& pose);
+
+  // ---- rigid proxies (two-way coupling with bodies simulated elsewhere) ----
+
+  /// Adds a rigid proxy. Throws chimera::Error on invalid shapes, mass or inertia.
+  ProxyHandle addRigidProxy(const RigidProxyDef& def);
+  /// Removes a proxy; throws on a stale handle.
+  void removeRigidProxy(ProxyHandle p);
+  /// Refreshes a proxy's state from its real body (before a step); throws on a stale handle or
+  /// non-finite values.
+  void setRigidProxyState(ProxyHandle p, const Pose& pose, const Vec3& linearVelocity,
+                          const Vec3& angularVelocity);
+  /// Attaches particle `particle` of group `g` to the point `localPoint` (body frame) of proxy
+  /// `p`: C = |x - (c + R localPoint)| = 0, with `compliance` (m/N), acting both ways (the
+  /// proxy feels the pull). Removed with the group or the proxy. Returns the attachment's index
+  /// within the group's proxy attachments. Throws on stale handles or bad values.
+  std::uint32_t attachToProxy(GroupHandle g, std::uint32_t particle, ProxyHandle p,
+                              const Vec3& localPoint, float compliance = 0.0f);
+  /// Impulses the particles exerted on the proxy during the last step.
+  ProxyImpulse rigidProxyImpulse(ProxyHandle p) const;
+  /// The proxy's pose and velocities at the end of the last step (advanced with its
+  /// velocities and changed by the particles' impulses).
+  Pose rigidProxyPose(ProxyHandle p) const;
+  Vec3 rigidProxyLinearVelocity(ProxyHandle p) const;
+  Vec3 rigidProxyAngularVelocity(ProxyHandle p) const;
 
   // ---- stepping ----
 
