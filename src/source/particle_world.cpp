@@ -30,6 +30,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
+#include <utility>
 
 #include "spatial_hash.h"
 #include "validate.h"
@@ -114,8 +115,31 @@ struct StaticCandidate {
   std::uint32_t particle, collider;
 };
 
+struct ProxyRec {
+  std::vector<Collider> shapes;  // body frame
+  Pose pose, posePrev;
+  Vec3 v = Vec3::Zero(), omega = Vec3::Zero();
+  float invMass = 0.0f;
+  Vec3 invInertiaLocal = Vec3::Zero();
+  Mat3 invInertiaWorld = Mat3::Zero();
+  Material material;
+  ProxyImpulse impulse;
+  std::uint32_t generation = 0;
+  bool alive = false;
+};
+
+struct ProxyCandidate {
+  std::uint32_t particle, proxy, shape;
+};
+
+struct ProxyAttachC {
+  std::uint32_t particle, proxy, owner;  // owner: dense group index
+  Vec3 local;
+  float compliance, lambda;
+};
+
 struct ActiveContact {
-  std::uint32_t a, b;  // b == kNone: a collider
+  std::uint32_t a, b;  // b == kNone: a collider or a proxy
   Vec3 n;              // unit, pointing from b (or the collider) to a
   float vnBefore;      // relative normal velocity at the start of the sub-step
   float restitution;
@@ -123,7 +147,8 @@ struct ActiveContact {
   float positionImpulse;  // normal impulse of the position-level correction, pen / (h w), N s
   float normalImpulse;    // accumulated by the velocity pass, N s
   Vec3 frictionImpulse;   // accumulated by the velocity pass, N s
-  std::uint32_t slot;     // candidate index: pairs first, then statics (for warm starting)
+  std::uint32_t slot;     // candidate index: pairs, statics, proxies (for warm starting)
+  std::uint32_t proxy;    // kNone, or the proxy on side b
 };
 
 // Velocity state of a rigid cluster during the velocity pass.
@@ -143,6 +168,11 @@ struct RigidBodyState {
 
 float combineFriction(float a, float b) {
   return std::sqrt(a * b);
+}
+
+// The world pose of a shape posed in a body's frame.
+Pose worldPose(const Pose& body, const Pose& local) {
+  return {body.position + body.orientation * local.position, body.orientation * local.orientation};
 }
 float combineRestitution(float a, float b) {
   return std::max(a, b);
@@ -172,8 +202,8 @@ struct ParticleWorld::Impl {
   // Particles (one array per attribute).
   // corr: the sub-step's position corrections as intended (not as rounded into x); velocities
   // come from it, so rounding of the positions never turns into momentum.
-  // xHome: where the particle would be without this sub-step's motion (x* plus the rigid
-  // shape matching that only restores a body's shape); overlaps there are old overlaps.
+  // xHome: where the particle would be without this sub-step's motion (x*, moved by the
+  // velocity-free parts of contact corrections); overlaps there are old overlaps.
   std::vector<Vec3> x, xPrev, xHome, corr, v, vSub, xStart, vStart;
   std::vector<float> mass, invMass, w, radius;
   std::vector<std::uint32_t> owner;      // dense group index
@@ -196,6 +226,10 @@ struct ParticleWorld::Impl {
   std::vector<std::uint32_t> freeSlots;
   std::vector<ColliderRec> colliders;
   std::vector<std::uint32_t> freeColliders;
+  std::vector<ProxyRec> proxies;
+  std::vector<std::uint32_t> freeProxies;
+  std::vector<ProxyAttachC> proxyAttachments;
+  std::vector<ProxyCandidate> proxyCands;
 
   // Step scratch, reused: no allocation once sizes have been seen.
   detail::SpatialHash hash;
@@ -228,6 +262,53 @@ struct ParticleWorld::Impl {
     const std::uint32_t s = groups[dense].slot;
     return {s, slots[s].generation};
   }
+  ProxyRec& proxyRec(ProxyHandle p) {
+    return const_cast<ProxyRec&>(std::as_const(*this).proxyRec(p));
+  }
+  const ProxyRec& proxyRec(ProxyHandle p) const {
+    if (p.index >= proxies.size() || !proxies[p.index].alive ||
+        proxies[p.index].generation != p.generation)
+      fail("proxy handle (index ", p.index, ", generation ", p.generation, ") is unknown or stale");
+    return proxies[p.index];
+  }
+  // Proxy velocity, generalised inverse mass and impulse at a world point.
+  Vec3 proxyVelocity(const ProxyRec& pr, const Vec3& point) const {
+    return pr.v + pr.omega.cross(point - pr.pose.position);
+  }
+  float proxyInverseMass(const ProxyRec& pr, const Vec3& point, const Vec3& n) const {
+    const Vec3 rn = (point - pr.pose.position).cross(n);
+    return pr.invMass + rn.dot(pr.invInertiaWorld * rn);
+  }
+  void proxyImpulse(ProxyRec& pr, const Vec3& point, const Vec3& j) {
+    const Vec3 r = point - pr.pose.position;
+    pr.v += pr.invMass * j;
+    pr.omega += pr.invInertiaWorld * r.cross(j);
+    pr.impulse.linear += j;
+    pr.impulse.angular += r.cross(j);
+  }
+  // A position-level correction of a proxy by the positional impulse `p` (N s times h) at a
+  // point: its pose moves by w p (XPBD rigid bodies, Mueller et al. 2020), and its velocities
+  // by p / h, which proxyImpulse accumulates for the owner.
+  void proxyCorrection(ProxyRec& pr, const Vec3& point, const Vec3& p, float h) {
+    const Vec3 r = point - pr.pose.position;
+    pr.pose.position += pr.invMass * p;
+    const Vec3 spin = pr.invInertiaWorld * r.cross(p);
+    const Quat dq(0.0f, 0.5f * spin.x(), 0.5f * spin.y(), 0.5f * spin.z());
+    pr.pose.orientation.coeffs() += (dq * pr.pose.orientation).coeffs();
+    pr.pose.orientation.normalize();
+    proxyImpulse(pr, point, p / h);
+  }
+  void updateProxyInertia(ProxyRec& pr) {
+    const Mat3 r = pr.pose.orientation.toRotationMatrix();
+    pr.invInertiaWorld = r * pr.invInertiaLocal.asDiagonal() * r.transpose();
+  }
+  void solveProxyAttachments(float h);
+  // Normal speeds below this count as resting (Mueller et al. 2020: 2 |g| h); the 1 mm/s floor
+  // keeps rounding noise from counting as motion when there is no gravity.
+  float restingSpeed(float h) const {
+    return std::max(settings.restitutionThresholdFactor * settings.gravity.norm() * h, 1e-3f);
+  }
+  void advanceProxies(float h);
   ColliderRec& colliderRec(ColliderHandle c) {
     if (c.index >= colliders.size() || !colliders[c.index].alive ||
         colliders[c.index].generation != c.generation)
@@ -302,6 +383,19 @@ void ParticleWorld::Impl::validateCollider(const Collider& c) const {
     case ColliderType::Capsule:
       requirePositive("collider.radius", c.radius);
       requireNonNegative("collider.halfHeight", c.halfHeight);
+      break;
+    case ColliderType::Cylinder:
+    case ColliderType::Cone:
+      requirePositive("collider.radius", c.radius);
+      requirePositive("collider.halfHeight", c.halfHeight);
+      break;
+    case ColliderType::ConvexHull:
+      if (c.planes.size() < 4)
+        fail("collider.planes: a convex hull needs at least 4 planes, got ", c.planes.size());
+      for (std::size_t k = 0; k < c.planes.size(); ++k) {
+        if (!c.planes[k].allFinite() || c.planes[k].head<3>().norm() < 1e-6f)
+          fail("collider.planes[", k, "] must be finite with a non-zero normal");
+      }
       break;
   }
 }
@@ -595,6 +689,12 @@ void ParticleWorld::Impl::remove(GroupHandle g) {
     if (rigidOf[i] != kNone) rigidOf[i] -= rec.shapes.count;
   }
 
+  std::erase_if(proxyAttachments, [dense](const ProxyAttachC& a) { return a.owner == dense; });
+  for (ProxyAttachC& a : proxyAttachments) {
+    if (a.owner > dense) --a.owner;
+    shiftP(a.particle);
+  }
+
   groups.erase(groups.begin() + dense);
   for (std::uint32_t k = dense; k < groups.size(); ++k) {
     GroupRec& r = groups[k];
@@ -649,8 +749,30 @@ void ParticleWorld::Impl::findCandidates(float dt) {
       }
     }
   }
+  proxyCands.clear();
+  for (std::uint32_t k = 0; k < proxies.size(); ++k) {
+    const ProxyRec& pr = proxies[k];
+    if (!pr.alive) continue;
+    const float spin = pr.omega.norm();
+    for (std::uint32_t sh = 0; sh < pr.shapes.size(); ++sh) {
+      const Pose world{pr.pose.position + pr.pose.orientation * pr.shapes[sh].pose.position,
+                       pr.pose.orientation * pr.shapes[sh].pose.orientation};
+      for (const GroupRec& g : groups) {
+        if (!g.collideColliders) continue;
+        for (std::uint32_t i = g.particles.first; i < g.particles.end(); ++i) {
+          if (w[i] <= 0.0f) continue;
+          // Both move: the particle up to `travel`, the body's point there up to
+          // (|v| + |omega| |x - c|) dt.
+          const float bodyTravel = (pr.v.norm() + spin * (x[i] - pr.pose.position).norm()) * dt;
+          const float reach = radius[i] + settings.contactMargin + travel + bodyTravel;
+          if (closestSurface(pr.shapes[sh], world, x[i]).distance < reach)
+            proxyCands.push_back({i, k, sh});
+        }
+      }
+    }
+  }
   // Candidates are new each step: no warm start carries over from the last one.
-  const std::size_t candidates = pairs.size() + statics.size();
+  const std::size_t candidates = pairs.size() + statics.size() + proxyCands.size();
   warmNormal.resize(candidates);
   warmFriction.resize(candidates);
   warmStamp.assign(candidates, 0u);
@@ -681,6 +803,16 @@ void ParticleWorld::Impl::preStabilize() {
       if (pen <= 0.0f) continue;
       deepest = std::max(deepest, pen);
       x[s.particle] += pen * sp.normal;
+    }
+    // Bodies simulated elsewhere are not moved here: the particles leave them.
+    for (const ProxyCandidate& c : proxyCands) {
+      const ProxyRec& pr = proxies[c.proxy];
+      const SurfacePoint sp = closestSurface(
+          pr.shapes[c.shape], worldPose(pr.pose, pr.shapes[c.shape].pose), x[c.particle]);
+      const float pen = radius[c.particle] - sp.distance;
+      if (pen <= 0.0f) continue;
+      deepest = std::max(deepest, pen);
+      x[c.particle] += pen * sp.normal;
     }
     if (deepest <= settings.preStabilizationTolerance) break;
   }
@@ -723,7 +855,23 @@ bool ParticleWorld::Impl::isLiveBody(std::uint32_t k) const {
 
 // Free particles: x += h v + h^2 g / 2. Particles of rigid clusters move as their body would:
 // c += h V + h^2 g / 2 and a rotation by omega h about c, so free flight needs no correction.
+// Proxies move with their velocities (the real body had gravity applied by its own world).
+void ParticleWorld::Impl::advanceProxies(float h) {
+  for (ProxyRec& pr : proxies) {
+    if (!pr.alive) continue;
+    pr.posePrev = pr.pose;
+    pr.pose.position += h * pr.v;
+    const float angle = pr.omega.norm() * h;
+    if (angle > 0.0f)
+      pr.pose.orientation =
+          (Quat(Eigen::AngleAxisf(angle, pr.omega.normalized())) * pr.pose.orientation)
+              .normalized();
+    updateProxyInertia(pr);
+  }
+}
+
 void ParticleWorld::Impl::predict(float h) {
+  advanceProxies(h);
   const Vec3 dg = (0.5f * h * h) * settings.gravity;
   for (std::uint32_t k = 0; k < shapes.size(); ++k)
     if (isLiveBody(k)) measureBody(k);  // at the positions before the move
@@ -799,6 +947,29 @@ void ParticleWorld::Impl::solveAttachments(float h) {
   }
 }
 
+// C = |x - (c + R l)|, two-way: the particle moves by its share, the body takes the rest as an
+// impulse at the attachment point.
+void ParticleWorld::Impl::solveProxyAttachments(float h) {
+  const float invH2 = 1.0f / (h * h);
+  for (ProxyAttachC& a : proxyAttachments) {
+    a.lambda = 0.0f;
+    ProxyRec& pr = proxies[a.proxy];
+    const Vec3 target = pr.pose.position + pr.pose.orientation * a.local;
+    const Vec3 d = x[a.particle] - target;
+    const float len = d.norm();
+    if (!(len > 1e-12f)) continue;
+    const Vec3 n = d / len;
+    const float wp = w[a.particle], wb = proxyInverseMass(pr, target, n);
+    const float alphaTilde = a.compliance * invH2;
+    const float denom = wp + wb + alphaTilde;
+    if (denom <= 0.0f) continue;
+    const float dlambda = (-len - alphaTilde * a.lambda) / denom;
+    a.lambda += dlambda;
+    move(a.particle, (wp * dlambda) * n);
+    proxyCorrection(pr, target, -dlambda * n, h);
+  }
+}
+
 void ParticleWorld::Impl::solveGenerals(float h) {
   const float invH2 = 1.0f / (h * h);
   for (GeneralC& gc : generals) {
@@ -858,10 +1029,9 @@ void ParticleWorld::Impl::solveShapes() {
       const Vec3 d = s.stiffness * (r * shapeRest[k] - p);
       // A rigid body's own shape matching exerts no net impulse on it: its (rounding-level)
       // displacement stays out of the corrections the velocity pass turns into impulses.
-      if (rigidOf[i] == self) {
+      if (rigidOf[i] == self)
         x[i] += d - meanMove - spin.cross(p);
-        xHome[i] += d - meanMove - spin.cross(p);
-      } else
+      else
         move(i, d - meanMove - spin.cross(p));
     }
   }
@@ -877,6 +1047,10 @@ void ParticleWorld::Impl::solveShapes() {
 // of the normal impulse and brake too little.
 void ParticleWorld::Impl::solveContacts(float h) {
   active.clear();
+  // Static friction acts at position level on resting contacts only. In an impact the
+  // position correction of a tangential displacement would change angular momentum by
+  // dx x (v_a - v_b) (first order in h); the velocity pass's friction handles impacts.
+  const float resting = restingSpeed(h);
   for (std::uint32_t slot = 0; slot < pairs.size(); ++slot) {
     const std::uint32_t a = pairs[slot].a, b = pairs[slot].b;
     const float ws = w[a] + w[b];
@@ -895,14 +1069,16 @@ void ParticleWorld::Impl::solveContacts(float h) {
     const Material& mb = groups[owner[b]].material;
     const Vec3 rel = (x[a] - xPrev[a]) - (x[b] - xPrev[b]);
     const Vec3 tangential = rel - n.dot(rel) * n;
-    if (tangential.norm() < combineFriction(ma.staticFriction, mb.staticFriction) * pen) {
+    const float vnBefore = n.dot(vSub[a] - vSub[b]);
+    if (std::fabs(vnBefore) <= resting &&
+        tangential.norm() < combineFriction(ma.staticFriction, mb.staticFriction) * pen) {
       move(a, -sa * tangential);
       move(b, sb * tangential);
     }
     active.push_back({a, b, n, n.dot(vSub[a] - vSub[b]),
                       combineRestitution(ma.restitution, mb.restitution),
                       combineFriction(ma.kineticFriction, mb.kineticFriction),
-                      (pen - old) / (h * ws), 0.0f, Vec3::Zero(), slot});
+                      (pen - old) / (h * ws), 0.0f, Vec3::Zero(), slot, kNone});
   }
   for (std::uint32_t k = 0; k < statics.size(); ++k) {
     const StaticCandidate& s = statics[k];
@@ -917,12 +1093,53 @@ void ParticleWorld::Impl::solveContacts(float h) {
     const Material& m = groups[owner[i]].material;
     const Vec3 rel = x[i] - xPrev[i];
     const Vec3 tangential = rel - n.dot(rel) * n;
-    if (tangential.norm() < combineFriction(m.staticFriction, col.material.staticFriction) * pen)
+    if (std::fabs(n.dot(vSub[i])) <= resting &&
+        tangential.norm() < combineFriction(m.staticFriction, col.material.staticFriction) * pen)
       move(i, -tangential);
     active.push_back(
         {i, kNone, n, n.dot(vSub[i]), combineRestitution(m.restitution, col.material.restitution),
          combineFriction(m.kineticFriction, col.material.kineticFriction), (pen - old) / (h * w[i]),
-         0.0f, Vec3::Zero(), static_cast<std::uint32_t>(pairs.size()) + k});
+         0.0f, Vec3::Zero(), static_cast<std::uint32_t>(pairs.size()) + k, kNone});
+  }
+  // Particles against rigid proxies: a two-body contact. The particle moves by its share
+  // w_p / (w_p + w_body) of the depth; the body's share becomes an impulse on it, so it
+  // answers in the following sub-steps and the owner gets it back (Mueller et al. 2020).
+  const std::uint32_t proxyBase = static_cast<std::uint32_t>(pairs.size() + statics.size());
+  for (std::uint32_t k = 0; k < proxyCands.size(); ++k) {
+    const ProxyCandidate& c = proxyCands[k];
+    const std::uint32_t i = c.particle;
+    ProxyRec& pr = proxies[c.proxy];
+    const Collider& shape = pr.shapes[c.shape];
+    const SurfacePoint sp = closestSurface(shape, worldPose(pr.pose, shape.pose), x[i]);
+    const float pen = radius[i] - sp.distance;
+    if (pen <= 0.0f) continue;
+    const Vec3& n = sp.normal;
+    // Impulses act at the particle's centre on both sides, so that they exert no net torque
+    // (a particle has no rotation of its own).
+    const Vec3 point = x[i];
+    const float wb = proxyInverseMass(pr, point, n);
+    const float ws = w[i] + wb;
+    const float sa = w[i] / ws;
+    const float oldDepth =
+        radius[i] - closestSurface(shape, worldPose(pr.posePrev, shape.pose), xHome[i]).distance;
+    const float old = std::clamp(oldDepth, 0.0f, pen);
+    separate(i, (pen * sa) * n, (old * sa) * n);
+    proxyCorrection(pr, point, (-(pen - old) / ws) * n, h);
+    const Material& m = groups[owner[i]].material;
+    const Vec3 rel = (x[i] - xPrev[i]) - h * proxyVelocity(pr, point);
+    const Vec3 tangential = rel - n.dot(rel) * n;
+    const float vnBefore = n.dot(vSub[i] - proxyVelocity(pr, point));
+    if (std::fabs(vnBefore) <= resting &&
+        tangential.norm() < combineFriction(m.staticFriction, pr.material.staticFriction) * pen &&
+        tangential.norm() > 0.0f) {
+      const float wt = w[i] + proxyInverseMass(pr, point, tangential.normalized());
+      move(i, (-w[i] / wt) * tangential);
+      proxyCorrection(pr, point, tangential / wt, h);
+    }
+    active.push_back({i, kNone, n, vnBefore,
+                      combineRestitution(m.restitution, pr.material.restitution),
+                      combineFriction(m.kineticFriction, pr.material.kineticFriction),
+                      (pen - old) / (h * ws), 0.0f, Vec3::Zero(), proxyBase + k, c.proxy});
   }
 }
 
@@ -963,10 +1180,7 @@ void ParticleWorld::Impl::velocityPass(float h) {
     b.omega = b.invInertia * b.angularMomentum;
   }
 
-  // Speeds below this count as resting (Mueller et al. 2020: 2 |g| h); the 1 mm/s floor keeps
-  // rounding noise from counting as separation when there is no gravity.
-  const float threshold =
-      std::max(settings.restitutionThresholdFactor * settings.gravity.norm() * h, 1e-3f);
+  const float threshold = restingSpeed(h);
   auto pointVelocity = [&](std::uint32_t i) -> Vec3 {
     const std::uint32_t r = rigidOf[i];
     if (r == kNone || groups[owner[i]].quarantined) return v[i];
@@ -1010,6 +1224,7 @@ void ParticleWorld::Impl::velocityPass(float h) {
       const Vec3 impulse = ct.normalImpulse * ct.n + f;
       applyImpulse(ct.a, impulse);
       if (ct.b != kNone) applyImpulse(ct.b, -impulse);
+      if (ct.proxy != kNone) proxyImpulse(proxies[ct.proxy], x[ct.a], -impulse);
     }
     for (int it = 0; it < kMaxVelocityIterations; ++it) {
       float largestChange = 0.0f;
@@ -1019,17 +1234,26 @@ void ParticleWorld::Impl::velocityPass(float h) {
         ActiveContact& ct = active[it % 2 == 0 ? q : active.size() - 1 - q];
         const bool pair = ct.b != kNone;
         if (it >= kMinVelocityIterations && rigidOf[ct.a] == kNone &&
-            (!pair || rigidOf[ct.b] == kNone))
+            (!pair || rigidOf[ct.b] == kNone) && ct.proxy == kNone)
           continue;
+        ProxyRec* body = ct.proxy != kNone ? &proxies[ct.proxy] : nullptr;
+        const Vec3 point = x[ct.a];  // see solveContacts
         auto relative = [&] {
-          return Vec3(pointVelocity(ct.a) - (pair ? pointVelocity(ct.b) : Vec3::Zero()));
+          Vec3 other = Vec3::Zero();
+          if (pair) other = pointVelocity(ct.b);
+          if (body) other = proxyVelocity(*body, point);
+          return Vec3(pointVelocity(ct.a) - other);
         };
         auto inverseMass = [&](const Vec3& dir) {
-          return inverseMassAlong(ct.a, dir) + (pair ? inverseMassAlong(ct.b, dir) : 0.0f);
+          float other = 0.0f;
+          if (pair) other = inverseMassAlong(ct.b, dir);
+          if (body) other = proxyInverseMass(*body, point, dir);
+          return inverseMassAlong(ct.a, dir) + other;
         };
         auto push = [&](const Vec3& impulse) {
           applyImpulse(ct.a, impulse);
           if (pair) applyImpulse(ct.b, -impulse);
+          if (body) proxyImpulse(*body, point, -impulse);
         };
         // Normal: restitution (Mueller et al. 2020). A contact that was clearly separating at
         // the start of the sub-step keeps its normal velocity; slower ones (resting contacts,
@@ -1095,6 +1319,7 @@ void ParticleWorld::Impl::substep(float h) {
   solveDistances(h);
   solveVolumes(h);
   solveAttachments(h);
+  solveProxyAttachments(h);
   solveGenerals(h);
   solveShapes();
   solveContacts(h);
@@ -1202,11 +1427,114 @@ void ParticleWorld::setColliderPose(ColliderHandle c, const Pose& pose) {
   rec.collider = moved;
 }
 
+ProxyHandle ParticleWorld::addRigidProxy(const RigidProxyDef& def) {
+  Impl& m = *impl_;
+  if (def.shapes.empty()) fail("RigidProxyDef.shapes must not be empty");
+  for (const Collider& c : def.shapes) m.validateCollider(c);
+  if (!(std::isfinite(def.mass) && def.mass >= 0.0f))
+    fail("RigidProxyDef.mass must be finite and >= 0 (0: kinematic), got ", def.mass);
+  if (def.mass > 0.0f)
+    for (int k = 0; k < 3; ++k) requirePositive("RigidProxyDef.inertia", def.inertia[k]);
+  requireFinite("RigidProxyDef.pose.position", def.pose.position);
+  if (!def.pose.orientation.coeffs().allFinite() || def.pose.orientation.norm() < 1e-6f)
+    fail("RigidProxyDef.pose.orientation must be a finite non-zero quaternion");
+  requireFinite("RigidProxyDef.linearVelocity", def.linearVelocity);
+  requireFinite("RigidProxyDef.angularVelocity", def.angularVelocity);
+  std::uint32_t index;
+  if (!m.freeProxies.empty()) {
+    index = m.freeProxies.back();
+    m.freeProxies.pop_back();
+  } else {
+    index = static_cast<std::uint32_t>(m.proxies.size());
+    m.proxies.push_back({});
+  }
+  ProxyRec& pr = m.proxies[index];
+  pr.shapes = def.shapes;
+  for (Collider& c : pr.shapes) {
+    c.normal.normalize();
+    c.pose.orientation.normalize();
+    for (Eigen::Vector4f& plane : c.planes) plane /= plane.head<3>().norm();
+  }
+  pr.pose = {def.pose.position, def.pose.orientation.normalized()};
+  pr.posePrev = pr.pose;
+  pr.v = def.linearVelocity;
+  pr.omega = def.angularVelocity;
+  pr.invMass = def.mass > 0.0f ? 1.0f / def.mass : 0.0f;
+  pr.invInertiaLocal = def.mass > 0.0f ? Vec3(def.inertia.cwiseInverse()) : Vec3::Zero();
+  pr.material = def.material;
+  pr.impulse = ProxyImpulse{};
+  pr.alive = true;
+  m.updateProxyInertia(pr);
+  return {index, pr.generation};
+}
+
+void ParticleWorld::removeRigidProxy(ProxyHandle p) {
+  Impl& m = *impl_;
+  ProxyRec& pr = m.proxyRec(p);
+  std::erase_if(m.proxyAttachments, [&](const ProxyAttachC& a) { return a.proxy == p.index; });
+  pr.alive = false;
+  pr.shapes.clear();
+  ++pr.generation;
+  m.freeProxies.push_back(p.index);
+}
+
+void ParticleWorld::setRigidProxyState(ProxyHandle p, const Pose& pose, const Vec3& v,
+                                       const Vec3& omega) {
+  ProxyRec& pr = impl_->proxyRec(p);
+  requireFinite("setRigidProxyState: pose.position", pose.position);
+  if (!pose.orientation.coeffs().allFinite() || pose.orientation.norm() < 1e-6f)
+    fail("setRigidProxyState: pose.orientation must be a finite non-zero quaternion");
+  requireFinite("setRigidProxyState: linearVelocity", v);
+  requireFinite("setRigidProxyState: angularVelocity", omega);
+  pr.pose = {pose.position, pose.orientation.normalized()};
+  pr.posePrev = pr.pose;
+  pr.v = v;
+  pr.omega = omega;
+  impl_->updateProxyInertia(pr);
+}
+
+ProxyImpulse ParticleWorld::rigidProxyImpulse(ProxyHandle p) const {
+  return impl_->proxyRec(p).impulse;
+}
+Pose ParticleWorld::rigidProxyPose(ProxyHandle p) const {
+  return impl_->proxyRec(p).pose;
+}
+Vec3 ParticleWorld::rigidProxyLinearVelocity(ProxyHandle p) const {
+  return impl_->proxyRec(p).v;
+}
+Vec3 ParticleWorld::rigidProxyAngularVelocity(ProxyHandle p) const {
+  return impl_->proxyRec(p).omega;
+}
+
+std::uint32_t ParticleWorld::attachToProxy(GroupHandle g, std::uint32_t particle, ProxyHandle p,
+                                           const Vec3& localPoint, float compliance) {
+  Impl& m = *impl_;
+  const std::uint32_t dense = m.denseOf(g);
+  m.proxyRec(p);  // validates
+  const GroupRec& rec = m.groups[dense];
+  if (particle >= rec.particles.count)
+    fail("attachToProxy: particle ", particle, " is out of range (the group has ",
+         rec.particles.count, ")");
+  requireFinite("attachToProxy: localPoint", localPoint);
+  requireNonNegative("attachToProxy: compliance", compliance);
+  std::uint32_t index = 0;
+  for (const ProxyAttachC& a : m.proxyAttachments) index += a.owner == dense ? 1u : 0u;
+  m.proxyAttachments.push_back(
+      {rec.particles.first + particle, p.index, dense, localPoint, compliance, 0.0f});
+  return index;
+}
+
 const StepReport& ParticleWorld::step(float dt) {
-  if (!(std::isfinite(dt) && dt > 0.0f)) fail("step(dt): dt must be finite and > 0, got ", dt);
+  // Below a microsecond, h^-2 in the XPBD terms overflows single precision's useful range.
+  if (!(std::isfinite(dt) && dt >= 1e-6f))
+    fail("step(dt): dt must be finite and >= 1e-6 s, got ", dt);
   Impl& m = *impl_;
   m.report.quarantined.clear();
   m.broken.clear();
+  for (ProxyRec& pr : m.proxies) {
+    pr.impulse = ProxyImpulse{};
+    m.updateProxyInertia(pr);
+  }
   std::copy(m.x.begin(), m.x.end(), m.xStart.begin());
   std::copy(m.v.begin(), m.v.end(), m.vStart.begin());
   const float h = dt / static_cast<float>(m.settings.substeps);

@@ -23,7 +23,8 @@ struct Material {
 enum class ColliderType : std::uint8_t { Plane, Box, Sphere, Capsule, Cylinder, Cone, ConvexHull };
 
 /// A static shape particles collide with. Dimensions in metres.
-/// - Plane: the half-space below `normal . x = offset` is solid (pose ignored).
+/// - Plane: the half-space below `normal . x = offset` is solid (in the frame of `pose`,
+///   identity by default).
 /// - Box: half extents along the local axes, placed by `pose`.
 /// - Sphere: `radius` about `pose.position`.
 /// - Capsule: segment of half length `halfHeight` along the local Y axis, inflated by `radius`.
@@ -68,5 +69,7 @@ struct SurfacePoint {
   Vec3 normal;
 };
 SurfacePoint closestSurface(const Collider& c, const Vec3& p);
+/// The same with the collider placed at `pose` instead of its own (a shape of a moving body).
+SurfacePoint closestSurface(const Collider& c, const Pose& pose, const Vec3& p);
 
 }  // namespace chimera::pbd

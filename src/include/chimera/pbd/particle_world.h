@@ -56,11 +56,11 @@ struct RigidProxyDef {
   /// Its shapes, each posed in the body frame (origin at the centre of mass): one for a simple
   /// body, several for a compound.
   std::vector<Collider> shapes;
-  float mass = 1.0f;                       ///< kg, > 0; or 0 for a kinematic body.
-  Vec3 inertia = Vec3::Ones();             ///< Principal inertia in the body frame, kg m^2, > 0.
-  Pose pose;                               ///< Centre of mass and orientation.
-  Vec3 linearVelocity = Vec3::Zero();      ///< m/s.
-  Vec3 angularVelocity = Vec3::Zero();     ///< rad/s, world frame.
+  float mass = 1.0f;                    ///< kg, > 0; or 0 for a kinematic body.
+  Vec3 inertia = Vec3::Ones();          ///< Principal inertia in the body frame, kg m^2, > 0.
+  Pose pose;                            ///< Centre of mass and orientation.
+  Vec3 linearVelocity = Vec3::Zero();   ///< m/s.
+  Vec3 angularVelocity = Vec3::Zero();  ///< rad/s, world frame.
   Material material;
 };
 
@@ -237,7 +237,7 @@ class ParticleWorld {
 
   // ---- stepping ----
 
-  /// Advances the world by dt seconds (finite, > 0; else throws chimera::Error before any
+  /// Advances the world by dt seconds (finite, >= 1e-6; else throws chimera::Error before any
   /// change). Never throws otherwise; see StepReport for quarantined groups and broken links.
   const StepReport& step(float dt);
 
