@@ -147,7 +147,7 @@ TEST_F(BadInput, SetStateWithWrongSizeOrNonFiniteValues) {
 TEST_F(BadInput, BadStepAndColliders) {
   expectError([&] { world.step(0.0f); }, {"dt", "got 0"});
   expectError([&] { world.step(kNaN); }, {"dt"});
-  expectError([&] { world.step(1e-9f); }, {"dt", ">= 1e-06"});
+  expectError([&] { world.step(1e-9f); }, {"dt", ">= 1e-6 s"});
   expectError([&] { world.addCollider(Collider::sphere(-1.0f, Vec3::Zero())); },
               {"collider.radius", "-1"});
   expectError([&] { world.addCollider(Collider::plane(Vec3::Zero(), 0.0f)); }, {"normal"});
