@@ -13,9 +13,16 @@ target_link_libraries(chimera_pbd_tests PRIVATE chimera::pbd GTest::gtest_main)
 chimera_target_options(chimera_pbd_tests)
 gtest_discover_tests(chimera_pbd_tests DISCOVERY_TIMEOUT 60)
 
+# Its own binary: it replaces the global operator new to count allocations.
+add_executable(chimera_pbd_alloc_tests pbd/test_no_allocation.cpp)
+target_link_libraries(chimera_pbd_alloc_tests PRIVATE chimera::pbd GTest::gtest_main)
+chimera_target_options(chimera_pbd_alloc_tests)
+gtest_discover_tests(chimera_pbd_alloc_tests DISCOVERY_TIMEOUT 60)
+
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bridge/CMakeLists.txt)
   add_subdirectory(bridge)
 endif()
+add_subdirectory(hybrid)
 if(CHIMERA_BUILD_BENCHMARKS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench/CMakeLists.txt)
   add_subdirectory(bench)
 endif()

@@ -1584,7 +1584,7 @@ void ParticleWorld::setPositions(GroupHandle g, std::span<const Vec3> x) {
   if (x.size() != rec.particles.count)
     fail("setPositions: got ", x.size(), " positions for a group of ", rec.particles.count);
   for (std::size_t i = 0; i < x.size(); ++i)
-    requireFinite("setPositions: x[" + std::to_string(i) + "]", x[i]);
+    if (!x[i].allFinite()) fail("setPositions: x[", i, "] must be finite, got ", detail::str(x[i]));
   for (std::uint32_t k = 0; k < rec.particles.count; ++k) {
     const std::uint32_t i = rec.particles.first + k;
     impl_->x[i] = x[k];
@@ -1600,7 +1600,8 @@ void ParticleWorld::setVelocities(GroupHandle g, std::span<const Vec3> v) {
   if (v.size() != rec.particles.count)
     fail("setVelocities: got ", v.size(), " velocities for a group of ", rec.particles.count);
   for (std::size_t i = 0; i < v.size(); ++i)
-    requireFinite("setVelocities: v[" + std::to_string(i) + "]", v[i]);
+    if (!v[i].allFinite())
+      fail("setVelocities: v[", i, "] must be finite, got ", detail::str(v[i]));
   for (std::uint32_t k = 0; k < rec.particles.count; ++k) {
     const std::uint32_t i = rec.particles.first + k;
     impl_->w[i] = impl_->invMass[i];

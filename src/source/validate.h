@@ -33,6 +33,21 @@ inline bool finite(float f) {
   return std::isfinite(f);
 }
 
+// The field names are built only on failure: string literals go through the const char*
+// overloads, so validating in per-step calls allocates nothing.
+inline void requireFinite(const char* field, const Vec3& v) {
+  if (!finite(v)) fail(field, " must be finite, got ", str(v));
+}
+inline void requireFinite(const char* field, float f) {
+  if (!finite(f)) fail(field, " must be finite, got ", f);
+}
+inline void requirePositive(const char* field, float f) {
+  if (!(std::isfinite(f) && f > 0.0f)) fail(field, " must be finite and > 0, got ", f);
+}
+inline void requireNonNegative(const char* field, float f) {
+  if (!(std::isfinite(f) && f >= 0.0f)) fail(field, " must be finite and >= 0, got ", f);
+}
+
 inline void requireFinite(const std::string& field, const Vec3& v) {
   if (!finite(v)) fail(field, " must be finite, got ", str(v));
 }

@@ -1,0 +1,67 @@
+// After warm-up, a step allocates nothing: counted by replacing the global operator new in
+// this test executable only (it is its own binary for that reason). Skipped under ASan, whose
+// allocator owns operator new.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <new>
+
+#include "pbd_fixtures.h"
+
+namespace {
+std::atomic<long> allocations{0};
+}  // namespace
+
+#if !defined(__SANITIZE_ADDRESS__)
+void* operator new(std::size_t n) {
+  ++allocations;
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept {
+  std::free(p);
+}
+void operator delete(void* p, std::size_t) noexcept {
+  std::free(p);
+}
+#endif
+
+namespace chimera::pbd {
+namespace {
+
+TEST(NoAllocation, SteadyStateStepsAllocateNothing) {
+#if defined(__SANITIZE_ADDRESS__)
+  GTEST_SKIP() << "operator new belongs to ASan in this build";
+#endif
+  ParticleWorld world;
+  world.addCollider(Collider::plane(Vec3::UnitY(), 0.0f, Material{0.6f, 0.5f, 0.2f}));
+  world.addCollider(
+      Collider::box(Vec3(0.2f, 0.1f, 0.2f), Pose{Vec3(1, 0.1f, 0), Quat::Identity()}));
+  for (int i = 0; i < 3; ++i)
+    world.addGroup(
+        test::cube(3, 0.05f, Vec3(0.05f * i, 0.2f + 0.35f * i, 0), 1.0f, i == 1 ? 0.5f : 1.0f));
+  GroupDef rope;
+  for (int i = 0; i < 6; ++i) {
+    ParticleDef p;
+    p.position = Vec3(1, 1.0f - 0.1f * i, 0);
+    p.pinned = i == 0;
+    rope.particles.push_back(p);
+    if (i) rope.distances.push_back({std::uint32_t(i - 1), std::uint32_t(i)});
+  }
+  world.addGroup(rope);
+  RigidProxyDef body;
+  body.shapes.push_back(Collider::sphere(0.2f, Vec3::Zero()));
+  body.pose.position = Vec3(-1, 0.2f, 0);
+  const ProxyHandle proxy = world.addRigidProxy(body);
+  for (int s = 0; s < 60; ++s) world.step(1.0f / 60.0f);  // warm-up: buffers reach their size
+  const long before = allocations.load();
+  for (int s = 0; s < 60; ++s) {
+    world.setRigidProxyState(proxy, body.pose, Vec3::Zero(), Vec3::Zero());
+    world.step(1.0f / 60.0f);
+  }
+  EXPECT_EQ(allocations.load() - before, 0);
+}
+
+}  // namespace
+}  // namespace chimera::pbd
