@@ -3,7 +3,8 @@ add_library(chimera_pbd
   source/collider.cpp
   source/kernels.cpp
   source/particle_world.cpp
-  source/spatial_hash.cpp)
+  source/spatial_hash.cpp
+  source/triangle_mesh.cpp)
 add_library(chimera::pbd ALIAS chimera_pbd)
 set_target_properties(chimera_pbd PROPERTIES EXPORT_NAME pbd OUTPUT_NAME chimera_pbd)
 target_include_directories(chimera_pbd PUBLIC

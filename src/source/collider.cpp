@@ -30,7 +30,7 @@ Eigen::Vector2f closestOnSegment(const Eigen::Vector2f& q, const Eigen::Vector2f
   return a + t * ab;
 }
 
-SurfacePoint localSurface(const Collider& c, const Vec3& p) {
+SurfacePoint localSurface(const Collider& c, const Vec3& p, float maxDistance) {
   switch (c.type) {
     case ColliderType::Plane:
       return {c.normal.dot(p) - c.offset, c.normal};
@@ -104,6 +104,10 @@ SurfacePoint localSurface(const Collider& c, const Vec3& p) {
       }
       return {dist, n2.x() * radial + n2.y() * Vec3::UnitY()};
     }
+    case ColliderType::TriangleMesh: {
+      const TriangleMeshShape::Hit hit = c.mesh->closest(p, maxDistance);
+      return {hit.distance, hit.normal};
+    }
     case ColliderType::ConvexHull: {
       float best = -std::numeric_limits<float>::infinity();
       Vec3 n = Vec3::UnitY();
@@ -162,6 +166,13 @@ Collider Collider::cone(float r, float halfHeight, const Pose& pose, const Mater
   return c;
 }
 
+Collider Collider::triangleMesh(std::shared_ptr<const TriangleMeshShape> mesh, const Pose& pose,
+                                const Material& m) {
+  Collider c = make(ColliderType::TriangleMesh, pose, m);
+  c.mesh = std::move(mesh);
+  return c;
+}
+
 Collider Collider::convexHull(std::vector<Eigen::Vector4f> planes, const Pose& pose,
                               const Material& m) {
   Collider c = make(ColliderType::ConvexHull, pose, m);
@@ -169,10 +180,14 @@ Collider Collider::convexHull(std::vector<Eigen::Vector4f> planes, const Pose& p
   return c;
 }
 
-SurfacePoint closestSurface(const Collider& c, const Pose& pose, const Vec3& p) {
+SurfacePoint closestSurface(const Collider& c, const Pose& pose, const Vec3& p, float maxDistance) {
   const Vec3 local = pose.orientation.conjugate() * (p - pose.position);
-  const SurfacePoint s = localSurface(c, local);
+  const SurfacePoint s = localSurface(c, local, maxDistance);
   return {s.distance, pose.orientation * s.normal};
+}
+
+SurfacePoint closestSurface(const Collider& c, const Pose& pose, const Vec3& p) {
+  return closestSurface(c, pose, p, std::numeric_limits<float>::infinity());
 }
 
 SurfacePoint closestSurface(const Collider& c, const Vec3& p) {

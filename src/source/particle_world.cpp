@@ -389,6 +389,9 @@ void ParticleWorld::Impl::validateCollider(const Collider& c) const {
       requirePositive("collider.radius", c.radius);
       requirePositive("collider.halfHeight", c.halfHeight);
       break;
+    case ColliderType::TriangleMesh:
+      if (!c.mesh) fail("collider.mesh must be set for a triangle mesh");
+      break;
     case ColliderType::ConvexHull:
       if (c.planes.size() < 4)
         fail("collider.planes: a convex hull needs at least 4 planes, got ", c.planes.size());
@@ -745,7 +748,7 @@ void ParticleWorld::Impl::findCandidates(float dt) {
       for (std::uint32_t i = g.particles.first; i < g.particles.end(); ++i) {
         if (w[i] <= 0.0f) continue;
         const float reach = radius[i] + settings.contactMargin + travel;
-        if (closestSurface(col, x[i]).distance < reach) statics.push_back({i, c});
+        if (closestSurface(col, col.pose, x[i], reach).distance < reach) statics.push_back({i, c});
       }
     }
   }
@@ -798,7 +801,8 @@ void ParticleWorld::Impl::preStabilize() {
       x[p.b] -= (pen * w[p.b] / ws) * n;
     }
     for (const StaticCandidate& s : statics) {
-      const SurfacePoint sp = closestSurface(colliders[s.collider].collider, x[s.particle]);
+      const Collider& col = colliders[s.collider].collider;
+      const SurfacePoint sp = closestSurface(col, col.pose, x[s.particle], radius[s.particle]);
       const float pen = radius[s.particle] - sp.distance;
       if (pen <= 0.0f) continue;
       deepest = std::max(deepest, pen);
@@ -1084,11 +1088,12 @@ void ParticleWorld::Impl::solveContacts(float h) {
     const StaticCandidate& s = statics[k];
     const std::uint32_t i = s.particle;
     const Collider& col = colliders[s.collider].collider;
-    const SurfacePoint sp = closestSurface(col, x[i]);
+    const SurfacePoint sp = closestSurface(col, col.pose, x[i], radius[i]);
     const float pen = radius[i] - sp.distance;
     if (pen <= 0.0f) continue;
     const Vec3& n = sp.normal;
-    const float old = std::clamp(radius[i] - closestSurface(col, xHome[i]).distance, 0.0f, pen);
+    const float old = std::clamp(
+        radius[i] - closestSurface(col, col.pose, xHome[i], radius[i]).distance, 0.0f, pen);
     separate(i, pen * n, old * n);
     const Material& m = groups[owner[i]].material;
     const Vec3 rel = x[i] - xPrev[i];
