@@ -1,0 +1,114 @@
+#pragma once
+/// Bodies of a HybridWorld: their ids, their definitions and the policies that switch them
+/// between representations.
+
+#include <chimera/bridge/cluster_template.h>
+#include <chimera/bridge/shape_desc.h>
+#include <chimera/pbd/types.h>
+
+#include <cstdint>
+#include <limits>
+#include <memory>
+
+namespace chimera {
+
+using Vec3 = pbd::Vec3;
+using Quat = pbd::Quat;
+using Pose = pbd::Pose;
+using Aabb = pbd::Aabb;
+
+/// Identity of a body for its whole life: an index plus a generation (Box2D's b2BodyId). It
+/// stays valid across switches of representation and is detected as stale once the body is
+/// destroyed. A default-constructed id is invalid.
+struct BodyId {
+  std::uint32_t index = ~0u;
+  std::uint32_t generation = 0;
+  /// False for a default-constructed id (says nothing about staleness: ask the world).
+  bool isSet() const { return index != ~0u; }
+  friend bool operator==(const BodyId&, const BodyId&) = default;
+};
+
+/// Identity of a piece of static geometry.
+struct StaticId {
+  std::uint32_t index = ~0u;
+  bool isSet() const { return index != ~0u; }
+  friend bool operator==(const StaticId&, const StaticId&) = default;
+};
+
+/// How a body is simulated right now.
+enum class Representation : std::uint8_t {
+  Rigid,     ///< A btRigidBody in the Bullet world.
+  Particles  ///< A particle group (cluster) in the particle world.
+};
+
+/// Surface material, used by both representations. Bullet combines friction by product and
+/// restitution by product; the particle world by geometric mean and maximum (see
+/// pbd::Material), so the same pair of materials meets slightly differently on each side.
+struct Material {
+  float friction = 0.5f;     ///< Coulomb coefficient, finite, >= 0.
+  float restitution = 0.0f;  ///< In [0, 1].
+};
+
+/// Impact policy: a Bullet contact whose applied impulse exceeds `threshold` turns the rigid
+/// body into particles at the next step boundary.
+struct ImpactPolicy {
+  bool enabled = false;
+  float threshold = 10.0f;  ///< N s, finite, > 0 (btManifoldPoint::getAppliedImpulse).
+};
+
+/// Rest policy: a particle body that has moved rigidly and slowly for `frames` consecutive
+/// steps turns rigid. Measured each step: the RMS distance of the particles from their rigid
+/// fit (`residual`, m), the RMS speed of the particles relative to the rigid velocity field
+/// V + omega x r (`strainRate`, m/s), and the largest particle speed (`speed`, m/s). Hysteresis
+/// (Mercier-Aubin et al. 2022): below all thresholds the counter grows; above twice any of them
+/// it resets; in between it holds. A body that just turned into particles stays so for at least
+/// `frames` steps.
+struct RestPolicy {
+  bool enabled = false;
+  float residual = 2e-3f;    ///< m, > 0.
+  float strainRate = 2e-2f;  ///< m/s, > 0.
+  float speed = 5e-2f;       ///< m/s, > 0 (infinity: rigid motion at any speed counts as rest).
+  int frames = 10;           ///< >= 1.
+};
+
+/// Fracture policy: when links of a particle body break (ClusterSettings::breakable), the
+/// connected components of the unbroken links become new rigid bodies with new ids, and the
+/// parent is destroyed (a FractureEvent names both).
+struct FracturePolicy {
+  bool enabled = false;
+  /// Fragments with fewer particles than this are still created (momentum stays exact), but as
+  /// rigid spheres / hulls with no template of their own: they can never become particles.
+  std::uint32_t minParticlesForTemplate = 4;
+};
+
+/// Which policies act on a body. They compose: e.g. impact + rest is "particles while it is
+/// being hit, rigid once it settles".
+struct Policies {
+  ImpactPolicy impact;
+  RestPolicy rest;
+  FracturePolicy fracture;
+  bool regionOfInterest = false;  ///< Inside a world region: particles; outside: rigid.
+  bool budget = true;             ///< Counts against (and may be rigidified by) the budget.
+};
+
+/// Everything that makes a body; validated by HybridWorld::createBody.
+struct BodyDef {
+  /// Shape in the body frame (origin at the centre of mass, as Bullet requires).
+  bridge::ShapeDesc shape = bridge::ShapeDesc::box(Vec3::Constant(0.5f));
+  float mass = 1.0f;  ///< kg, finite, > 0 (static geometry has its own calls).
+  Material material;
+  Pose pose;                            ///< Centre of mass and orientation (unit quaternion).
+  Vec3 linearVelocity = Vec3::Zero();   ///< m/s, Bullet's convention (see HybridWorld).
+  Vec3 angularVelocity = Vec3::Zero();  ///< rad/s, world frame.
+  /// How the body is sampled into particles. The material of the particle group is taken from
+  /// `material` (settings.material is ignored).
+  bridge::ClusterSettings cluster;
+  /// A template to use instead of sampling (shared between bodies); null: HybridWorld samples
+  /// the shape once per distinct (shape, mass, settings) and shares the result. Its mass
+  /// properties must equal the body's Bullet mass and inertia.
+  std::shared_ptr<const bridge::ClusterTemplate> clusterTemplate;
+  Representation representation = Representation::Rigid;
+  Policies policies;
+};
+
+}  // namespace chimera

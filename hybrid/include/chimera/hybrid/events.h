@@ -1,0 +1,71 @@
+#pragma once
+/// What a HybridWorld step reports: switches, fractures, quarantines and per-stage timings.
+
+#include <chimera/bridge/conversion.h>
+#include <chimera/hybrid/body.h>
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+namespace chimera {
+
+/// Why a body changed representation.
+enum class SwitchCause : std::uint8_t {
+  Request,           ///< HybridWorld::requestSwitch.
+  Impact,            ///< ImpactPolicy.
+  Rest,              ///< RestPolicy.
+  RegionOfInterest,  ///< Policies::regionOfInterest.
+  Budget             ///< HybridSettings::particleBudget exceeded.
+};
+
+/// A body changed representation at the start of the step that reports it.
+struct SwitchEvent {
+  BodyId body;
+  Representation from = Representation::Rigid;
+  Representation to = Representation::Particles;
+  SwitchCause cause = SwitchCause::Request;
+  /// True when the body was in free flight (no contact) and its velocity was shifted by
+  /// g dt / 2 between Bullet's and the particles' convention (see HybridWorld).
+  bool freeFlight = false;
+  /// The bridge's figures for the conversion (momenta, energies, fit).
+  bridge::ConversionReport report;
+};
+
+/// A particle body broke into fragments at the start of the step that reports it. The parent
+/// is destroyed; the fragments are new rigid bodies.
+struct FractureEvent {
+  BodyId parent;
+  std::vector<BodyId> fragments;
+  bridge::Vec3d linearMomentumBefore = bridge::Vec3d::Zero();  ///< Parent's, kg m/s.
+  /// Parent's about the world origin, kg m^2/s (the sum of the fragments' is comparable).
+  bridge::Vec3d angularMomentumBefore = bridge::Vec3d::Zero();
+  bridge::Vec3d linearMomentumAfter = bridge::Vec3d::Zero();   ///< Sum over fragments.
+  bridge::Vec3d angularMomentumAfter = bridge::Vec3d::Zero();  ///< Sum, about the origin.
+};
+
+/// Wall-clock time of each stage of the last step (DESIGN.md), milliseconds.
+struct StepProfile {
+  double commands = 0.0;      ///< 1. Apply queued switches and fractures.
+  double rigidStep = 0.0;     ///< 2. Bullet's stepSimulation.
+  double gather = 0.0;        ///< 3. Rigid proxies of bodies near particle groups.
+  double particleStep = 0.0;  ///< 4. Particle sub-steps.
+  double writeBack = 0.0;     ///< 5. Proxy impulses onto Bullet bodies.
+  double policies = 0.0;      ///< 6. Evaluate policies, queue switches.
+  double report = 0.0;        ///< 7. Cluster poses, quarantine, events.
+  double total = 0.0;
+};
+
+/// Everything the last step reported. Spans stay valid until the next step.
+struct HybridStepReport {
+  std::span<const SwitchEvent> switches;
+  std::span<const FractureEvent> fractures;
+  /// Bodies whose state turned non-finite this step: restored to their state at the start of
+  /// the step with zero velocity, and frozen (particles) until the user sets them again.
+  std::span<const BodyId> quarantined;
+  StepProfile profile;
+  std::uint32_t liveParticles = 0;  ///< Particles in the particle world after the step.
+  std::uint32_t proxies = 0;        ///< Rigid proxies used by the particle step.
+};
+
+}  // namespace chimera

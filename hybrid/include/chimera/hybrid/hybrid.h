@@ -1,0 +1,7 @@
+#pragma once
+/// chimera::hybrid: HybridWorld, bodies that are Bullet rigid bodies or XPBD particle clusters
+/// and switch between the two while the game runs (see hybrid_world.h for the design notes).
+
+#include <chimera/hybrid/body.h>
+#include <chimera/hybrid/events.h>
+#include <chimera/hybrid/hybrid_world.h>

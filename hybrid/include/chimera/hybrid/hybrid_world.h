@@ -1,0 +1,240 @@
+#pragma once
+/// HybridWorld: one world in which each body is a Bullet rigid body or an XPBD particle cluster,
+/// the two kinds touching each other both ways, and bodies changing representation at step
+/// boundaries while keeping their id.
+///
+/// Design
+/// ------
+/// The world owns a btDiscreteDynamicsWorld (with its broadphase, dispatcher, solver, shapes and
+/// bodies, all by RAII) and a pbd::ParticleWorld. A body owns its Bullet shape and its
+/// btRigidBody for its whole life; in the Particles representation the btRigidBody is merely
+/// out of the Bullet world, and a particle group sampled from the body's shared ClusterTemplate
+/// stands in for it. A switch moves the state (bridge conversions, exact momenta) and keeps the
+/// id. One step(dt) runs seven stages, each timed in StepProfile:
+///   1. commands: queued switches and fractures, in ascending body index;
+///   2. rigid step: stepSimulation(dt, 0), one Bullet step of exactly dt;
+///   3. gather: every rigid body whose bounds overlap a particle group's (inflated by the
+///      distance it can travel) gets a rigid proxy in the particle world, set to its pose at
+///      the start of the step (x - v dt) with Bullet's new velocity, so during the particle
+///      step the proxy sweeps the same path the Bullet body just took;
+///   4. particle step: sub-steps of the particle world (proxies pushed by the contacts);
+///   5. write back: the impulses the particles gave each proxy go onto its Bullet body
+///      (applyCentralImpulse + applyTorqueImpulse; the body is woken);
+///   6. policies: impact, rest, fracture, region of interest, budget; they queue switches;
+///   7. report: cluster poses (warm-started shape matching fit), quarantines, events.
+/// With every body rigid, stages 3 to 5 do nothing and the Bullet world evolves exactly as a
+/// plain btDiscreteDynamicsWorld built with the same settings and creation order would.
+///
+/// Velocity convention. Bullet integrates v += g dt; x += v dt, so in free flight its stored
+/// velocity is the true velocity half a step earlier: its trajectory is the exact parabola of a
+/// body whose velocity at the step time is v_bullet + g dt / 2. The particle world's velocities
+/// are true velocities at the step time. Queries return each representation's own velocity
+/// (Rigid: Bullet's stored velocity; Particles: the particles' mass-weighted mean), and so do
+/// momentum and kinetic energy. A switch of a body in free flight (no contact within the
+/// contact slop, judged by a Bullet contact test, or for particles by their bounds touching
+/// static geometry, a rigid body or another cluster) converts between the conventions
+/// (v_particles = v_bullet + g dt / 2 and back), so a switched body continues on its twin's
+/// parabola. A body in contact is converted without the shift: Bullet's post-solver velocity is
+/// then an end-of-step velocity (a resting body has v = 0 on both sides), and shifting it would
+/// push a resting body into its support at g dt / 2 (8 cm/s at 60 Hz).
+///
+/// Not thread-safe; no hidden threads; deterministic: the same calls give bit-identical results.
+/// Errors: every call that rejects its input throws chimera::Error naming the field and value and
+/// leaves the world unchanged. step() never throws (except for a non-positive dt, before any
+/// change).
+
+#include <chimera/bridge/conversion.h>
+#include <chimera/hybrid/body.h>
+#include <chimera/hybrid/events.h>
+#include <chimera/pbd/error.h>
+#include <chimera/pbd/particle_world.h>
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <vector>
+
+class btRigidBody;
+class btDiscreteDynamicsWorld;
+
+namespace chimera {
+
+/// World configuration; validated by the HybridWorld constructor.
+struct HybridSettings {
+  Vec3 gravity = Vec3(0.0f, -9.81f, 0.0f);  ///< m/s^2, both sides.
+  float fixedDt = 1.0f / 60.0f;             ///< s, > 0: the step step() takes.
+  int substeps = 10;                        ///< Particle sub-steps per step, >= 1.
+  int solverIterations = 10;                ///< Bullet sequential impulse iterations, >= 1.
+  /// Particle world settings; its gravity and substeps are overwritten by the fields above.
+  pbd::WorldSettings particles;
+  /// Cap on live particles (Policies::budget bodies): when exceeded after a step, the particle
+  /// bodies with the lowest kinetic energy (ties: lowest index) turn rigid until it is met, and
+  /// switches to particles that would exceed it are refused (the body stays rigid).
+  std::uint32_t particleBudget = std::numeric_limits<std::uint32_t>::max();
+  /// m: contact distance below which a body counts as touching (free-flight test of a switch).
+  float contactSlop = 0.01f;
+  /// Bullet's multi-point plane contacts (btDefaultCollisionConfiguration::
+  /// setPlaneConvexMultipointIterations(3, 3)): a box that enters the world resting on a plane
+  /// gets its four corner contacts in its first step instead of one, so it does not tip (a body
+  /// switched to rigid on the ground would otherwise rock at ~0.1 m/s). A plain Bullet world to
+  /// compare with must make the same call.
+  bool planeMultipointContacts = true;
+};
+
+/// A rope (chain of particles joined by distance constraints), optionally pinned two-way to
+/// rigid bodies at its ends.
+struct RopeDef {
+  std::vector<Vec3> points;  ///< Particle positions, m (>= 2; consecutive ones are linked).
+  float mass = 0.1f;         ///< kg per particle, > 0.
+  float radius = 0.02f;      ///< m, > 0.
+  float compliance = 0.0f;   ///< m/N, >= 0, of the links.
+  Material material;
+  /// Body the first / last particle hangs from (unset: free end), at a point in its body frame.
+  BodyId startBody, endBody;
+  Vec3 startLocal = Vec3::Zero(), endLocal = Vec3::Zero();
+};
+
+/// Identity of a rope.
+struct RopeId {
+  std::uint32_t index = ~0u;
+  bool isSet() const { return index != ~0u; }
+  friend bool operator==(const RopeId&, const RopeId&) = default;
+};
+
+/// The hybrid world (see the design notes above).
+class HybridWorld {
+ public:
+  /// Throws chimera::Error on invalid settings.
+  explicit HybridWorld(const HybridSettings& settings = {});
+  ~HybridWorld();
+  HybridWorld(HybridWorld&&) noexcept;
+  HybridWorld& operator=(HybridWorld&&) noexcept;
+  HybridWorld(const HybridWorld&) = delete;
+  HybridWorld& operator=(const HybridWorld&) = delete;
+
+  const HybridSettings& settings() const;
+
+  // ---- static geometry (created once, collides with both representations) ----
+
+  /// The half-space below `normal . x = offset` (normal normalised). Bullet: btStaticPlaneShape;
+  /// particles: a plane collider.
+  StaticId addStaticPlane(const Vec3& normal, float offset, const Material& m = {});
+  /// A static box of half extents `half` (outer size, m) placed at `pose`.
+  StaticId addStaticBox(const Vec3& half, const Pose& pose, const Material& m = {});
+  /// A static triangle mesh (Bullet: btBvhTriangleMeshShape; particles: the particle world's
+  /// BVH mesh collider). Need not be closed; triangles face counter-clockwise side out.
+  StaticId addStaticMesh(std::span<const Vec3> vertices,
+                         std::span<const std::array<std::uint32_t, 3>> triangles,
+                         const Material& m = {});
+
+  // ---- bodies ----
+
+  /// Creates a body, immediately (calls outside step() are at a step boundary). Validates the
+  /// definition (shape, mass, material, pose, velocities, cluster settings: the cluster template
+  /// is built or taken from the cache now, so a body that cannot be sampled is refused) and
+  /// throws chimera::Error naming the field, world unchanged.
+  BodyId createBody(const BodyDef& def);
+  /// Destroys a body (and cancels its queued switch). Throws on a stale or unknown id. Ropes
+  /// pinned to it lose that pin.
+  void destroyBody(BodyId id);
+  /// True when `id` names a live body.
+  bool contains(BodyId id) const;
+  /// Live bodies in index order.
+  std::vector<BodyId> bodies() const;
+  std::size_t bodyCount() const;
+
+  /// Queues a change of representation, applied at the start of the next step (stage 1) in
+  /// ascending body index; the last request for a body wins. A request for the current
+  /// representation cancels a queued one. Throws on a stale or unknown id, and for
+  /// Representation::Particles on a body a rope is pinned to.
+  void requestSwitch(BodyId id, Representation to);
+  /// Replaces the region-of-interest regions (bodies with Policies::regionOfInterest whose
+  /// centre of mass lies in any of them become particles, the others rigid). Throws on
+  /// non-finite or empty regions.
+  void setRegionsOfInterest(std::span<const Aabb> boxes, std::span<const Vec3> sphereCentres = {},
+                            std::span<const float> sphereRadii = {});
+
+  // ---- ropes ----
+
+  /// Creates a rope of particles; pins to rigid bodies act both ways (the body feels the pull).
+  /// Throws on bad values, unknown bodies, or bodies that are not rigid.
+  RopeId createRope(const RopeDef& def);
+  /// Particle positions of a rope, m. Invalidated by any structural change.
+  std::span<const Vec3> ropePositions(RopeId id) const;
+
+  // ---- stepping ----
+
+  /// Advances by settings().fixedDt through the seven stages. Never throws.
+  const HybridStepReport& step();
+  /// The last step's report.
+  const HybridStepReport& lastReport() const;
+  /// Steps taken so far.
+  std::uint64_t stepCount() const;
+
+  // ---- queries (both representations; throw on a stale or unknown id) ----
+
+  Representation representation(BodyId id) const;
+  /// True when a switch is queued for the body.
+  bool switchPending(BodyId id) const;
+  /// What a renderer draws: centre of mass and orientation of the body frame (for particles the
+  /// warm-started shape-matching fit of the last step, or the conversion's pose).
+  Pose transform(BodyId id) const;
+  /// Centre of mass, m.
+  Vec3 centerOfMass(BodyId id) const;
+  /// m/s, in the representation's convention (see the design notes: Rigid is Bullet's stored
+  /// velocity, which in free flight lags the true velocity by g dt / 2).
+  Vec3 linearVelocity(BodyId id) const;
+  /// rad/s, world frame (Particles: I^-1 L with the template inertia in the fitted frame).
+  Vec3 angularVelocity(BodyId id) const;
+  /// kg.
+  float mass(BodyId id) const;
+  /// kg m/s.
+  Vec3 linearMomentum(BodyId id) const;
+  /// kg m^2/s about the centre of mass, world frame.
+  Vec3 angularMomentum(BodyId id) const;
+  /// J (Particles: including vibration and deformation).
+  float kineticEnergy(BodyId id) const;
+  /// World bounds (Rigid: Bullet's shape AABB, margins included; Particles: particle spheres).
+  Aabb bounds(BodyId id) const;
+  /// The body's cluster template (shared).
+  std::shared_ptr<const bridge::ClusterTemplate> clusterTemplate(BodyId id) const;
+  /// The particle group of a body in Particles (unset handle in Rigid).
+  pbd::GroupHandle particleGroup(BodyId id) const;
+  /// Particle positions of a body in Particles (empty in Rigid). Invalidated by any structural
+  /// change (creation, destruction, switch).
+  std::span<const Vec3> particlePositions(BodyId id) const;
+
+  // ---- actions (both representations) ----
+
+  /// Adds an impulse (N s) at a world point, now. Rigid: btRigidBody::applyImpulse; Particles:
+  /// the rigid-body response dv_i = J/M + (I^-1 (r x J)) x r_i spread over the particles.
+  /// Throws on a stale id or non-finite values.
+  void applyImpulse(BodyId id, const Vec3& impulse, const Vec3& worldPoint);
+  /// Adds a force (N) at a world point, acting during the next step only (the torque about the
+  /// centre of mass is kept). Particles receive it as the impulse F dt at the start of the
+  /// particle step.
+  void applyForce(BodyId id, const Vec3& force, const Vec3& worldPoint);
+  /// Sets the velocities (Rigid: Bullet's convention), keeping the pose. Throws on non-finite.
+  void setVelocity(BodyId id, const Vec3& linear, const Vec3& angular);
+
+  /// Hash of every live body's representation, pose and velocities and of every particle's
+  /// position and velocity (FNV-1a over the bits): equal hashes mean bit-identical states.
+  std::uint64_t stateHash() const;
+
+  /// The particle world (read-only).
+  const pbd::ParticleWorld& particleWorld() const;
+
+  /// Escape hatch: the Bullet body (also while the body is particles, when it is out of the
+  /// Bullet world). Warning: changing it while the body is particles has no effect; pointers
+  /// stay valid until the body is destroyed.
+  btRigidBody* bulletBody(BodyId id);
+  /// Escape hatch: the Bullet world. Adding or removing bodies through it is not supported.
+  btDiscreteDynamicsWorld* bulletWorld();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace chimera

@@ -1,0 +1,267 @@
+// Switches between representations and fracture: stage 1 of the step. A switch moves a body's
+// state between the Bullet world and the particle world through the bridge's exact conversions
+// and keeps its id (Box2D's b2TransferBody is the model).
+#include "world_impl.h"
+
+#include <algorithm>
+#include <limits>
+
+namespace chimera {
+
+using detail::Body;
+using detail::fromBt;
+
+namespace {
+
+bool overlap(const Aabb& a, const Aabb& b) {
+  return (a.min.array() <= b.max.array()).all() && (b.min.array() <= a.max.array()).all();
+}
+
+Aabb inflate(Aabb a, float by) {
+  a.min.array() -= by;
+  a.max.array() += by;
+  return a;
+}
+
+// Any contact point of the probed body nearer than the slop.
+struct TouchProbe : btCollisionWorld::ContactResultCallback {
+  const btCollisionObject* self = nullptr;
+  float slop = 0.0f;
+  bool touching = false;
+  btScalar addSingleResult(btManifoldPoint& cp, const btCollisionObjectWrapper* a, int, int,
+                           const btCollisionObjectWrapper* b, int, int) override {
+    // The probed body itself may be in the world: skip pairs with itself.
+    if (a->getCollisionObject() == b->getCollisionObject()) return 0;
+    const float d = cp.getDistance();
+    if (d < slop) touching = true;
+    if (d < closest) {
+      closest = d;
+      const Vec3 n = fromBt(cp.m_normalWorldOnB);  // from b toward a
+      towardOther = a->getCollisionObject() == self ? Vec3(-n) : n;
+    }
+    return 0;
+  }
+  float closest = std::numeric_limits<float>::infinity();
+  Vec3 towardOther = Vec3::Zero();  // unit direction from the probed body to its nearest contact
+};
+
+}  // namespace
+
+void HybridWorld::Impl::insertParticleBody(std::uint32_t index) {
+  particleBodies.insert(std::lower_bound(particleBodies.begin(), particleBodies.end(), index),
+                        index);
+}
+
+void HybridWorld::Impl::eraseParticleBody(std::uint32_t index) {
+  auto it = std::lower_bound(particleBodies.begin(), particleBodies.end(), index);
+  if (it != particleBodies.end() && *it == index) particleBodies.erase(it);
+}
+
+void HybridWorld::Impl::queueSwitch(std::uint32_t index, Representation to, SwitchCause cause) {
+  Body& b = bodies[index];
+  if (to == b.rep) {
+    // Asking for the current representation cancels a queued switch.
+    if (b.pending) {
+      b.pending = false;
+      std::erase(pendingSwitches, index);
+    }
+    return;
+  }
+  if (!b.pending) pendingSwitches.push_back(index);
+  b.pending = true;
+  b.pendingTo = to;
+  b.pendingCause = cause;
+}
+
+bool HybridWorld::Impl::rigidTouching(btRigidBody& body, std::uint32_t self) const {
+  TouchProbe probe;
+  probe.self = &body;
+  probe.slop = settings.contactSlop;
+  world->contactTest(&body, probe);
+  if (probe.touching) return true;
+  btVector3 lo, hi;
+  body.getAabb(lo, hi);
+  return boundsTouchParticles({fromBt(lo), fromBt(hi)}, self);
+}
+
+void HybridWorld::Impl::closeGap(btRigidBody& body) const {
+  // A cluster's surface is its particles' spheres, which the bridge's inertia map puts a few
+  // millimetres outside the shape (2% for a 5-layer box): a body that rested as particles
+  // would hang that far above its support as a rigid body, and drop. A gap below the contact
+  // slop is closed by moving the body onto its nearest static or rigid contact.
+  TouchProbe probe;
+  probe.self = &body;
+  probe.slop = settings.contactSlop;
+  world->contactTest(&body, probe);
+  if (!(probe.closest > 0.0f && probe.closest < settings.contactSlop)) return;
+  btTransform t = body.getWorldTransform();
+  t.setOrigin(t.getOrigin() + detail::bt(probe.closest * probe.towardOther));
+  body.setCenterOfMassTransform(t);
+}
+
+bool HybridWorld::Impl::boundsTouchParticles(const Aabb& box, std::uint32_t self) const {
+  const Aabb grown = inflate(box, settings.contactSlop);
+  for (std::uint32_t k : particleBodies)
+    if (k != self && overlap(grown, particles.bounds(bodies[k].group))) return true;
+  for (const detail::Rope& r : ropes)
+    if (overlap(grown, particles.bounds(r.group))) return true;
+  return false;
+}
+
+bool HybridWorld::Impl::toParticles(std::uint32_t index, SwitchCause cause) {
+  Body& b = bodies[index];
+  if (!b.cluster || b.ropePins > 0) return false;
+  if (b.def.policies.budget &&
+      std::uint64_t(particles.particleCount()) + b.cluster->size() > settings.particleBudget)
+    return false;
+  SwitchEvent e;
+  e.body = idOf(index);
+  e.from = Representation::Rigid;
+  e.to = Representation::Particles;
+  e.cause = cause;
+  try {
+    bridge::RigidState s = bridge::rigidStateFromBullet(*b.rigid);
+    // Bullet's free-flight velocity lags the true one by g dt / 2 (see hybrid_world.h).
+    e.freeFlight = !rigidTouching(*b.rigid, index);
+    if (e.freeFlight) s.linearVelocity += 0.5f * settings.fixedDt * settings.gravity;
+    b.group = particles.addGroup(bridge::rigidToCluster(*b.cluster, s, &e.report));
+    b.pose = s.pose();
+  } catch (const Error&) {
+    return false;  // a non-finite body: it stays rigid (the step never throws)
+  }
+  if (b.proxy.isSet()) removeProxy(b);
+  world->removeRigidBody(b.rigid.get());
+  b.rep = Representation::Particles;
+  b.framesInRep = 0;
+  b.restFrames = 0;
+  insertParticleBody(index);
+  switchEvents.push_back(e);
+  return true;
+}
+
+bool HybridWorld::Impl::toRigid(std::uint32_t index, SwitchCause cause) {
+  Body& b = bodies[index];
+  SwitchEvent e;
+  e.body = idOf(index);
+  e.from = Representation::Particles;
+  e.to = Representation::Rigid;
+  e.cause = cause;
+  try {
+    bridge::FitOptions fit;
+    fit.warmStart = b.pose.orientation;
+    bridge::RigidConversion c = bridge::clusterToRigid(*b.cluster, particles.positions(b.group),
+                                                       particles.velocities(b.group), fit);
+    e.report = c.report;
+    // The Bullet body keeps its own mass and inertia (the template reproduces them).
+    c.state.mass = b.def.mass;
+    c.state.inertia = b.localInertia;
+    bridge::applyRigidState(c.state, *b.rigid);
+    b.rigid->clearForces();
+    // Probe before entering the world: contactTest needs only the shape and the transform.
+    eraseParticleBody(index);
+    e.freeFlight = !rigidTouching(*b.rigid, index);
+    closeGap(*b.rigid);
+    if (e.freeFlight)
+      b.rigid->setLinearVelocity(
+          detail::bt(c.state.linearVelocity - 0.5f * settings.fixedDt * settings.gravity));
+  } catch (const Error&) {
+    insertParticleBody(index);
+    return false;
+  }
+  particles.removeGroup(b.group);
+  b.group = {};
+  b.rigid->forceActivationState(ACTIVE_TAG);
+  b.rigid->setDeactivationTime(0.0f);
+  world->addRigidBody(b.rigid.get());
+  b.rep = Representation::Rigid;
+  b.framesInRep = 0;
+  b.restFrames = 0;
+  switchEvents.push_back(e);
+  return true;
+}
+
+void HybridWorld::Impl::fracture(std::uint32_t index) {
+  Body& parent = bodies[index];
+  // Held here: the parent's slot is released below, and fragments' templates are not cached.
+  const std::shared_ptr<const bridge::ClusterTemplate> held = parent.cluster;
+  const bridge::ClusterTemplate& t = *held;
+  scratch.clear();
+  for (std::uint32_t l = 0; l < t.links.size(); ++l)
+    if (particles.isBroken(parent.group, l)) scratch.push_back(l);
+  if (scratch.empty()) return;
+  std::vector<bridge::Fragment> fragments;
+  try {
+    fragments = bridge::splitFragments(t, particles.positions(parent.group),
+                                       particles.velocities(parent.group), scratch);
+  } catch (const Error&) {
+    return;
+  }
+  if (fragments.size() < 2) return;  // links broke but the body still holds together
+
+  FractureEvent e;
+  e.parent = idOf(index);
+  {
+    const Vec3 c = particles.centerOfMass(parent.group);
+    const Vec3 p = particles.linearMomentum(parent.group);
+    e.linearMomentumBefore = p.cast<double>();
+    e.angularMomentumBefore = (particles.angularMomentum(parent.group) + c.cross(p)).cast<double>();
+  }
+  const BodyDef parentDef = parent.def;
+  const pbd::GroupHandle parentGroup = parent.group;
+  if (parent.proxy.isSet()) removeProxy(parent);
+  particles.removeGroup(parentGroup);
+  eraseParticleBody(index);
+  releaseSlot(index);
+  --liveBodies;
+
+  for (bridge::Fragment& f : fragments) {
+    const bridge::RigidState& s = f.state;
+    e.linearMomentumAfter += s.linearMomentum();
+    e.angularMomentumAfter +=
+        s.angularMomentum() + s.position.cast<double>().cross(s.linearMomentum());
+    // A new rigid body with the fragment's hull and its particle-exact inertia (not Bullet's
+    // bounding-box estimate for a hull), so each fragment's momenta are exact.
+    const std::uint32_t k = allocateSlot();
+    Body& b = bodies[k];
+    b.alive = true;
+    b.rep = Representation::Rigid;
+    b.def = parentDef;
+    b.def.shape = f.shape;
+    b.def.mass = s.mass;
+    b.def.pose = s.pose();
+    b.def.representation = Representation::Rigid;
+    b.def.clusterTemplate = f.cluster;
+    b.def.policies.fracture.enabled = false;
+    b.cluster = f.cluster;
+    if (!b.cluster) {
+      b.def.policies.impact.enabled = false;
+      b.def.policies.regionOfInterest = false;
+    }
+    b.localInertia = s.inertia;
+    b.pose = s.pose();
+    try {
+      b.shape = bridge::makeBulletShape(f.shape);
+    } catch (const Error&) {
+      b.shape = bridge::makeBulletShape(bridge::ShapeDesc::sphere(t.settings.particleRadius));
+    }
+    btRigidBody::btRigidBodyConstructionInfo info(s.mass, nullptr, b.shape.get(),
+                                                  detail::bt(s.inertia));
+    info.m_startWorldTransform = btTransform(detail::bt(s.orientation), detail::bt(s.position));
+    info.m_friction = parentDef.material.friction;
+    info.m_restitution = parentDef.material.restitution;
+    b.rigid = std::make_unique<btRigidBody>(info);
+    b.rigid->setUserIndex(int(k));
+    countPolicies(b, +1);
+    b.rigid->setAngularVelocity(detail::bt(s.angularVelocity));
+    const bool freeFlight = !rigidTouching(*b.rigid, k);
+    b.rigid->setLinearVelocity(
+        detail::bt(freeFlight ? Vec3(s.linearVelocity - 0.5f * settings.fixedDt * settings.gravity)
+                              : s.linearVelocity));
+    world->addRigidBody(b.rigid.get());
+    ++liveBodies;
+    e.fragments.push_back(idOf(k));
+  }
+  fractureEvents.push_back(std::move(e));
+}
+
+}  // namespace chimera

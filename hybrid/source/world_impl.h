@@ -1,0 +1,191 @@
+#pragma once
+// Private state of HybridWorld, shared by its source files (one per group of stages).
+
+#include <chimera/bridge/bullet_translation.h>
+#include <chimera/bridge/conversion.h>
+#include <chimera/bridge/fragments.h>
+#include <chimera/hybrid/hybrid_world.h>
+
+#include <btBulletDynamicsCommon.h>
+
+#include <map>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace chimera::detail {
+
+inline constexpr std::uint32_t kNone = ~0u;
+// Steps a proxy may go without overlapping any particle group before it is removed.
+inline constexpr int kProxyIdleSteps = 8;
+
+template <class... A>
+[[noreturn]] void fail(const A&... a) {
+  std::ostringstream s;
+  (s << ... << a);
+  throw Error(s.str());
+}
+
+inline btVector3 bt(const Vec3& v) {
+  return btVector3(v.x(), v.y(), v.z());
+}
+inline Vec3 fromBt(const btVector3& v) {
+  return Vec3(v.x(), v.y(), v.z());
+}
+inline btQuaternion bt(const Quat& q) {
+  return btQuaternion(q.x(), q.y(), q.z(), q.w());
+}
+inline Quat fromBt(const btQuaternion& q) {
+  return Quat(q.w(), q.x(), q.y(), q.z());
+}
+
+// A body: hot state first, the definition (cold) last. The Bullet shape and body live as long
+// as the body, whichever its representation (the btRigidBody is merely out of the world while
+// the body is particles). Declaration order matters: `rigid` is destroyed before `shape`.
+struct Body {
+  std::uint32_t generation = 0;
+  bool alive = false;
+  Representation rep = Representation::Rigid;
+  pbd::GroupHandle group;  // Particles only
+  pbd::ProxyHandle proxy;  // Rigid, near particles (or pinned by a rope)
+  bool proxyUsed = false;  // refreshed by this step's gather
+  int proxyIdle = 0;
+  float proxyImpulse = 0.0f;  // |linear impulse| the particles gave it in the last step, N s
+  int ropePins = 0;
+  Pose pose;  // Particles: last fitted pose (warm start of the next fit)
+  // Queued switch.
+  bool pending = false;
+  Representation pendingTo = Representation::Rigid;
+  SwitchCause pendingCause = SwitchCause::Request;
+  bool fracturePending = false;
+  // Policies' memory.
+  int restFrames = 0;
+  std::uint64_t framesInRep = 0;
+  // Force and torque (about the centre of mass) for the next step.
+  Vec3 force = Vec3::Zero();
+  Vec3 torque = Vec3::Zero();
+  bridge::BulletShape shape;
+  std::unique_ptr<btRigidBody> rigid;
+  std::shared_ptr<const bridge::ClusterTemplate> cluster;
+  Vec3 localInertia = Vec3::Ones();
+  // The body's shape as particle-world colliders in the body frame (built on first use).
+  std::vector<pbd::Collider> proxyShapes;
+  bool proxyShapesBuilt = false;
+  BodyDef def;
+};
+
+// Static geometry: a Bullet static body plus (for planes and boxes) a particle collider.
+struct StaticGeometry {
+  std::unique_ptr<btTriangleMesh> mesh;
+  std::unique_ptr<btCollisionShape> shape;
+  std::unique_ptr<btRigidBody> body;
+  pbd::ColliderHandle collider;
+};
+
+struct Rope {
+  pbd::GroupHandle group;
+  std::uint32_t startBody = kNone, endBody = kNone;
+};
+
+}  // namespace chimera::detail
+
+namespace chimera {
+
+struct HybridWorld::Impl {
+  explicit Impl(const HybridSettings& s);
+  ~Impl();
+
+  HybridSettings settings;
+  // Bullet, in construction order (destroyed in reverse, after the bodies leave the world).
+  std::unique_ptr<btDefaultCollisionConfiguration> config;
+  std::unique_ptr<btCollisionDispatcher> dispatcher;
+  std::unique_ptr<btBroadphaseInterface> broadphase;
+  std::unique_ptr<btSequentialImpulseConstraintSolver> solver;
+  std::unique_ptr<btDiscreteDynamicsWorld> world;
+  pbd::ParticleWorld particles;
+
+  std::vector<detail::StaticGeometry> statics;
+  std::vector<detail::Body> bodies;
+  std::vector<std::uint32_t> freeSlots;
+  std::size_t liveBodies = 0;
+  std::vector<detail::Rope> ropes;
+  // Cluster templates shared by every body with the same shape, mass properties and settings,
+  // keyed by their serialised bytes (an ordered map: iteration order is deterministic).
+  std::map<std::string, std::shared_ptr<const bridge::ClusterTemplate>> templates;
+
+  // Queues of the next step's stage 1 (body indices; sorted before use).
+  std::vector<std::uint32_t> pendingSwitches;
+  std::vector<std::uint32_t> pendingFractures;
+
+  // Regions of interest.
+  std::vector<Aabb> roiBoxes;
+  std::vector<Vec3> roiCentres;
+  std::vector<float> roiRadii;
+
+  // Step scratch and report, reused (no allocation in steady state).
+  std::vector<std::uint32_t> particleBodies;  // indices of bodies in Particles, ascending
+  std::vector<Aabb> groupBounds;              // parallel to particleBodies then ropes
+  std::vector<std::uint32_t> scratch;
+  std::vector<std::uint32_t> proxied;  // bodies whose proxy took part in this step
+  bool anyForce = false;
+  // Live bodies with these policies (their stages are skipped when none has them).
+  std::size_t impactBodies = 0, roiBodies = 0;
+  std::vector<std::pair<float, std::uint32_t>> ranking;
+  std::vector<SwitchEvent> switchEvents;
+  std::vector<FractureEvent> fractureEvents;
+  std::vector<BodyId> quarantined;
+  HybridStepReport report;
+  const pbd::StepReport* particleReport = nullptr;  // this step's, or null
+  std::uint64_t steps = 0;
+
+  // ---- ids ----
+  std::uint32_t indexOf(BodyId id) const;
+  detail::Body& body(BodyId id) { return bodies[indexOf(id)]; }
+  const detail::Body& body(BodyId id) const { return bodies[indexOf(id)]; }
+  BodyId idOf(std::uint32_t index) const { return {index, bodies[index].generation}; }
+
+  // ---- creation (hybrid_world.cpp) ----
+  std::shared_ptr<const bridge::ClusterTemplate> clusterFor(const BodyDef& def,
+                                                            const Vec3& inertia);
+  std::uint32_t allocateSlot();
+  void releaseSlot(std::uint32_t index);
+  void countPolicies(const detail::Body& b, int sign);
+  void applyParticleImpulse(detail::Body& b, const Vec3& linear, const Vec3& angular);
+  void addStatic(std::unique_ptr<btCollisionShape> shape, std::unique_ptr<btTriangleMesh> mesh,
+                 const btTransform& pose, const Material& m, const pbd::Collider* collider);
+
+  // ---- queries of a particle body ----
+  Vec3 particleAngularVelocity(const detail::Body& b) const;
+
+  // ---- switching (switching.cpp) ----
+  void queueSwitch(std::uint32_t index, Representation to, SwitchCause cause);
+  bool rigidTouching(btRigidBody& body, std::uint32_t self) const;
+  void closeGap(btRigidBody& body) const;
+  bool boundsTouchParticles(const Aabb& box, std::uint32_t self) const;
+  bool toParticles(std::uint32_t index, SwitchCause cause);
+  bool toRigid(std::uint32_t index, SwitchCause cause);
+  void fracture(std::uint32_t index);
+  void insertParticleBody(std::uint32_t index);
+  void eraseParticleBody(std::uint32_t index);
+
+  // ---- coupling (coupling.cpp) ----
+  void removeProxy(detail::Body& b);
+  pbd::ProxyHandle ensureProxy(detail::Body& b);
+  void refreshProxy(detail::Body& b, float dt);
+
+  // ---- the stages (step.cpp) ----
+  void stageCommands();
+  void stageRigidStep();
+  void stageGather();
+  void stageParticleStep();
+  void stageWriteBack();
+  void stagePolicies();
+  void stageReport();
+  void policyImpact();
+  void policyRest();
+  void policyRegions();
+  void policyBudget();
+};
+
+}  // namespace chimera

@@ -1,0 +1,12 @@
+# Tests of chimera::hybrid: HybridWorld against plain Bullet, switching, coupling, policies,
+# determinism and bad input.
+add_executable(chimera_hybrid_tests
+  test_rigid_parity.cpp
+  test_switching.cpp
+  test_coupling.cpp
+  test_policies.cpp
+  test_determinism.cpp
+  test_bad_input.cpp)
+target_link_libraries(chimera_hybrid_tests PRIVATE chimera::hybrid GTest::gtest_main)
+chimera_target_options(chimera_hybrid_tests)
+gtest_discover_tests(chimera_hybrid_tests DISCOVERY_TIMEOUT 60)
