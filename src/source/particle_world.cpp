@@ -28,6 +28,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <numeric>
 #include <utility>
@@ -62,10 +63,47 @@ struct Range {
 
 struct DistanceC {
   std::uint32_t a, b;
-  float rest, compliance, breakForce, breakStrain, lambda;
+  float rest, compliance, lambda;
+  float breakForce, breakStrain;
+  std::uint32_t defIndex;  // index in the group's GroupDef::distances
   DistanceKind kind;
   bool broken;
+  bool simple;  // Equal and unbreakable: the fast path applies
 };
+
+// Greedy colouring of a group's distance constraints (in definition order, so deterministic):
+// each constraint takes the lowest colour not used by a constraint already sharing one of its
+// particles. Returns the sweep order: colour by colour, definition order within a colour.
+// Sweeping colour by colour instead of particle by particle matters twice: a particle-ordered
+// Gauss-Seidel sweep of one iteration per sub-step is unstable on stiff 3D lattices (its
+// consecutive projections of one particle's links amplify under sub-stepping), and
+// consecutive constraints of one colour share no particle, so their projections do not wait on
+// each other.
+std::vector<std::uint32_t> colourOrder(const std::vector<DistanceDef>& defs, std::size_t n) {
+  std::vector<std::uint64_t> used(n, 0);
+  std::vector<std::uint8_t> colour(defs.size());
+  std::uint32_t count[65] = {};
+  for (std::size_t k = 0; k < defs.size(); ++k) {
+    const std::uint64_t busy = used[defs[k].a] | used[defs[k].b];
+    const int c = busy == ~std::uint64_t{0} ? 64 : std::countr_one(busy);
+    if (c < 64) {
+      used[defs[k].a] |= std::uint64_t{1} << c;
+      used[defs[k].b] |= std::uint64_t{1} << c;
+    }
+    colour[k] = static_cast<std::uint8_t>(c);
+    ++count[c];
+  }
+  std::uint32_t start[65];
+  std::uint32_t sum = 0;
+  for (int c = 0; c < 65; ++c) {
+    start[c] = sum;
+    sum += count[c];
+  }
+  std::vector<std::uint32_t> order(defs.size());
+  for (std::size_t k = 0; k < defs.size(); ++k)
+    order[start[colour[k]]++] = static_cast<std::uint32_t>(k);
+  return order;
+}
 
 struct VolumeC {
   std::uint32_t p[4];
@@ -211,7 +249,27 @@ struct ParticleWorld::Impl {
   std::vector<std::uint8_t> hashActive;  // enters the spatial hash
 
   // Constraints by type.
-  std::vector<DistanceC> distances;
+  std::vector<DistanceC> distances;         // each group's in its colour order
+  std::vector<std::uint32_t> distanceSlot;  // group's first + definition index -> position
+  // The fast path's per-constraint factors for the current sub-step length and inverse masses:
+  // corrections w_a / (w_a + w_b + alpha~) and the same for b, and 1 / (w_a + w_b + alpha~).
+  // Rebuilt when h or any inverse mass changes (hotDirty), not per sub-step.
+  // One cache-friendly 32-byte record per constraint, all the sweep reads. `lambda` is copied
+  // back to the constraint at the end of the step.
+  struct DistanceHot {
+    std::uint32_t a, b;
+    float rest, ka, kb, invDenom, lambda;
+    std::uint32_t fast;  // 1: simple and not broken
+  };
+  static_assert(sizeof(DistanceHot) == 32);
+  std::vector<DistanceHot> distanceHot;
+  struct SweepParticle {
+    Eigen::Vector4f x, corr;
+  };
+  std::vector<SweepParticle, Eigen::aligned_allocator<SweepParticle>> sweep;
+  float hotH = -1.0f;
+  bool hotDirty = true;
+  void rebuildDistanceHot(float h);
   std::vector<VolumeC> volumes;
   std::vector<AttachC> attachments;
   std::vector<ShapeC> shapes;
@@ -523,6 +581,7 @@ GroupHandle ParticleWorld::Impl::add(const GroupDef& def) {
     mass.push_back(p.mass);
     invMass.push_back(p.pinned ? 0.0f : 1.0f / p.mass);
     w.push_back(invMass.back());
+    hotDirty = true;
     radius.push_back(p.radius);
     owner.push_back(dense);
     rigidOf.push_back(kNone);
@@ -531,12 +590,18 @@ GroupHandle ParticleWorld::Impl::add(const GroupDef& def) {
 
   rec.distances = {static_cast<std::uint32_t>(distances.size()),
                    static_cast<std::uint32_t>(def.distances.size())};
-  for (const DistanceDef& d : def.distances) {
+  const std::vector<std::uint32_t> order = colourOrder(def.distances, n);
+  distanceSlot.resize(distances.size() + def.distances.size());
+  for (std::uint32_t k : order) {
+    const DistanceDef& d = def.distances[k];
     const float rest = d.restLength >= 0.0f
                            ? d.restLength
                            : (def.particles[d.a].position - def.particles[d.b].position).norm();
-    distances.push_back({base + d.a, base + d.b, rest, d.compliance, d.breakForce, d.breakStrain,
-                         0.0f, d.kind, false});
+    const bool simple =
+        d.kind == DistanceKind::Equal && std::isinf(d.breakForce) && std::isinf(d.breakStrain);
+    distanceSlot[rec.distances.first + k] = static_cast<std::uint32_t>(distances.size());
+    distances.push_back({base + d.a, base + d.b, rest, d.compliance, 0.0f, d.breakForce,
+                         d.breakStrain, k, d.kind, false, simple});
   }
 
   rec.volumes = {static_cast<std::uint32_t>(volumes.size()),
@@ -659,6 +724,10 @@ void ParticleWorld::Impl::remove(GroupHandle g) {
     generalMembers.count = last.members.end() - generalMembers.first;
   }
   eraseRange(distances, rec.distances);
+  hotDirty = true;
+  eraseRange(distanceSlot, rec.distances);
+  for (std::uint32_t k = rec.distances.first; k < distanceSlot.size(); ++k)
+    distanceSlot[k] -= rec.distances.count;
   eraseRange(volumes, rec.volumes);
   eraseRange(attachments, rec.attachments);
   eraseRange(shapes, rec.shapes);
@@ -729,7 +798,10 @@ void ParticleWorld::Impl::findCandidates(float dt) {
   const float margin = settings.contactMargin + 2.0f * travel;
 
   pairs.clear();
-  if (n > 1) {
+  // Pairs need two groups that collide with groups.
+  std::uint32_t colliding = 0;
+  for (const GroupRec& g : groups) colliding += g.collideGroups ? 1u : 0u;
+  if (colliding > 1) {
     hash.build(x, hashActive, 2.0f * rmax + margin);
     hash.findPairs(
         x, radius, margin,
@@ -904,25 +976,89 @@ void ParticleWorld::Impl::predict(float h) {
   }
 }
 
-void ParticleWorld::Impl::solveDistances(float h) {
+void ParticleWorld::Impl::rebuildDistanceHot(float h) {
   const float invH2 = 1.0f / (h * h);
-  for (std::uint32_t k = 0; k < distances.size(); ++k) {
+  distanceHot.resize(distances.size());
+  for (std::size_t k = 0; k < distances.size(); ++k) {
+    const DistanceC& d = distances[k];
+    const float denom = w[d.a] + w[d.b] + d.compliance * invH2;
+    const float inv = denom > 0.0f ? 1.0f / denom : 0.0f;
+    distanceHot[k] = {d.a,          d.b, d.rest,   w[d.a] * inv,
+                      w[d.b] * inv, inv, d.lambda, d.simple && !d.broken ? 1u : 0u};
+  }
+  hotH = h;
+  hotDirty = false;
+}
+
+void ParticleWorld::Impl::solveDistances(float h) {
+  if (hotDirty || h != hotH) rebuildDistanceHot(h);
+  const float invH2 = 1.0f / (h * h);
+  // The sweep works on a padded copy holding each particle's position and correction in one
+  // 32-byte record: one cache line per particle touched instead of two, and aligned 4-wide
+  // arithmetic. The copies in and out are two linear passes; the sweep itself visits each
+  // particle about 2 * links / particles times in scattered order, which is what costs.
+  const std::size_t n = x.size();
+  sweep.resize(n);
+  // Distances are the first corrections of a sub-step: corr is still zero here.
+  for (std::size_t i = 0; i < n; ++i) {
+    sweep[i].x << x[i], 0.0f;
+    sweep[i].corr.setZero();
+  }
+  SweepParticle* __restrict ps = sweep.data();
+  DistanceHot* __restrict hot = distanceHot.data();
+  const std::size_t count = distanceHot.size();
+  bool general = false;
+  for (std::size_t k = 0; k < count; ++k) {
+    DistanceHot& hk = hot[k];
+    if (!hk.fast) {
+      general = true;
+      continue;
+    }
+    // The common case inline: with one iteration per sub-step lambda starts at 0, so
+    // dlambda = -C / (w_a + w_b + alpha~); the corrections are w dlambda n.
+    SweepParticle& pa = ps[hk.a];
+    SweepParticle& pb = ps[hk.b];
+    const Eigen::Vector4f d = pa.x - pb.x;
+    const float len = std::sqrt(d.dot(d));
+    if (!(len > 1e-12f)) {
+      hk.lambda = 0.0f;
+      continue;
+    }
+    const float c = len - hk.rest;
+    hk.lambda = -c * hk.invDenom;
+    const float s = -c / len;
+    const Eigen::Vector4f da = (hk.ka * s) * d, db = (hk.kb * s) * d;
+    pa.x += da;
+    pa.corr += da;
+    pb.x -= db;
+    pb.corr -= db;
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    x[i] = sweep[i].x.head<3>();
+    corr[i] = sweep[i].corr.head<3>();
+  }
+  if (!general) return;
+  // The rest (inequalities, breakable links) by the general kernel, after the fast sweep.
+  for (std::size_t k = 0; k < count; ++k) {
     DistanceC& d = distances[k];
-    if (d.broken) continue;
+    if (hot[k].fast || d.broken) continue;
+    const std::uint32_t a = d.a, b = d.b;
     d.lambda = 0.0f;
     Vec3 da, db;
-    const float c = solveDistance(x[d.a], w[d.a], x[d.b], w[d.b], d.rest, d.kind,
-                                  d.compliance * invH2, d.lambda, da, db);
-    move(d.a, da);
-    move(d.b, db);
+    const float c = solveDistance(x[a], w[a], x[b], w[b], d.rest, d.kind, d.compliance * invH2,
+                                  d.lambda, da, db);
+    hot[k].lambda = d.lambda;
+    move(a, da);
+    move(b, db);
     const float force = std::fabs(d.lambda) * invH2;
     const float strain = d.rest > 0.0f ? std::fabs(c) / d.rest : 0.0f;
     if (force > d.breakForce || strain > d.breakStrain) {
       d.broken = true;
-      const std::uint32_t dense = owner[d.a];
+      hot[k].fast = 0;
+      const std::uint32_t dense = owner[a];
       const GroupRec& g = groups[dense];
-      broken.push_back({handleOf(dense), k - g.distances.first, d.a - g.particles.first,
-                        d.b - g.particles.first, force, strain});
+      broken.push_back({handleOf(dense), d.defIndex, a - g.particles.first, b - g.particles.first,
+                        force, strain});
     }
   }
 }
@@ -1344,6 +1480,7 @@ void ParticleWorld::Impl::quarantineNonFinite() {
       xPrev[i] = xStart[i];
       v[i] = Vec3::Zero();
       w[i] = 0.0f;
+      hotDirty = true;
     }
     g.quarantined = true;
     untrack(g);
@@ -1547,6 +1684,8 @@ const StepReport& ParticleWorld::step(float dt) {
   m.findCandidates(dt);
   m.preStabilize();
   for (int s = 0; s < m.settings.substeps; ++s) m.substep(h);
+  for (std::size_t k = 0; k < m.distanceHot.size(); ++k)
+    m.distances[k].lambda = m.distanceHot[k].lambda;
   m.quarantineNonFinite();
   m.report.brokenLinks = std::span<const BrokenLink>(m.broken.data(), m.broken.size());
   m.report.particleContacts = static_cast<std::uint32_t>(m.pairs.size());
@@ -1595,6 +1734,7 @@ void ParticleWorld::setPositions(GroupHandle g, std::span<const Vec3> x) {
     impl_->x[i] = x[k];
     impl_->xPrev[i] = x[k];
     impl_->w[i] = impl_->invMass[i];
+    impl_->hotDirty = true;
   }
   rec.quarantined = false;
   impl_->untrack(rec);
@@ -1610,6 +1750,7 @@ void ParticleWorld::setVelocities(GroupHandle g, std::span<const Vec3> v) {
   for (std::uint32_t k = 0; k < rec.particles.count; ++k) {
     const std::uint32_t i = rec.particles.first + k;
     impl_->w[i] = impl_->invMass[i];
+    impl_->hotDirty = true;
     impl_->v[i] = impl_->w[i] > 0.0f ? v[k] : Vec3::Zero();
   }
   rec.quarantined = false;
@@ -1703,7 +1844,7 @@ float ParticleWorld::distanceForce(GroupHandle g, std::uint32_t constraint) cons
   if (constraint >= rec.distances.count)
     fail("distanceForce: constraint ", constraint, " is out of range (the group has ",
          rec.distances.count, ")");
-  return std::fabs(impl_->distances[rec.distances.first + constraint].lambda) /
+  return std::fabs(impl_->distances[impl_->distanceSlot[rec.distances.first + constraint]].lambda) /
          (impl_->lastH * impl_->lastH);
 }
 
@@ -1712,7 +1853,7 @@ bool ParticleWorld::isBroken(GroupHandle g, std::uint32_t constraint) const {
   if (constraint >= rec.distances.count)
     fail("isBroken: constraint ", constraint, " is out of range (the group has ",
          rec.distances.count, ")");
-  return impl_->distances[rec.distances.first + constraint].broken;
+  return impl_->distances[impl_->distanceSlot[rec.distances.first + constraint]].broken;
 }
 
 Quat ParticleWorld::shapeMatchRotation(GroupHandle g, std::uint32_t cluster) const {
