@@ -157,8 +157,8 @@ struct ProxyRec {
   std::vector<Collider> shapes;  // body frame
   Pose pose, posePrev;
   Vec3 v = Vec3::Zero(), omega = Vec3::Zero();
-  float invMass = 0.0f;
-  Vec3 invInertiaLocal = Vec3::Zero();
+  float invMass = 0.0f, invMassBase = 0.0f;
+  Vec3 invInertiaLocal = Vec3::Zero(), invInertiaBase = Vec3::Zero();
   Mat3 invInertiaWorld = Mat3::Zero();
   Material material;
   ProxyImpulse impulse;
@@ -343,6 +343,7 @@ struct ParticleWorld::Impl {
     pr.omega += pr.invInertiaWorld * r.cross(j);
     pr.impulse.linear += j;
     pr.impulse.angular += r.cross(j);
+    pr.impulse.angularAboutOrigin += point.cross(j);
   }
   // A position-level correction of a proxy by the positional impulse `p` (N s times h) at a
   // point: its pose moves by w p (XPBD rigid bodies, Mueller et al. 2020), and its velocities
@@ -557,6 +558,7 @@ void ParticleWorld::Impl::validateGroup(const GroupDef& def) const {
 
 GroupHandle ParticleWorld::Impl::add(const GroupDef& def) {
   validateGroup(def);  // throws before anything changes
+  active.clear();      // the last sub-step's contacts refer to the old layout
 
   const std::uint32_t dense = static_cast<std::uint32_t>(groups.size());
   const std::uint32_t base = static_cast<std::uint32_t>(x.size());
@@ -701,6 +703,7 @@ GroupHandle ParticleWorld::Impl::add(const GroupDef& def) {
 
 void ParticleWorld::Impl::remove(GroupHandle g) {
   const std::uint32_t dense = denseOf(g);
+  active.clear();  // the last sub-step's contacts refer to the old layout
   const GroupRec rec = groups[dense];
   const std::uint32_t pShift = rec.particles.count;
 
@@ -1601,8 +1604,9 @@ ProxyHandle ParticleWorld::addRigidProxy(const RigidProxyDef& def) {
   pr.posePrev = pr.pose;
   pr.v = def.linearVelocity;
   pr.omega = def.angularVelocity;
-  pr.invMass = def.mass > 0.0f ? 1.0f / def.mass : 0.0f;
-  pr.invInertiaLocal = def.mass > 0.0f ? Vec3(def.inertia.cwiseInverse()) : Vec3::Zero();
+  pr.invMass = pr.invMassBase = def.mass > 0.0f ? 1.0f / def.mass : 0.0f;
+  pr.invInertiaLocal = pr.invInertiaBase =
+      def.mass > 0.0f ? Vec3(def.inertia.cwiseInverse()) : Vec3::Zero();
   pr.material = def.material;
   pr.impulse = ProxyImpulse{};
   pr.alive = true;
@@ -1613,6 +1617,7 @@ ProxyHandle ParticleWorld::addRigidProxy(const RigidProxyDef& def) {
 void ParticleWorld::removeRigidProxy(ProxyHandle p) {
   Impl& m = *impl_;
   ProxyRec& pr = m.proxyRec(p);
+  m.active.clear();
   std::erase_if(m.proxyAttachments, [&](const ProxyAttachC& a) { return a.proxy == p.index; });
   pr.alive = false;
   pr.shapes.clear();
@@ -1633,6 +1638,24 @@ void ParticleWorld::setRigidProxyState(ProxyHandle p, const Pose& pose, const Ve
   pr.v = v;
   pr.omega = omega;
   impl_->updateProxyInertia(pr);
+}
+
+void ParticleWorld::setRigidProxyMassScale(ProxyHandle p, float scale) {
+  ProxyRec& pr = impl_->proxyRec(p);
+  if (!(std::isfinite(scale) && scale >= 1.0f))
+    fail("setRigidProxyMassScale: scale must be finite and >= 1, got ", scale);
+  pr.invMass = pr.invMassBase / scale;
+  pr.invInertiaLocal = pr.invInertiaBase / scale;
+  impl_->updateProxyInertia(pr);
+}
+
+std::uint32_t ParticleWorld::contactCount(GroupHandle g) const {
+  const Impl& m = *impl_;
+  const std::uint32_t dense = m.denseOf(g);
+  std::uint32_t count = 0;
+  for (const ActiveContact& c : m.active)
+    count += (m.owner[c.a] == dense || (c.b != kNone && m.owner[c.b] == dense)) ? 1u : 0u;
+  return count;
 }
 
 ProxyImpulse ParticleWorld::rigidProxyImpulse(ProxyHandle p) const {

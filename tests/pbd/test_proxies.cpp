@@ -180,6 +180,63 @@ TEST(RigidProxy, AttachedChainPullsTheBody) {
       1e-3f);
 }
 
+// A 20 kg cluster landing on a 1 kg free proxy pushes it away; with the proxy's mass scaled
+// (its own world holds it up) it barely moves, and the impulse exchanged is the same physics:
+// equal and opposite, reported exactly.
+TEST(RigidProxy, MassScaleKeepsASupportedBodyInPlace) {
+  float moved[2];
+  for (int scaled = 0; scaled < 2; ++scaled) {
+    ParticleWorld world;
+    RigidProxyDef def;
+    def.shapes.push_back(Collider::box(Vec3(0.5f, 0.1f, 0.5f), Pose{}));
+    def.mass = 1.0f;
+    def.inertia = Vec3::Constant(0.1f);
+    const ProxyHandle p = world.addRigidProxy(def);
+    if (scaled) world.setRigidProxyMassScale(p, 1000.0f);
+    const GroupHandle g = world.addGroup(cube(3, 0.05f, Vec3(0, 0.26f, 0), 20.0f));
+    Vec3 total = Vec3::Zero();
+    for (int i = 0; i < 30; ++i) {
+      world.step(kDt);
+      total += world.rigidProxyImpulse(p).linear;
+    }
+    moved[scaled] = world.rigidProxyPose(p).position.norm();
+    // Reported impulse = momentum the proxy gained times its (scaled) mass.
+    const float effectiveMass = scaled ? 1000.0f : 1.0f;
+    EXPECT_LT((total - effectiveMass * world.rigidProxyLinearVelocity(p)).norm(),
+              1e-3f * std::max(1.0f, total.norm()));
+    EXPECT_EQ(world.contactCount(g) > 0, true);
+  }
+  EXPECT_GT(moved[0], 0.5f);  // pushed away
+  // Held: with 1000x the mass, the weight's impulse moves it 1000x less (only the particle
+  // world's own step is simulated here; no owner resets its pose).
+  EXPECT_LT(moved[1], moved[0] / 20.0f);
+}
+
+TEST(RigidProxy, AngularImpulseAboutOriginIsConsistent) {
+  WorldSettings s;
+  s.gravity = Vec3::Zero();
+  ParticleWorld world(s);
+  RigidProxyDef def;
+  def.shapes.push_back(Collider::box(Vec3(0.3f, 0.3f, 0.3f), Pose{}));
+  def.pose.position = Vec3(2, 1, 0);
+  const ProxyHandle p = world.addRigidProxy(def);
+  const GroupHandle g =
+      world.addGroup(cube(2, 0.05f, Vec3(1.2f, 1.2f, 0.1f), 1.0f, 1.0f, Vec3(4, 0, 0)));
+  EXPECT_EQ(world.contactCount(g), 0u);
+  bool touched = false;
+  for (int i = 0; i < 20 && !touched; ++i) {
+    world.step(kDt);
+    const ProxyImpulse j = world.rigidProxyImpulse(p);
+    if (j.linear.norm() == 0.0f) continue;
+    touched = true;
+    // About the origin = about the centre plus c x J, with c within the step's travel.
+    const Vec3 c = world.rigidProxyPose(p).position;
+    EXPECT_LT((j.angularAboutOrigin - c.cross(j.linear) - j.angular).norm(),
+              0.05f * j.linear.norm());
+  }
+  EXPECT_TRUE(touched);
+}
+
 TEST(RigidProxy, BadInputAndStaleHandles) {
   ParticleWorld world;
   RigidProxyDef def;
@@ -195,6 +252,7 @@ TEST(RigidProxy, BadInputAndStaleHandles) {
   EXPECT_THROW(world.setRigidProxyState(p, Pose{Vec3(NAN, 0, 0), Quat::Identity()}, Vec3::Zero(),
                                         Vec3::Zero()),
                Error);
+  EXPECT_THROW(world.setRigidProxyMassScale(p, 0.5f), Error);
   world.removeRigidProxy(p);
   EXPECT_THROW(world.rigidProxyImpulse(p), Error);
   EXPECT_THROW(world.removeRigidProxy(p), Error);

@@ -67,7 +67,11 @@ struct RigidProxyDef {
 /// What the particles did to a proxy during the last step.
 struct ProxyImpulse {
   Vec3 linear = Vec3::Zero();   ///< N s.
-  Vec3 angular = Vec3::Zero();  ///< N m s about the centre of mass, world frame.
+  Vec3 angular = Vec3::Zero();  ///< N m s about the centre of mass at the time of each impulse.
+  /// N m s about the world origin: sum of p_k x J_k over the impulses J_k at points p_k. With it
+  /// the owner can apply exactly the angular impulse the particles exerted about the body's
+  /// centre of mass wherever that is at the end of the step: angularAboutOrigin - c x linear.
+  Vec3 angularAboutOrigin = Vec3::Zero();
 };
 
 /// One particle of a group definition.
@@ -227,6 +231,12 @@ class ParticleWorld {
   /// within the group's proxy attachments. Throws on stale handles or bad values.
   std::uint32_t attachToProxy(GroupHandle g, std::uint32_t particle, ProxyHandle p,
                               const Vec3& localPoint, float compliance = 0.0f);
+  /// Scales the proxy's mass and inertia as the particles see them (>= 1; 1 by default), for
+  /// a body its own world holds up (resting on the ground): inside the particle step it has no
+  /// support, and a heavy cluster would push a light body away instead of resting on it
+  /// (shock propagation, as in FleX, Macklin et al. 2014). Impulses stay equal and opposite,
+  /// so momentum exchanged with the particles is still reported exactly.
+  void setRigidProxyMassScale(ProxyHandle p, float scale);
   /// Impulses the particles exerted on the proxy during the last step.
   ProxyImpulse rigidProxyImpulse(ProxyHandle p) const;
   /// The proxy's pose and velocities at the end of the last step (advanced with its
@@ -261,6 +271,9 @@ class ParticleWorld {
   void applyImpulse(GroupHandle g, std::uint32_t particle, const Vec3& impulse);
   /// Moves the kinematic target of an attachment (index within the group's definition).
   void setAttachmentTarget(GroupHandle g, std::uint32_t attachment, const Vec3& target);
+  /// Contacts (with colliders, proxies or other groups) the group's particles had in the last
+  /// sub-step of the last step: 0 means it was in free flight.
+  std::uint32_t contactCount(GroupHandle g) const;
   /// True while the group is quarantined after a non-finite step.
   bool isQuarantined(GroupHandle g) const;
 
