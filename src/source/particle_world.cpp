@@ -27,6 +27,9 @@
 #include <chimera/pbd/particle_world.h>
 
 #include <Eigen/Eigenvalues>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 #include <algorithm>
 #include <bit>
 #include <cmath>
@@ -69,6 +72,7 @@ struct DistanceC {
   DistanceKind kind;
   bool broken;
   bool simple;  // Equal and unbreakable: the fast path applies
+  std::uint8_t colour;
 };
 
 // Greedy colouring of a group's distance constraints (in definition order, so deterministic):
@@ -79,9 +83,10 @@ struct DistanceC {
 // consecutive projections of one particle's links amplify under sub-stepping), and
 // consecutive constraints of one colour share no particle, so their projections do not wait on
 // each other.
-std::vector<std::uint32_t> colourOrder(const std::vector<DistanceDef>& defs, std::size_t n) {
+std::vector<std::uint32_t> colourOrder(const std::vector<DistanceDef>& defs, std::size_t n,
+                                       std::vector<std::uint8_t>& colour) {
   std::vector<std::uint64_t> used(n, 0);
-  std::vector<std::uint8_t> colour(defs.size());
+  colour.assign(defs.size(), 0);
   std::uint32_t count[65] = {};
   for (std::size_t k = 0; k < defs.size(); ++k) {
     const std::uint64_t busy = used[defs[k].a] | used[defs[k].b];
@@ -259,7 +264,7 @@ struct ParticleWorld::Impl {
   struct DistanceHot {
     std::uint32_t a, b;
     float rest, ka, kb, invDenom, lambda;
-    std::uint32_t fast;  // 1: simple and not broken
+    std::uint32_t fast;  // bit 0: simple and not broken; bit 1: first of its colour run
   };
   static_assert(sizeof(DistanceHot) == 32);
   std::vector<DistanceHot> distanceHot;
@@ -267,6 +272,9 @@ struct ParticleWorld::Impl {
     Eigen::Vector4f x, corr;
   };
   std::vector<SweepParticle, Eigen::aligned_allocator<SweepParticle>> sweep;
+#if defined(__SSE2__)
+  [[gnu::always_inline]] static inline void projectFour(SweepParticle* ps, DistanceHot* hk);
+#endif
   float hotH = -1.0f;
   bool hotDirty = true;
   void rebuildDistanceHot(float h);
@@ -308,8 +316,12 @@ struct ParticleWorld::Impl {
   float lastH = 1.0f / 600.0f;  // sub-step length of the last step (force estimates)
 
   // ---- helpers ----
-  GroupRec& group(GroupHandle g) { return groups[denseOf(g)]; }
-  const GroupRec& group(GroupHandle g) const { return groups[denseOf(g)]; }
+  GroupRec& group(GroupHandle g) {
+    return groups[denseOf(g)];
+  }
+  const GroupRec& group(GroupHandle g) const {
+    return groups[denseOf(g)];
+  }
   std::uint32_t denseOf(GroupHandle g) const {
     if (g.index >= slots.size() || slots[g.index].dense == kNone ||
         slots[g.index].generation != g.generation)
@@ -592,7 +604,8 @@ GroupHandle ParticleWorld::Impl::add(const GroupDef& def) {
 
   rec.distances = {static_cast<std::uint32_t>(distances.size()),
                    static_cast<std::uint32_t>(def.distances.size())};
-  const std::vector<std::uint32_t> order = colourOrder(def.distances, n);
+  std::vector<std::uint8_t> colours;
+  const std::vector<std::uint32_t> order = colourOrder(def.distances, n, colours);
   distanceSlot.resize(distances.size() + def.distances.size());
   for (std::uint32_t k : order) {
     const DistanceDef& d = def.distances[k];
@@ -603,7 +616,7 @@ GroupHandle ParticleWorld::Impl::add(const GroupDef& def) {
         d.kind == DistanceKind::Equal && std::isinf(d.breakForce) && std::isinf(d.breakStrain);
     distanceSlot[rec.distances.first + k] = static_cast<std::uint32_t>(distances.size());
     distances.push_back({base + d.a, base + d.b, rest, d.compliance, 0.0f, d.breakForce,
-                         d.breakStrain, k, d.kind, false, simple});
+                         d.breakStrain, k, d.kind, false, simple, colours[k]});
   }
 
   rec.volumes = {static_cast<std::uint32_t>(volumes.size()),
@@ -979,6 +992,51 @@ void ParticleWorld::Impl::predict(float h) {
   }
 }
 
+#if defined(__SSE2__)
+inline void ParticleWorld::Impl::projectFour(SweepParticle* ps, DistanceHot* hk) {
+  __m128 d[4];
+  for (int j = 0; j < 4; ++j)
+    d[j] = _mm_sub_ps(_mm_load_ps(ps[hk[j].a].x.data()), _mm_load_ps(ps[hk[j].b].x.data()));
+  __m128 dx = d[0], dy = d[1], dz = d[2], dw = d[3];
+  _MM_TRANSPOSE4_PS(dx, dy, dz, dw);  // now lanes are constraints
+  const __m128 len2 =
+      _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_mul_ps(dz, dz));
+  const __m128 len = _mm_sqrt_ps(len2);
+  const __m128 ok = _mm_cmpgt_ps(len, _mm_set1_ps(1e-12f));
+  const __m128 rest = _mm_setr_ps(hk[0].rest, hk[1].rest, hk[2].rest, hk[3].rest);
+  const __m128 c = _mm_sub_ps(len, rest);
+  const __m128 invDenom =
+      _mm_setr_ps(hk[0].invDenom, hk[1].invDenom, hk[2].invDenom, hk[3].invDenom);
+  // Lanes with coincident particles get no correction (and divide by 1, not by 0).
+  const __m128 safeLen = _mm_or_ps(_mm_and_ps(ok, len), _mm_andnot_ps(ok, _mm_set1_ps(1.0f)));
+  const __m128 s = _mm_and_ps(ok, _mm_div_ps(_mm_sub_ps(_mm_setzero_ps(), c), safeLen));
+  const __m128 lambda = _mm_and_ps(ok, _mm_mul_ps(_mm_sub_ps(_mm_setzero_ps(), c), invDenom));
+  alignas(16) float lv[4];
+  _mm_store_ps(lv, lambda);
+  // Corrections in constraint-per-lane form, transposed back to one vector per constraint.
+  const __m128 sa = _mm_mul_ps(s, _mm_setr_ps(hk[0].ka, hk[1].ka, hk[2].ka, hk[3].ka));
+  const __m128 sb = _mm_mul_ps(s, _mm_setr_ps(hk[0].kb, hk[1].kb, hk[2].kb, hk[3].kb));
+  __m128 ax = _mm_mul_ps(sa, dx), ay = _mm_mul_ps(sa, dy), az = _mm_mul_ps(sa, dz),
+         aw = _mm_setzero_ps();
+  __m128 bx = _mm_mul_ps(sb, dx), by = _mm_mul_ps(sb, dy), bz = _mm_mul_ps(sb, dz),
+         bw = _mm_setzero_ps();
+  _MM_TRANSPOSE4_PS(ax, ay, az, aw);
+  _MM_TRANSPOSE4_PS(bx, by, bz, bw);
+  const __m128 da[4] = {ax, ay, az, aw}, db[4] = {bx, by, bz, bw};
+  for (int j = 0; j < 4; ++j) {
+    hk[j].lambda = lv[j];
+    float* xa = ps[hk[j].a].x.data();
+    float* ca = ps[hk[j].a].corr.data();
+    float* xb = ps[hk[j].b].x.data();
+    float* cb = ps[hk[j].b].corr.data();
+    _mm_store_ps(xa, _mm_add_ps(_mm_load_ps(xa), da[j]));
+    _mm_store_ps(ca, _mm_add_ps(_mm_load_ps(ca), da[j]));
+    _mm_store_ps(xb, _mm_sub_ps(_mm_load_ps(xb), db[j]));
+    _mm_store_ps(cb, _mm_sub_ps(_mm_load_ps(cb), db[j]));
+  }
+}
+#endif
+
 void ParticleWorld::Impl::rebuildDistanceHot(float h) {
   const float invH2 = 1.0f / (h * h);
   distanceHot.resize(distances.size());
@@ -986,8 +1044,11 @@ void ParticleWorld::Impl::rebuildDistanceHot(float h) {
     const DistanceC& d = distances[k];
     const float denom = w[d.a] + w[d.b] + d.compliance * invH2;
     const float inv = denom > 0.0f ? 1.0f / denom : 0.0f;
-    distanceHot[k] = {d.a,          d.b, d.rest,   w[d.a] * inv,
-                      w[d.b] * inv, inv, d.lambda, d.simple && !d.broken ? 1u : 0u};
+    const bool starts =
+        k == 0 || d.colour != distances[k - 1].colour || owner[d.a] != owner[distances[k - 1].a];
+    distanceHot[k] = {
+        d.a,          d.b, d.rest,   w[d.a] * inv,
+        w[d.b] * inv, inv, d.lambda, (d.simple && !d.broken ? 1u : 0u) | (starts ? 2u : 0u)};
   }
   hotH = h;
   hotDirty = false;
@@ -1003,9 +1064,13 @@ void ParticleWorld::Impl::solveDistances(float h) {
   const std::size_t n = x.size();
   sweep.resize(n);
   // Distances are the first corrections of a sub-step: corr is still zero here.
-  for (std::size_t i = 0; i < n; ++i) {
-    sweep[i].x << x[i], 0.0f;
-    sweep[i].corr.setZero();
+  {
+    const float* __restrict src = x.data()->data();
+    SweepParticle* __restrict dst = sweep.data();
+    for (std::size_t i = 0; i < n; ++i) {
+      dst[i].x = Eigen::Vector4f(src[3 * i], src[3 * i + 1], src[3 * i + 2], 0.0f);
+      dst[i].corr.setZero();
+    }
   }
   SweepParticle* __restrict ps = sweep.data();
   DistanceHot* __restrict hot = distanceHot.data();
@@ -1013,10 +1078,21 @@ void ParticleWorld::Impl::solveDistances(float h) {
   bool general = false;
   for (std::size_t k = 0; k < count; ++k) {
     DistanceHot& hk = hot[k];
-    if (!hk.fast) {
+    if (!(hk.fast & 1u)) {
       general = true;
       continue;
     }
+#if defined(__SSE2__)
+    // Four constraints of one colour run share no particle: project them together, with one
+    // square root and one division for all four (those bound the scalar loop's speed). Each
+    // lane computes exactly what the scalar code below would.
+    if (k + 3 < count && (hot[k + 1].fast & hot[k + 2].fast & hot[k + 3].fast & 1u) &&
+        !((hot[k + 1].fast | hot[k + 2].fast | hot[k + 3].fast) & 2u)) {
+      projectFour(ps, hot + k);
+      k += 3;
+      continue;
+    }
+#endif
     // The common case inline: with one iteration per sub-step lambda starts at 0, so
     // dlambda = -C / (w_a + w_b + alpha~); the corrections are w dlambda n.
     SweepParticle& pa = ps[hk.a];
@@ -1036,15 +1112,22 @@ void ParticleWorld::Impl::solveDistances(float h) {
     pb.x -= db;
     pb.corr -= db;
   }
-  for (std::size_t i = 0; i < n; ++i) {
-    x[i] = sweep[i].x.head<3>();
-    corr[i] = sweep[i].corr.head<3>();
+  {
+    float* __restrict xo = x.data()->data();
+    float* __restrict co = corr.data()->data();
+    const SweepParticle* __restrict src = sweep.data();
+    for (std::size_t i = 0; i < n; ++i) {
+      for (int c = 0; c < 3; ++c) {
+        xo[3 * i + c] = src[i].x[c];
+        co[3 * i + c] = src[i].corr[c];
+      }
+    }
   }
   if (!general) return;
   // The rest (inequalities, breakable links) by the general kernel, after the fast sweep.
   for (std::size_t k = 0; k < count; ++k) {
     DistanceC& d = distances[k];
-    if (hot[k].fast || d.broken) continue;
+    if ((hot[k].fast & 1u) || d.broken) continue;
     const std::uint32_t a = d.a, b = d.b;
     d.lambda = 0.0f;
     Vec3 da, db;
@@ -1057,7 +1140,7 @@ void ParticleWorld::Impl::solveDistances(float h) {
     const float strain = d.rest > 0.0f ? std::fabs(c) / d.rest : 0.0f;
     if (force > d.breakForce || strain > d.breakStrain) {
       d.broken = true;
-      hot[k].fast = 0;
+      hot[k].fast &= ~1u;
       const std::uint32_t dense = owner[a];
       const GroupRec& g = groups[dense];
       broken.push_back({handleOf(dense), d.defIndex, a - g.particles.first, b - g.particles.first,
