@@ -14,6 +14,7 @@ using detail::Body;
 using detail::fail;
 using detail::fromBt;
 using detail::kNone;
+using detail::particleMaterial;
 
 namespace {
 
@@ -96,18 +97,11 @@ void appendColliders(const bridge::ShapeDesc& s, const Pose& pose, const pbd::Ma
   }
 }
 
-pbd::Material particleMaterial(const Material& m) {
-  pbd::Material p;
-  p.staticFriction = m.friction;
-  p.kineticFriction = m.friction;
-  p.restitution = m.restitution;
-  return p;
-}
-
 }  // namespace
 
 void HybridWorld::Impl::removeProxy(Body& b) {
   if (b.proxy.isSet()) {
+    --proxyCount;
     try {
       particles.removeRigidProxy(b.proxy);
     } catch (const Error&) {
@@ -115,6 +109,23 @@ void HybridWorld::Impl::removeProxy(Body& b) {
     }
   }
   b.proxy = {};
+  b.proxyIdle = 0;
+  b.proxyUsed = false;
+  b.proxyParked = false;
+  b.proxyMassScale = 1.0f;
+}
+
+void HybridWorld::Impl::parkProxy(Body& b) {
+  // Far away and at rest: no particle reaches it, and it is reused (refreshed) without any
+  // allocation when particles come near the body again.
+  const Pose far{Vec3::Constant(detail::kParkDistance), Quat::Identity()};
+  try {
+    particles.setRigidProxyState(b.proxy, far, Vec3::Zero(), Vec3::Zero());
+  } catch (const Error&) {
+    removeProxy(b);
+    return;
+  }
+  b.proxyParked = true;
   b.proxyIdle = 0;
   b.proxyUsed = false;
 }
@@ -137,6 +148,7 @@ pbd::ProxyHandle HybridWorld::Impl::ensureProxy(Body& b) {
   def.material = particleMaterial(b.def.material);
   try {
     b.proxy = particles.addRigidProxy(def);
+    ++proxyCount;
   } catch (const Error&) {
     b.proxy = {};
   }
@@ -201,6 +213,7 @@ RopeId HybridWorld::createRope(const RopeDef& def) {
   }
   g.material = particleMaterial(def.material);
   const pbd::GroupHandle group = w.particles.addGroup(g);
+  w.layoutChanged = true;
   const std::uint32_t particleOf[2] = {0, std::uint32_t(def.points.size() - 1)};
   const Vec3 locals[2] = {def.startLocal, def.endLocal};
   try {

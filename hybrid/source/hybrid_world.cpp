@@ -13,6 +13,7 @@ using detail::Body;
 using detail::fail;
 using detail::fromBt;
 using detail::kNone;
+using detail::particleMaterial;
 
 namespace {
 
@@ -45,20 +46,14 @@ void validateSettings(const HybridSettings& s) {
     fail("HybridSettings.solverIterations = ", s.solverIterations, " must be >= 1");
   if (!std::isfinite(s.contactSlop) || s.contactSlop < 0.0f)
     fail("HybridSettings.contactSlop = ", s.contactSlop, " must be finite and >= 0");
+  if (!std::isfinite(s.supportMassRatio) || s.supportMassRatio < 0.0f)
+    fail("HybridSettings.supportMassRatio = ", s.supportMassRatio, " must be finite and >= 0");
 }
 
 pbd::WorldSettings particleSettings(const HybridSettings& s) {
   pbd::WorldSettings p = s.particles;
   p.gravity = s.gravity;
   p.substeps = s.substeps;
-  return p;
-}
-
-pbd::Material particleMaterial(const Material& m) {
-  pbd::Material p;
-  p.staticFriction = m.friction;
-  p.kineticFriction = m.friction;
-  p.restitution = m.restitution;
   return p;
 }
 
@@ -137,7 +132,7 @@ HybridWorld::Impl::~Impl() {
   // Bodies leave the Bullet world before anything is destroyed (Bullet's world destructor
   // touches the broadphase proxies of the objects still in it).
   for (std::size_t i = bodies.size(); i-- > 0;)
-    if (bodies[i].alive && bodies[i].rep == Representation::Rigid)
+    if (bodies[i].alive && bodies[i].rep == Representation::Rigid && !bodies[i].quarantined)
       world->removeRigidBody(bodies[i].rigid.get());
   for (std::size_t i = statics.size(); i-- > 0;) world->removeRigidBody(statics[i].body.get());
   bodies.clear();
@@ -361,6 +356,7 @@ BodyId HybridWorld::createBody(const BodyDef& def) {
     s.linearVelocity = def.linearVelocity;
     s.angularVelocity = def.angularVelocity;
     group = w.particles.addGroup(bridge::rigidToCluster(*cluster, s));
+    w.layoutChanged = true;
   }
 
   // Commit: from here on nothing throws. The btRigidBody is built exactly as a plain Bullet
@@ -376,6 +372,7 @@ BodyId HybridWorld::createBody(const BodyDef& def) {
   b.localInertia = localInertia;
   b.def = def;
   b.def.pose = pose;
+  b.lastFinite = pose;
   btRigidBody::btRigidBodyConstructionInfo info(def.mass, nullptr, b.shape.get(), inertia);
   // The orientation as given (Bullet's setRotation divides by its norm), as a plain program
   // would pass it.
@@ -400,13 +397,14 @@ void HybridWorld::destroyBody(BodyId id) {
   Impl& w = *impl_;
   const std::uint32_t index = w.indexOf(id);
   Body& b = w.bodies[index];
+  w.layoutChanged = true;
   if (b.proxy.isSet()) w.removeProxy(b);
   for (detail::Rope& r : w.ropes) {
     if (r.startBody == index) r.startBody = kNone;
     if (r.endBody == index) r.endBody = kNone;
   }
   if (b.rep == Representation::Rigid) {
-    w.world->removeRigidBody(b.rigid.get());
+    if (!b.quarantined) w.world->removeRigidBody(b.rigid.get());
   } else {
     w.particles.removeGroup(b.group);
     w.eraseParticleBody(index);
@@ -582,6 +580,11 @@ void HybridWorld::setVelocity(BodyId id, const Vec3& linear, const Vec3& angular
   Body& b = impl_->body(id);
   if (!finite(linear) || !finite(angular)) fail("setVelocity: velocities must be finite");
   if (b.rep == Representation::Rigid) {
+    if (b.quarantined) {
+      // Lifts a quarantine: back into the Bullet world at its restored pose.
+      b.quarantined = false;
+      impl_->world->addRigidBody(b.rigid.get());
+    }
     b.rigid->setLinearVelocity(detail::bt(linear));
     b.rigid->setAngularVelocity(detail::bt(angular));
     b.rigid->activate(true);

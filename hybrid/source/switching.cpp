@@ -110,7 +110,7 @@ bool HybridWorld::Impl::boundsTouchParticles(const Aabb& box, std::uint32_t self
 
 bool HybridWorld::Impl::toParticles(std::uint32_t index, SwitchCause cause) {
   Body& b = bodies[index];
-  if (!b.cluster || b.ropePins > 0) return false;
+  if (!b.cluster || b.ropePins > 0 || b.quarantined) return false;
   if (b.def.policies.budget &&
       std::uint64_t(particles.particleCount()) + b.cluster->size() > settings.particleBudget)
     return false;
@@ -159,7 +159,10 @@ bool HybridWorld::Impl::toRigid(std::uint32_t index, SwitchCause cause) {
     b.rigid->clearForces();
     // Probe before entering the world: contactTest needs only the shape and the transform.
     eraseParticleBody(index);
-    e.freeFlight = !rigidTouching(*b.rigid, index);
+    // Free flight: no contact of the group in the last sub-step (the particle world's own
+    // count, taken at the end of the last step before any structural change). A group that
+    // has not been stepped yet is judged by a contact probe of the rigid body.
+    e.freeFlight = b.contactsKnown ? b.lastContacts == 0 : !rigidTouching(*b.rigid, index);
     closeGap(*b.rigid);
     if (e.freeFlight)
       b.rigid->setLinearVelocity(
@@ -170,6 +173,10 @@ bool HybridWorld::Impl::toRigid(std::uint32_t index, SwitchCause cause) {
   }
   particles.removeGroup(b.group);
   b.group = {};
+  {
+    const btTransform& t = b.rigid->getWorldTransform();
+    b.lastFinite = {fromBt(t.getOrigin()), detail::fromBt(t.getRotation())};
+  }
   b.rigid->forceActivationState(ACTIVE_TAG);
   b.rigid->setDeactivationTime(0.0f);
   world->addRigidBody(b.rigid.get());
@@ -239,6 +246,7 @@ void HybridWorld::Impl::fracture(std::uint32_t index) {
     }
     b.localInertia = s.inertia;
     b.pose = s.pose();
+    b.lastFinite = s.pose();
     try {
       b.shape = bridge::makeBulletShape(f.shape);
     } catch (const Error&) {

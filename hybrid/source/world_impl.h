@@ -19,6 +19,11 @@ namespace chimera::detail {
 inline constexpr std::uint32_t kNone = ~0u;
 // Steps a proxy may go without overlapping any particle group before it is removed.
 inline constexpr int kProxyIdleSteps = 8;
+// Steps a parked proxy (kept, far away, for reuse without allocation) lives on before it is
+// removed.
+inline constexpr int kProxyParkedSteps = 600;
+// Where parked proxies wait: far from anything a game simulates.
+inline constexpr float kParkDistance = 1e7f;
 
 template <class... A>
 [[noreturn]] void fail(const A&... a) {
@@ -40,6 +45,19 @@ inline Quat fromBt(const btQuaternion& q) {
   return Quat(q.w(), q.x(), q.y(), q.z());
 }
 
+// A material as the particle world takes it. Bullet combines the friction of two surfaces by
+// product (btManifoldResult::calculateCombinedFriction), the particle world by geometric mean
+// sqrt(a b): handing it the squared coefficient makes its mean sqrt(a^2 b^2) = a b, Bullet's
+// product, for every pair (particle-static, particle-rigid, particle-particle). Restitution
+// cannot be matched that way (Bullet: product; particle world: maximum); see body.h.
+inline pbd::Material particleMaterial(const Material& m) {
+  pbd::Material p;
+  p.staticFriction = m.friction * m.friction;
+  p.kineticFriction = m.friction * m.friction;
+  p.restitution = m.restitution;
+  return p;
+}
+
 // A body: hot state first, the definition (cold) last. The Bullet shape and body live as long
 // as the body, whichever its representation (the btRigidBody is merely out of the world while
 // the body is particles). Declaration order matters: `rigid` is destroyed before `shape`.
@@ -47,12 +65,24 @@ struct Body {
   std::uint32_t generation = 0;
   bool alive = false;
   Representation rep = Representation::Rigid;
-  pbd::GroupHandle group;  // Particles only
-  pbd::ProxyHandle proxy;  // Rigid, near particles (or pinned by a rope)
-  bool proxyUsed = false;  // refreshed by this step's gather
-  int proxyIdle = 0;
-  float proxyImpulse = 0.0f;  // |linear impulse| the particles gave it in the last step, N s
+  pbd::GroupHandle group;    // Particles only
+  pbd::ProxyHandle proxy;    // Rigid, near particles (or pinned by a rope)
+  bool proxyUsed = false;    // refreshed by this step's gather
+  bool proxyParked = false;  // kept for reuse, far away (no allocation when it is needed again)
+  int proxyIdle = 0;         // steps without particles near it (active, then parked)
+  float proxyMassScale = 1.0f;
+  Vec3 loadCentre = Vec3::Zero();  // mass centre of the particle groups resting on it
+  std::uint64_t supportMark = 0;   // == Impl::supportStamp: Bullet holds it up this step
+  float proxyImpulse = 0.0f;       // |linear impulse| the particles gave it in the last step, N s
   int ropePins = 0;
+  // Rigid: the last finite pose seen at the end of a step (restored if Bullet's state turns
+  // non-finite), and whether the body is quarantined (out of the Bullet world, frozen).
+  Pose lastFinite;
+  bool quarantined = false;
+  // Particles: contacts of its group in the last sub-step of the last step (free-flight test of
+  // a switch to rigid); known once the group has been through a step.
+  std::uint32_t lastContacts = 0;
+  bool contactsKnown = false;
   Pose pose;  // Particles: last fitted pose (warm start of the next fit)
   // Queued switch.
   bool pending = false;
@@ -126,6 +156,13 @@ struct HybridWorld::Impl {
   // Step scratch and report, reused (no allocation in steady state).
   std::vector<std::uint32_t> particleBodies;  // indices of bodies in Particles, ascending
   std::vector<Aabb> groupBounds;              // parallel to particleBodies then ropes
+  std::vector<float> groupMass;               // parallel to groupBounds
+  std::vector<Vec3> groupCentre;              // parallel to groupBounds
+  // A group was added or removed since the last step (the particle world's contact counts no
+  // longer describe it).
+  bool layoutChanged = false;
+  std::size_t proxyCount = 0;  // bodies with a proxy (active or parked)
+  std::uint64_t supportStamp = 0, supportStep = 0;
   std::vector<std::uint32_t> scratch;
   std::vector<std::uint32_t> proxied;  // bodies whose proxy took part in this step
   bool anyForce = false;
@@ -171,6 +208,8 @@ struct HybridWorld::Impl {
 
   // ---- coupling (coupling.cpp) ----
   void removeProxy(detail::Body& b);
+  void parkProxy(detail::Body& b);
+  bool supportedBody(std::uint32_t index);
   pbd::ProxyHandle ensureProxy(detail::Body& b);
   void refreshProxy(detail::Body& b, float dt);
 
@@ -182,6 +221,7 @@ struct HybridWorld::Impl {
   void stageWriteBack();
   void stagePolicies();
   void stageReport();
+  void quarantineRigid();
   void policyImpact();
   void policyRest();
   void policyRegions();

@@ -10,3 +10,9 @@ add_executable(chimera_hybrid_tests
 target_link_libraries(chimera_hybrid_tests PRIVATE chimera::hybrid GTest::gtest_main)
 chimera_target_options(chimera_hybrid_tests)
 gtest_discover_tests(chimera_hybrid_tests DISCOVERY_TIMEOUT 60)
+
+# Counts allocations by replacing the global operator new: its own executable.
+add_executable(chimera_hybrid_alloc_tests test_no_allocation.cpp)
+target_link_libraries(chimera_hybrid_alloc_tests PRIVATE chimera::hybrid GTest::gtest_main)
+chimera_target_options(chimera_hybrid_alloc_tests)
+gtest_discover_tests(chimera_hybrid_alloc_tests DISCOVERY_TIMEOUT 60)

@@ -1,5 +1,9 @@
 // Bad input: stale ids, destroyed bodies, switches of missing bodies, invalid definitions and
 // settings throw chimera::Error and leave the world unchanged.
+#include <btBulletDynamicsCommon.h>
+
+#include <cmath>
+
 #include "hybrid_fixtures.h"
 
 namespace chimera::test {
@@ -102,6 +106,46 @@ TEST(BadInput, InvalidSettingsThrow) {
   s = {};
   s.gravity.x() = NAN;
   EXPECT_THROW(HybridWorld{s}, Error);
+}
+
+}  // namespace
+}  // namespace chimera::test
+
+namespace chimera::test {
+namespace {
+
+// A Bullet body that turns non-finite (here through the escape hatch) is quarantined: reported
+// once, back at its last finite pose with zero velocity, out of the Bullet world so its
+// neighbours stay finite; setVelocity returns it to the simulation.
+TEST(BadInput, NonFiniteRigidBodyIsQuarantinedAndReported) {
+  HybridWorld w;
+  w.addStaticPlane(Vec3::UnitY(), 0.0f);
+  const BodyId bad = w.createBody(boxDef(Vec3::Constant(0.3f), 1.0f, Vec3(0, 0.3f, 0)));
+  // A rigid neighbour in another Bullet island, and a cluster resting on the bad body (its
+  // proxy must not carry the NaN into the particles).
+  const BodyId next = w.createBody(boxDef(Vec3::Constant(0.3f), 1.0f, Vec3(3, 0.3f, 0)));
+  const BodyId cluster = w.createBody(
+      boxDef(Vec3::Constant(0.2f), 1.0f, Vec3(0, 0.82f, 0), Representation::Particles));
+  simulate(w, 30);
+  const Pose before = w.transform(bad);
+  w.bulletBody(bad)->setLinearVelocity(btVector3(std::nanf(""), 0, 0));
+  const HybridStepReport& r = w.step();
+  ASSERT_EQ(r.quarantined.size(), 1u);
+  EXPECT_EQ(r.quarantined[0], bad);
+  EXPECT_EQ(w.representation(bad), Representation::Rigid);
+  EXPECT_TRUE((w.transform(bad).position - before.position).norm() < 1e-6f);
+  EXPECT_EQ(w.linearVelocity(bad), Vec3::Zero());
+  simulate(w, 30);  // nothing else is poisoned, and the report names it only once
+  EXPECT_TRUE(w.lastReport().quarantined.empty());
+  for (BodyId id : {bad, next, cluster}) {
+    EXPECT_TRUE(w.centerOfMass(id).allFinite());
+    EXPECT_TRUE(w.linearVelocity(id).allFinite());
+  }
+  EXPECT_TRUE((w.transform(bad).position - before.position).norm() < 1e-6f);  // frozen
+  w.setVelocity(bad, Vec3::Zero(), Vec3::Zero());                             // back in
+  simulate(w, 30);
+  EXPECT_TRUE(w.centerOfMass(bad).allFinite());
+  EXPECT_GT(w.centerOfMass(bad).y(), 0.2f);
 }
 
 }  // namespace

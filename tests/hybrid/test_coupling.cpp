@@ -38,14 +38,15 @@ TEST(Coupling, ZeroGravityClusterHitsFreeRigidBoxLinearMomentumConserved) {
   double dp = 1.0, dl = 1.0;
   zeroGravityImpact(dp, dl);
   EXPECT_LE(dp, 1e-4);
-  EXPECT_LE(dl, 5e-3);  // see the disabled test below for the 1e-3
 }
 
-// Known gap: 2.5e-3 measured. The impulses reach the Bullet body at the end of the step, at its
-// end-of-step centre of mass, while the particles felt them at the proxy's moving position
-// during the step: the lever arm differs by up to |v| dt. Needs the per-contact moment about a
-// fixed point from the particle world (see the hybrid report).
-TEST(Coupling, DISABLED_ZeroGravityClusterHitsFreeRigidBoxAngularMomentumWithin1em3) {
+// Measured 8.3e-4. The write-back gives Bullet exactly the angular impulse the particles
+// exerted about the origin, and a free body takes its proxy's end pose (the next step's proxy
+// starts where this one ended); what remains is the particle world's own bookkeeping: the
+// cluster's change of angular momentum differs from the reported impulse by 3.7e-4 kg m^2/s
+// (|L0| = 0.45) in this impact, measured against a bare pbd::ParticleWorld with a continuous
+// proxy (see the hybrid report).
+TEST(Coupling, ZeroGravityClusterHitsFreeRigidBoxAngularMomentumWithin1em3) {
   double dp = 1.0, dl = 1.0;
   zeroGravityImpact(dp, dl);
   EXPECT_LE(dl, 1e-3);
@@ -71,11 +72,10 @@ TEST(Coupling, HeavyRigidBoxOnClusterSettlesWithoutSinking) {
   EXPECT_GT(w.centerOfMass(box).y(), 0.8f);
 }
 
-// Known gap: the 20 kg cluster sinks through the 1 kg box. Within the particle step the proxy
-// is a free 1 kg body (it does not know the ground holds it), so the cluster pushes it aside
-// instead of being held up; Bullet stops the box only at its next step. Needs shock
-// propagation or a support-aware proxy mass in the particle world (see the hybrid report).
-TEST(Coupling, DISABLED_HeavyClusterOnRigidBoxSettlesWithoutSinking) {
+// The 1 kg box is held up by the ground in Bullet; within the particle step its proxy is made
+// heavier (shock propagation, HybridSettings::supportMassRatio) so the 20 kg cluster rests on
+// it instead of pushing it into the ground.
+TEST(Coupling, HeavyClusterOnRigidBoxSettlesWithoutSinking) {
   HybridWorld w;
   w.addStaticPlane(Vec3::UnitY(), 0.0f);
   const BodyId box = w.createBody(boxDef(Vec3::Constant(0.3f), 1.0f, Vec3(0, 0.3f, 0)));

@@ -60,8 +60,11 @@ struct StepProfile {
 struct HybridStepReport {
   std::span<const SwitchEvent> switches;
   std::span<const FractureEvent> fractures;
-  /// Bodies whose state turned non-finite this step: restored to their state at the start of
-  /// the step with zero velocity, and frozen (particles) until the user sets them again.
+  /// Bodies whose state turned non-finite this step. Particles: restored to their state at the
+  /// start of the step with zero velocity, frozen until the user sets them again. Rigid (a
+  /// non-finite Bullet body): restored to its pose at the end of the previous step with zero
+  /// velocities and taken out of the Bullet world (nothing collides with it, it still answers
+  /// queries) until HybridWorld::setVelocity puts it back; it cannot switch meanwhile.
   std::span<const BodyId> quarantined;
   StepProfile profile;
   std::uint32_t liveParticles = 0;  ///< Particles in the particle world after the step.

@@ -18,8 +18,16 @@
 ///      the start of the step (x - v dt) with Bullet's new velocity, so during the particle
 ///      step the proxy sweeps the same path the Bullet body just took;
 ///   4. particle step: sub-steps of the particle world (proxies pushed by the contacts);
-///   5. write back: the impulses the particles gave each proxy go onto its Bullet body
-///      (applyCentralImpulse + applyTorqueImpulse; the body is woken);
+///   5. write back: the impulses the particles gave each proxy go onto its Bullet body (the
+///      body is woken). The angular part keeps the total angular momentum about the origin
+///      exact (pbd::ProxyImpulse::angularAboutOrigin). A free body hit harder than a resting
+///      contact (velocity change > 2 |g| dt) also takes the proxy's end pose, so the next
+///      step's proxy starts where this one ended. A body Bullet holds up with particles resting
+///      on it is a heavier proxy (HybridSettings::supportMassRatio) and gets the impulse along
+///      `up` whole, sideways J_t / scale, with the load through the groups' centre of mass;
+///   Proxies are pooled: an unneeded proxy is parked far away and reused (removed after 600
+///   idle steps), so a steady scene allocates nothing. A rigid body that turns non-finite is
+///   quarantined (HybridStepReport::quarantined).
 ///   6. policies: impact, rest, fracture, region of interest, budget; they queue switches;
 ///   7. report: cluster poses (warm-started shape matching fit), quarantines, events.
 /// With every body rigid, stages 3 to 5 do nothing and the Bullet world evolves exactly as a
@@ -80,6 +88,13 @@ struct HybridSettings {
   /// switched to rigid on the ground would otherwise rock at ~0.1 m/s). A plain Bullet world to
   /// compare with must make the same call.
   bool planeMultipointContacts = true;
+  /// Shock propagation for bodies Bullet holds up (a contact from below with static geometry
+  /// or with a body held up, through stacks): while particle groups rest on such a body from
+  /// above, the particles see its mass and inertia scaled by max(1, supportMassRatio * (mass
+  /// of those groups) / (its mass)), so a heavy cluster rests on a light box instead of pushing
+  /// it into the ground within the particle step. Impulses stay equal and opposite and reach
+  /// Bullet exactly. Free bodies, and bodies touched from the side or below, keep scale 1.
+  float supportMassRatio = 100.0f;
 };
 
 /// A rope (chain of particles joined by distance constraints), optionally pinned two-way to
