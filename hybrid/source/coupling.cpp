@@ -92,7 +92,10 @@ void appendColliders(const bridge::ShapeDesc& s, const Pose& pose, const pbd::Ma
                         m, out);
       break;
     case bridge::ShapeType::TriangleMesh:
-      // The particle world has no mesh collider: particles do not touch mesh bodies.
+      // A closed mesh body: the particle world's mesh collider, signed by the nearest face.
+      // Built once per body (ensureProxy caches the colliders).
+      out.push_back(pbd::Collider::triangleMesh(
+          pbd::TriangleMeshShape::create(s.points, s.triangles), pose, m));
       break;
   }
 }

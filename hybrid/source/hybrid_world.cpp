@@ -2,6 +2,7 @@
 // are in step.cpp, the switches in switching.cpp, the rigid proxies in coupling.cpp.
 #include "world_impl.h"
 
+#include <BulletCollision/Gimpact/btGImpactCollisionAlgorithm.h>
 #include <algorithm>
 #include <bit>
 #include <cmath>
@@ -117,6 +118,9 @@ HybridWorld::Impl::Impl(const HybridSettings& s) : settings(s), particles(partic
   config = std::make_unique<btDefaultCollisionConfiguration>();
   if (s.planeMultipointContacts) config->setPlaneConvexMultipointIterations(3, 3);
   dispatcher = std::make_unique<btCollisionDispatcher>(config.get());
+  // Dynamic triangle-mesh bodies are btGImpactMeshShape: without its algorithm registered
+  // they collide with nothing. Only GImpact pairs are affected (rigid parity is unchanged).
+  btGImpactCollisionAlgorithm::registerAlgorithm(dispatcher.get());
   broadphase = std::make_unique<btDbvtBroadphase>();
   solver = std::make_unique<btSequentialImpulseConstraintSolver>();
   world = std::make_unique<btDiscreteDynamicsWorld>(dispatcher.get(), broadphase.get(),

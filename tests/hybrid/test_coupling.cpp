@@ -116,3 +116,67 @@ TEST(Coupling, RopePinnedToASwingingBoxPullsOnIt) {
 
 }  // namespace
 }  // namespace chimera::test
+
+namespace chimera::test {
+namespace {
+
+// A cube [-h, h]^3 as 12 outward-wound triangles.
+bridge::ShapeDesc cubeMesh(float h) {
+  std::vector<Vec3> v;
+  for (int i = 0; i < 8; ++i) v.emplace_back(i & 1 ? h : -h, i & 2 ? h : -h, i & 4 ? h : -h);
+  return bridge::ShapeDesc::triangleMesh(v, {{0, 2, 1},
+                                             {1, 2, 3},
+                                             {4, 5, 6},
+                                             {5, 7, 6},
+                                             {0, 1, 4},
+                                             {1, 5, 4},
+                                             {2, 6, 3},
+                                             {3, 6, 7},
+                                             {0, 4, 2},
+                                             {2, 4, 6},
+                                             {1, 3, 5},
+                                             {3, 7, 5}});
+}
+
+// Particles collide with rigid bodies of every flat-topped shape type: a small cluster dropped
+// on a heavy body resting on the ground comes to rest on its top (within 2 cm: the particle
+// radius gap of the sampling plus resting penetration), without passing into it.
+TEST(Coupling, ClusterRestsOnEveryFlatToppedShapeType) {
+  struct Case {
+    const char* name;
+    bridge::ShapeDesc shape;
+    float top;  // height of the body's top face above its centre, m
+  };
+  std::vector<bridge::ShapeChild> children(2);
+  children[0].shape = bridge::ShapeDesc::box(Vec3(0.3f, 0.15f, 0.3f));
+  children[0].pose.position = Vec3(0, -0.15f, 0);
+  children[1].shape = bridge::ShapeDesc::box(Vec3(0.3f, 0.15f, 0.3f));
+  children[1].pose.position = Vec3(0, 0.15f, 0);
+  std::vector<Vec3> hullPoints;
+  for (int i = 0; i < 8; ++i)
+    hullPoints.emplace_back(i & 1 ? 0.26f : -0.26f, i & 2 ? 0.26f : -0.26f, i & 4 ? 0.26f : -0.26f);
+  const Case cases[] = {
+      {"cylinder", bridge::ShapeDesc::cylinder(0.3f, 0.3f), 0.3f},
+      {"hull", bridge::ShapeDesc::convexHull(hullPoints, 0.04f), 0.3f},
+      {"compound", bridge::ShapeDesc::compound(children), 0.3f},
+      {"mesh", cubeMesh(0.3f), 0.3f},
+  };
+  for (const Case& c : cases) {
+    HybridWorld w;
+    w.addStaticPlane(Vec3::UnitY(), 0.0f);
+    BodyDef base;
+    base.shape = c.shape;
+    base.mass = 50.0f;
+    base.pose.position = Vec3(0, 0.3f, 0);
+    const BodyId body = w.createBody(base);
+    const BodyId cluster = w.createBody(
+        boxDef(Vec3::Constant(0.1f), 1.0f, Vec3(0.02f, 1.1f, 0.01f), Representation::Particles));
+    simulate(w, 150);
+    const float restHeight = w.centerOfMass(body).y() + c.top + 0.1f;
+    EXPECT_NEAR(w.centerOfMass(cluster).y(), restHeight, 0.02f) << c.name;
+    EXPECT_LT(maxParticleSpeed(w, cluster), 0.1f) << c.name;
+  }
+}
+
+}  // namespace
+}  // namespace chimera::test
