@@ -967,13 +967,20 @@ void ParticleWorld::Impl::predict(float h) {
   const Vec3 dg = (0.5f * h * h) * settings.gravity;
   for (std::uint32_t k = 0; k < shapes.size(); ++k)
     if (isLiveBody(k)) measureBody(k);  // at the positions before the move
-  for (std::size_t i = 0; i < x.size(); ++i) {
-    vSub[i] = v[i];
-    xPrev[i] = x[i];
-    xHome[i] = x[i];
-    if (w[i] > 0.0f) x[i] += h * v[i] + dg;
-    corr[i] = Vec3::Zero();
+  // vSub and xHome serve contacts only: a step without contact candidates skips them.
+  const bool contacts = !pairs.empty() || !statics.empty() || !proxyCands.empty();
+  const std::size_t n = x.size();
+  if (contacts) {
+    std::copy(v.begin(), v.end(), vSub.begin());
+    std::copy(x.begin(), x.end(), xHome.begin());
   }
+  std::copy(x.begin(), x.end(), xPrev.begin());
+  Vec3* __restrict px = x.data();
+  const Vec3* __restrict pv = v.data();
+  const float* __restrict pw = w.data();
+  for (std::size_t i = 0; i < n; ++i)
+    if (pw[i] > 0.0f) px[i] += h * pv[i] + dg;
+  std::fill(corr.begin(), corr.end(), Vec3::Zero());
   for (std::uint32_t k = 0; k < shapes.size(); ++k) {
     if (!isLiveBody(k)) continue;
     RigidBodyState& b = bodies[k];
