@@ -1,5 +1,5 @@
 # chimera_bench: Google Benchmark (Debian libbenchmark-dev) benchmarks of the particle solver
-# against Bullet's soft body, and of the bridge when it provides bridge_bench.cpp.
+# against Bullet's soft body, of the bridge's conversions and of HybridWorld against Bullet.
 find_package(benchmark REQUIRED)
 
 add_executable(chimera_bench
@@ -7,25 +7,11 @@ add_executable(chimera_bench
   lattice.cpp
   pbd_lattice_bench.cpp
   bullet_lattice_bench.cpp
-  collision_bench.cpp)
-target_link_libraries(chimera_bench PRIVATE chimera::pbd Chimera::Bullet benchmark::benchmark)
-# Bridge benchmarks, owned by the bridge module; built only once both the file and a real
-# (non-placeholder) bridge library exist.
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bridge_bench.cpp AND TARGET chimera_bridge)
-  get_target_property(_chimera_bridge_type chimera_bridge TYPE)
-  if(NOT _chimera_bridge_type STREQUAL "INTERFACE_LIBRARY")
-    target_sources(chimera_bench PRIVATE bridge_bench.cpp)
-    target_link_libraries(chimera_bench PRIVATE chimera::bridge)
-  endif()
-endif()
-# HybridWorld benchmarks, owned by the hybrid module.
-if(TARGET chimera_hybrid)
-  get_target_property(_chimera_hybrid_type chimera_hybrid TYPE)
-  if(NOT _chimera_hybrid_type STREQUAL "INTERFACE_LIBRARY")
-    target_sources(chimera_bench PRIVATE hybrid_bench.cpp)
-    target_link_libraries(chimera_bench PRIVATE chimera::hybrid)
-  endif()
-endif()
+  collision_bench.cpp
+  bridge_bench.cpp
+  hybrid_bench.cpp)
+target_link_libraries(chimera_bench PRIVATE chimera::pbd chimera::bridge chimera::hybrid
+                                            Chimera::Bullet benchmark::benchmark)
 chimera_target_options(chimera_bench)
 # The benchmark code itself always at -O3 (the libraries follow the build type; tests/bench/run
 # uses a Release build, so chimera::pbd is -O3 too).

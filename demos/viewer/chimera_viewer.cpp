@@ -1,0 +1,366 @@
+// chimera-viewer: the scenes live, all rigid | all particles | hybrid side by side (or one at a
+// time), with the same renderer as the headless runner, in a GLFW window with Dear ImGui.
+//
+//   chimera-viewer [--scene NAME] [--frames N] [--screenshot FILE.png]
+//
+// Controls: space pause, N single step, R restart; right drag orbits the camera, scroll zooms;
+// left click on a body switches its representation (the run under the mouse). The panel has
+// the scene, layout, slow motion, live plots of energy, momentum and step time, and the
+// conversion report of the last switch. --frames N quits after N frames, stepping once per
+// frame (deterministic), and --screenshot writes the last frame first (the Xvfb test uses both).
+#include "image.h"
+#include "renderer.h"
+
+#define GL_GLEXT_PROTOTYPES
+#define GLFW_INCLUDE_NONE
+#include <GL/gl.h>
+#include <GLFW/glfw3.h>
+#include <backends/imgui_impl_glfw.h>
+#include <backends/imgui_impl_opengl3.h>
+#include <imgui.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <memory>
+#include <numbers>
+#include <string>
+#include <vector>
+
+namespace {
+
+using namespace chimera;
+using scenes::Mode;
+
+constexpr int kHistory = 300;  // steps kept for the live plots
+constexpr int kPanel = 340;    // pixels on the left for the panel
+
+struct Run {
+  std::unique_ptr<scenes::SceneWorld> world;
+  std::vector<float> energy, momentum, stepMs;
+  void record(const HybridStepReport& r) {
+    const scenes::Measures m = world->measure();
+    for (auto [v, x] :
+         {std::pair{&energy, float(m.energy())}, std::pair{&momentum, float(m.momentum.norm())},
+          std::pair{&stepMs, float(r.profile.total)}}) {
+      v->push_back(x);
+      if (v->size() > kHistory) v->erase(v->begin());
+    }
+  }
+};
+
+struct OrbitCamera {
+  Vec3 target = Vec3::Zero();
+  float yaw = 0, pitch = 0.3f, distance = 5, fov = 45;
+  void from(const scenes::CameraDesc& c) {
+    target = c.target;
+    const Vec3 d = c.eye - c.target;
+    distance = d.norm();
+    yaw = std::atan2(d.x(), d.z());
+    pitch = std::asin(std::clamp(d.y() / distance, -1.0f, 1.0f));
+    fov = c.fovDegrees;
+  }
+  scenes::CameraDesc desc() const {
+    scenes::CameraDesc c;
+    c.target = target;
+    c.eye = target + distance * Vec3(std::cos(pitch) * std::sin(yaw), std::sin(pitch),
+                                     std::cos(pitch) * std::cos(yaw));
+    c.fovDegrees = fov;
+    return c;
+  }
+};
+
+struct Viewer {
+  scenes::Scene scene;
+  std::vector<std::string> sceneNames;
+  int sceneIndex = 0;
+  std::array<Run, 3> runs;
+  OrbitCamera camera;
+  bool paused = false, stepOnce = false, sideBySide = true;
+  int single = 2;  // run shown when not side by side
+  float timeScale = 1.0f;
+  double accumulator = 0.0;
+  std::string lastSwitch = "(none yet)", message;
+
+  void load(const std::string& name) {
+    scene = scenes::loadBundledScene(name);
+    camera.from(scene.camera);
+    restart();
+  }
+  void restart() {
+    for (std::size_t i = 0; i < runs.size(); ++i) {
+      runs[i] = Run{};
+      runs[i].world = std::make_unique<scenes::SceneWorld>(scene, scenes::kAllModes[i]);
+    }
+    accumulator = 0.0;
+  }
+  void stepAll() {
+    for (Run& r : runs) {
+      const HybridStepReport& rep = r.world->step();
+      for (const SwitchEvent& e : rep.switches) {
+        char buf[512];
+        std::snprintf(
+            buf, sizeof buf,
+            "%s run, body %u: %s -> %s\n|p| %.4g -> %.4g kg m/s\n|L| %.4g -> %.4g kg m^2/s\n"
+            "KE %.4g -> %.4g J (deformation %.3g J)\nfit rms %.3g m",
+            scenes::toString(r.world->mode()), e.body.index,
+            e.from == Representation::Rigid ? "rigid" : "particles",
+            e.to == Representation::Rigid ? "rigid" : "particles",
+            e.report.linearMomentumBefore.norm(), e.report.linearMomentumAfter.norm(),
+            e.report.angularMomentumBefore.norm(), e.report.angularMomentumAfter.norm(),
+            e.report.kineticEnergyBefore, e.report.kineticEnergyAfter, e.report.deformationEnergy,
+            e.report.rmsFitDistance);
+        lastSwitch = buf;
+      }
+      r.record(rep);
+    }
+  }
+  // Viewports (x, y, w, h; GL convention) of the shown runs in a framebuffer of fw x fh.
+  std::vector<std::pair<int, std::array<int, 4>>> viewports(int fw, int fh) const {
+    std::vector<std::pair<int, std::array<int, 4>>> v;
+    const int x0 = std::min(kPanel, fw / 2), w = std::max(1, fw - x0);
+    if (sideBySide)
+      for (int i = 0; i < 3; ++i)
+        v.push_back({i, {x0 + i * w / 3, 0, std::max(1, w / 3 - (i < 2 ? 2 : 0)), fh}});
+    else
+      v.push_back({single, {x0, 0, w, fh}});
+    return v;
+  }
+  // Left click at framebuffer pixel (px, py from the top): switch the body under it.
+  void pick(double px, double py, int fw, int fh) {
+    for (const auto& [index, vp] : viewports(fw, fh)) {
+      const double gy = fh - py;
+      if (px < vp[0] || px >= vp[0] + vp[2] || gy < vp[1] || gy >= vp[1] + vp[3]) continue;
+      const scenes::CameraDesc c = camera.desc();
+      const Vec3 f = (c.target - c.eye).normalized(), s = f.cross(Vec3::UnitY()).normalized(),
+                 u = s.cross(f);
+      const float t = std::tan(0.5f * c.fovDegrees * std::numbers::pi_v<float> / 180.0f);
+      const float nx = float(2.0 * (px - vp[0]) / vp[2] - 1.0),
+                  ny = float(2.0 * (gy - vp[1]) / vp[3] - 1.0);
+      const Vec3 dir = (f + s * (nx * t * float(vp[2]) / float(vp[3])) + u * (ny * t)).normalized();
+      HybridWorld& w = runs[std::size_t(index)].world->world();
+      float best = std::numeric_limits<float>::infinity();
+      BodyId hit;
+      for (BodyId id : w.bodies()) {
+        const Aabb b = w.bounds(id);
+        float t0 = 0, t1 = best;
+        for (int a = 0; a < 3; ++a) {
+          const float inv = 1.0f / dir[a];
+          float ta = (b.min[a] - c.eye[a]) * inv, tb = (b.max[a] - c.eye[a]) * inv;
+          if (ta > tb) std::swap(ta, tb);
+          t0 = std::max(t0, ta), t1 = std::min(t1, tb);
+        }
+        if (t0 <= t1 && t0 < best) best = t0, hit = id;
+      }
+      if (!hit.isSet()) return;
+      const Representation to = w.representation(hit) == Representation::Rigid
+                                    ? Representation::Particles
+                                    : Representation::Rigid;
+      try {
+        w.requestSwitch(hit, to);
+        message = "switch requested";
+      } catch (const Error& e) {
+        message = e.what();
+      }
+      return;
+    }
+  }
+  void panel() {
+    ImGui::SetNextWindowPos(ImVec2(0, 0));
+    ImGui::SetNextWindowSize(ImVec2(float(kPanel), ImGui::GetIO().DisplaySize.y));
+    ImGui::Begin("Chimera", nullptr,
+                 ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoCollapse);
+    if (ImGui::BeginCombo("scene", scene.name.c_str())) {
+      for (int i = 0; i < int(sceneNames.size()); ++i)
+        if (ImGui::Selectable(sceneNames[std::size_t(i)].c_str(), i == sceneIndex)) {
+          sceneIndex = i;
+          try {
+            load(sceneNames[std::size_t(i)]);
+          } catch (const Error& e) {
+            message = e.what();
+          }
+        }
+      ImGui::EndCombo();
+    }
+    ImGui::TextWrapped("%s", scene.description.c_str());
+    ImGui::Checkbox("side by side", &sideBySide);
+    if (!sideBySide) ImGui::Combo("run", &single, "rigid\0particles\0hybrid\0");
+    if (ImGui::Button(paused ? "play" : "pause")) paused = !paused;
+    ImGui::SameLine();
+    if (ImGui::Button("step")) stepOnce = true;
+    ImGui::SameLine();
+    if (ImGui::Button("restart")) restart();
+    ImGui::SliderFloat("slow motion", &timeScale, 0.05f, 1.0f, "x %.2f");
+    ImGui::Text("t = %.2f s", runs[0].world->time());
+    for (Run& r : runs) {
+      const scenes::Measures m = r.world->measure();
+      ImGui::Separator();
+      ImGui::Text("%s: %d bodies (%d particles), %u live particles",
+                  scenes::toString(r.world->mode()), m.bodies, m.particleBodies, m.particles);
+      ImGui::PlotLines("energy J", r.energy.data(), int(r.energy.size()), 0, nullptr, FLT_MAX,
+                       FLT_MAX, ImVec2(0, 36));
+      ImGui::PlotLines("|p| kg m/s", r.momentum.data(), int(r.momentum.size()), 0, nullptr, FLT_MAX,
+                       FLT_MAX, ImVec2(0, 36));
+      ImGui::PlotLines("step ms", r.stepMs.data(), int(r.stepMs.size()), 0, nullptr, 0.0f, FLT_MAX,
+                       ImVec2(0, 36));
+    }
+    ImGui::Separator();
+    ImGui::TextUnformatted("last switch:");
+    ImGui::TextUnformatted(lastSwitch.c_str());
+    if (!message.empty()) ImGui::TextWrapped("%s", message.c_str());
+    ImGui::End();
+  }
+};
+
+Viewer* gViewer = nullptr;
+bool gOrbiting = false;
+double gLastX = 0, gLastY = 0;
+
+int usage(const char* why) {
+  if (why) std::fprintf(stderr, "chimera-viewer: %s\n", why);
+  std::fprintf(stderr,
+               "usage: chimera-viewer [--scene NAME] [--frames N] [--screenshot FILE.png]\n");
+  return 2;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string sceneName = "drop", screenshot;
+  long frames = -1;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--scene" && i + 1 < argc)
+      sceneName = argv[++i];
+    else if (a == "--frames" && i + 1 < argc)
+      frames = std::strtol(argv[++i], nullptr, 10);
+    else if (a == "--screenshot" && i + 1 < argc)
+      screenshot = argv[++i];
+    else
+      return usage(("unknown argument " + a).c_str());
+  }
+  Viewer viewer;
+  try {
+    viewer.sceneNames = scenes::bundledSceneNames();
+    viewer.load(sceneName);
+    const auto it =
+        std::find(viewer.sceneNames.begin(), viewer.sceneNames.end(), viewer.scene.name);
+    viewer.sceneIndex = it == viewer.sceneNames.end() ? 0 : int(it - viewer.sceneNames.begin());
+  } catch (const Error& e) {
+    std::fprintf(stderr, "chimera-viewer: %s\n", e.what());
+    return 1;
+  }
+  gViewer = &viewer;
+  if (!glfwInit()) {
+    std::fprintf(stderr, "chimera-viewer: cannot initialise GLFW (no display?)\n");
+    return 1;
+  }
+  glfwWindowHint(GLFW_CONTEXT_VERSION_MAJOR, 3);
+  glfwWindowHint(GLFW_CONTEXT_VERSION_MINOR, 3);
+  glfwWindowHint(GLFW_OPENGL_PROFILE, GLFW_OPENGL_CORE_PROFILE);
+  GLFWwindow* window = glfwCreateWindow(1560, 720, "chimera-viewer", nullptr, nullptr);
+  if (!window) {
+    std::fprintf(stderr, "chimera-viewer: cannot create an OpenGL 3.3 core window\n");
+    glfwTerminate();
+    return 1;
+  }
+  glfwMakeContextCurrent(window);
+  glfwSwapInterval(frames < 0 ? 1 : 0);
+  IMGUI_CHECKVERSION();
+  ImGui::CreateContext();
+  ImGui::GetIO().IniFilename = nullptr;
+  ImGui_ImplGlfw_InitForOpenGL(window, true);
+  ImGui_ImplOpenGL3_Init("#version 330");
+  int status = 0;
+  {
+    compare::Renderer renderer;
+    glfwSetScrollCallback(window, [](GLFWwindow* w, double dx, double dy) {
+      ImGui_ImplGlfw_ScrollCallback(w, dx, dy);
+      if (!ImGui::GetIO().WantCaptureMouse)
+        gViewer->camera.distance =
+            std::clamp(gViewer->camera.distance * float(std::pow(0.9, dy)), 0.5f, 100.0f);
+    });
+    double last = glfwGetTime();
+    for (long frame = 0; !glfwWindowShouldClose(window) && (frames < 0 || frame < frames);
+         ++frame) {
+      glfwPollEvents();
+      int fw = 0, fh = 0, ww = 0, wh = 0;
+      glfwGetFramebufferSize(window, &fw, &fh);
+      glfwGetWindowSize(window, &ww, &wh);
+      const ImGuiIO& io = ImGui::GetIO();
+      double mx = 0, my = 0;
+      glfwGetCursorPos(window, &mx, &my);
+      if (!io.WantCaptureMouse) {
+        const bool right = glfwGetMouseButton(window, GLFW_MOUSE_BUTTON_RIGHT) == GLFW_PRESS;
+        if (right && gOrbiting) {
+          viewer.camera.yaw -= float(mx - gLastX) * 0.01f;
+          viewer.camera.pitch =
+              std::clamp(viewer.camera.pitch + float(my - gLastY) * 0.01f, -1.4f, 1.4f);
+        }
+        gOrbiting = right;
+        if (ImGui::IsMouseClicked(ImGuiMouseButton_Left) && ww > 0)
+          viewer.pick(mx * fw / ww, my * fh / wh, fw, fh);
+      }
+      gLastX = mx, gLastY = my;
+      if (!io.WantCaptureKeyboard) {
+        if (ImGui::IsKeyPressed(GLFW_KEY_SPACE)) viewer.paused = !viewer.paused;
+        if (ImGui::IsKeyPressed(GLFW_KEY_N)) viewer.stepOnce = true;
+        if (ImGui::IsKeyPressed(GLFW_KEY_R)) viewer.restart();
+      }
+      const double now = glfwGetTime();
+      if (frames >= 0) {
+        viewer.stepAll();  // one step per frame: the same pictures on every machine
+      } else if (!viewer.paused) {
+        viewer.accumulator += std::min(0.1, now - last) * viewer.timeScale;
+        const double dt = viewer.scene.settings.fixedDt;
+        for (int k = 0; k < 4 && viewer.accumulator >= dt; ++k)
+          viewer.stepAll(), viewer.accumulator -= dt;
+        viewer.accumulator = std::min(viewer.accumulator, dt);
+      } else if (viewer.stepOnce) {
+        viewer.stepAll();
+      }
+      viewer.stepOnce = false;
+      last = now;
+
+      const scenes::CameraDesc cam = viewer.camera.desc();
+      for (const auto& [index, vp] : viewer.viewports(fw, fh))
+        renderer.draw(*viewer.runs[std::size_t(index)].world, vp[2], vp[3], &cam, vp[0], vp[1]);
+      ImGui_ImplOpenGL3_NewFrame();
+      ImGui_ImplGlfw_NewFrame();
+      ImGui::NewFrame();
+      viewer.panel();
+      ImGui::Render();
+      glViewport(0, 0, fw, fh);
+      glClearColor(0.1f, 0.1f, 0.12f, 1.0f);
+      glScissor(0, 0, std::min(kPanel, fw / 2), fh);
+      glEnable(GL_SCISSOR_TEST);
+      glClear(GL_COLOR_BUFFER_BIT);
+      glDisable(GL_SCISSOR_TEST);
+      ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
+      if (!screenshot.empty() && frames >= 0 && frame == frames - 1) {
+        compare::Image shot(fw, fh);
+        std::vector<unsigned char> rgb(std::size_t(fw) * fh * 3);
+        glPixelStorei(GL_PACK_ALIGNMENT, 1);
+        glReadPixels(0, 0, fw, fh, GL_RGB, GL_UNSIGNED_BYTE, rgb.data());
+        for (int y = 0; y < fh; ++y)
+          std::copy_n(&rgb[std::size_t(fh - 1 - y) * fw * 3], std::size_t(fw) * 3,
+                      &shot.pixels[std::size_t(y) * fw * 3]);
+        try {
+          compare::writePng(shot, screenshot);
+        } catch (const Error& e) {
+          std::fprintf(stderr, "chimera-viewer: %s\n", e.what());
+          status = 1;
+        }
+      }
+      glfwSwapBuffers(window);
+    }
+  }
+  ImGui_ImplOpenGL3_Shutdown();
+  ImGui_ImplGlfw_Shutdown();
+  ImGui::DestroyContext();
+  glfwDestroyWindow(window);
+  glfwTerminate();
+  return status;
+}

@@ -1,0 +1,32 @@
+# Tests of the demos: every bundled scene loads, bad scene files give the promised errors, and
+# the comparison runner (library and chimera-demo) writes every file with the expected fields.
+find_package(nlohmann_json 3 REQUIRED)
+add_executable(chimera_demos_tests
+  test_scene_loader.cpp
+  test_comparison.cpp)
+target_link_libraries(chimera_demos_tests PRIVATE chimera_compare nlohmann_json::nlohmann_json
+                      GTest::gtest_main)
+target_compile_definitions(chimera_demos_tests PRIVATE
+  CHIMERA_DEMO_EXE="$<TARGET_FILE:chimera-demo>")
+add_dependencies(chimera_demos_tests chimera-demo)
+chimera_target_options(chimera_demos_tests)
+# Mesa and X keep allocations until exit; LSAN_OPTIONS leaves tests/run's ASAN_OPTIONS alone.
+set(CHIMERA_DEMOS_TEST_ENV "LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/lsan.supp")
+gtest_discover_tests(chimera_demos_tests DISCOVERY_TIMEOUT 60
+                     PROPERTIES TIMEOUT 300 ENVIRONMENT ${CHIMERA_DEMOS_TEST_ENV})
+
+# The viewer test, when the viewer is built (same detection as demos/CMakeLists.txt; tests/ is
+# configured before demos/, so the target cannot be asked for yet).
+find_package(OpenGL COMPONENTS OpenGL)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(TEST_GLFW QUIET glfw3)
+pkg_check_modules(TEST_IMGUI QUIET imgui)
+if(OpenGL_OpenGL_FOUND AND TEST_GLFW_FOUND AND TEST_IMGUI_FOUND)
+  add_executable(chimera_viewer_tests test_viewer.cpp)
+  target_link_libraries(chimera_viewer_tests PRIVATE chimera_render GTest::gtest_main)
+  target_compile_definitions(chimera_viewer_tests PRIVATE CHIMERA_VIEWER_EXE="$<TARGET_FILE:chimera-viewer>")
+  add_dependencies(chimera_viewer_tests chimera-viewer)
+  chimera_target_options(chimera_viewer_tests)
+  gtest_discover_tests(chimera_viewer_tests DISCOVERY_TIMEOUT 60
+                       PROPERTIES TIMEOUT 300 ENVIRONMENT ${CHIMERA_DEMOS_TEST_ENV})
+endif()
