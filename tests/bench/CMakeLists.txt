@@ -12,6 +12,11 @@ add_executable(chimera_bench
   hybrid_bench.cpp)
 target_link_libraries(chimera_bench PRIVATE chimera::pbd chimera::bridge chimera::hybrid
                                             Chimera::Bullet benchmark::benchmark)
+# The demo scenes, when the demos (and their scenes library) are built.
+if(CHIMERA_BUILD_DEMOS)
+  target_sources(chimera_bench PRIVATE scene_bench.cpp)
+  target_link_libraries(chimera_bench PRIVATE chimera::scenes)
+endif()
 chimera_target_options(chimera_bench)
 # The benchmark code itself always at -O3 (the libraries follow the build type; tests/bench/run
 # uses a Release build, so chimera::pbd is -O3 too).
