@@ -17,7 +17,7 @@ chimera_target_options(chimera_scenes)
 # The renderer (OpenGL 3.3 core) and images (PNG through libpng). It links no OpenGL library:
 # the program using it brings one, OSMesa for the headless runner, libGL for the viewer, as
 # both export the same gl* functions and only one may be loaded.
-add_library(chimera_render STATIC compare/renderer.cpp compare/image.cpp)
+add_library(chimera_render STATIC compare/renderer.cpp compare/body_mesh.cpp compare/image.cpp)
 target_include_directories(chimera_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/compare)
 target_link_libraries(chimera_render PUBLIC chimera_scenes PNG::PNG)
 chimera_target_options(chimera_render)
@@ -38,6 +38,12 @@ add_executable(chimera-demo chimera_demo.cpp)
 target_link_libraries(chimera-demo PRIVATE chimera_compare)
 chimera_target_options(chimera-demo)
 
+# The viewer's mouse actions (picking, throwing), without GUI code so tests can call them.
+add_library(chimera_interaction STATIC viewer/interaction.cpp)
+target_include_directories(chimera_interaction PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/viewer)
+target_link_libraries(chimera_interaction PUBLIC chimera_scenes)
+chimera_target_options(chimera_interaction)
+
 # chimera-viewer: GLFW + OpenGL 3.3 + Dear ImGui (Debian's libimgui-dev ships a static library
 # with the GLFW and OpenGL 3 backends). Built when those packages are present.
 find_package(OpenGL COMPONENTS OpenGL)
@@ -45,7 +51,7 @@ pkg_check_modules(GLFW IMPORTED_TARGET glfw3)
 pkg_check_modules(IMGUI IMPORTED_TARGET imgui)
 if(OpenGL_OpenGL_FOUND AND GLFW_FOUND AND IMGUI_FOUND)
   add_executable(chimera-viewer viewer/chimera_viewer.cpp)
-  target_link_libraries(chimera-viewer PRIVATE chimera_render PkgConfig::IMGUI PkgConfig::GLFW
+  target_link_libraries(chimera-viewer PRIVATE chimera_render chimera_interaction PkgConfig::IMGUI PkgConfig::GLFW
                         OpenGL::OpenGL ${CMAKE_DL_LIBS})
   chimera_target_options(chimera-viewer)
 else()

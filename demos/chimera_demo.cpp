@@ -1,6 +1,7 @@
 // chimera-demo: headless demos of Chimera.
 //
 //   chimera-demo compare --scene NAME [--seconds S] [--out DIR] [--frames N] [--no-render]
+//       [--spheres]
 //       Runs the scene all rigid, all particles and hybrid; prints a table; writes summary.json,
 //       timeline.csv, plots and side-by-side frames to DIR (default out/NAME).
 //   chimera-demo list
@@ -25,7 +26,7 @@ int usage(const char* why) {
   if (why) std::fprintf(stderr, "chimera-demo: %s\n", why);
   std::fprintf(stderr,
                "usage: chimera-demo compare --scene NAME [--seconds S] [--out DIR] [--frames N] "
-               "[--no-render]\n"
+               "[--no-render] [--spheres]\n"
                "       chimera-demo list\n");
   return 2;
 }
@@ -70,6 +71,8 @@ int compareCommand(int argc, char** argv) {
       options.frameCount = int(n);
     } else if (a == "--no-render") {
       options.render = false;
+    } else if (a == "--spheres") {
+      options.clusterSpheres = true;
     } else {
       return usage(("unknown argument " + a).c_str());
     }

@@ -88,6 +88,8 @@ Comparison runComparison(const Scene& scene, const CompareOptions& options) {
     try {
       context = std::make_unique<OffscreenContext>(options.tileWidth, options.tileHeight);
       renderer = std::make_unique<Renderer>();
+      renderer->options().clusterMeshes = !options.clusterSpheres;
+      renderer->options().clusterParticles = options.clusterSpheres;
     } catch (const std::exception& e) {
       c.renderNote = e.what();
       renderer.reset();

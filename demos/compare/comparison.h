@@ -66,6 +66,8 @@ struct CompareOptions {
   bool render = true;    ///< Rendered frames (offscreen OpenGL).
   int frameCount = 4;    ///< Instants, evenly spaced from 0 to the end, >= 2.
   int tileWidth = 480, tileHeight = 360;
+  /// Live clusters drawn as particle spheres instead of their skinned meshes.
+  bool clusterSpheres = false;
   /// Called after every step: (run index 0..2, steps done, steps in a run).
   std::function<void(int, int, int)> progress;
 };

@@ -3,6 +3,8 @@
 // checkerboard on the ground so motion reads in still frames.
 #include "renderer.h"
 
+#include "body_mesh.h"
+
 #include <chimera/pbd/error.h>
 
 #define GL_GLEXT_PROTOTYPES
@@ -206,6 +208,48 @@ struct Renderer::Impl {
   GLint viewProjection = -1, checker = -1;
   Mesh meshes[kMeshCount];
   std::vector<Instance> batches[kMeshCount];
+  RenderOptions options;
+  ClusterSkins skins;
+  Mesh dynamic;  // skinned meshes: one upload and one draw per body
+  struct Skinned {
+    std::vector<Vertex> vertices;
+    std::array<float, 3> color;
+  };
+  std::vector<Skinned> skinned;
+  std::size_t skinnedCount = 0;
+
+  // Flat-shaded triangle soup of a world-space mesh, queued for drawSkinned.
+  void addSkinned(const TriangleMesh& m, const std::array<float, 3>& c) {
+    if (skinnedCount == skinned.size()) skinned.emplace_back();
+    Skinned& s = skinned[skinnedCount++];
+    s.color = c;
+    s.vertices.clear();
+    for (const auto& t : m.triangles) {
+      const Vec3 &a = m.vertices[t[0]], &b = m.vertices[t[1]], &d = m.vertices[t[2]];
+      const Vec3 n = (b - a).cross(d - a);
+      const float len = n.norm();
+      if (!(len > 0.0f)) continue;
+      for (const Vec3* p : {&a, &b, &d}) push(s.vertices, *p, n / len);
+    }
+  }
+
+  void drawSkinned(float alpha) {
+    if (skinnedCount == 0) return;
+    glBindVertexArray(dynamic.vao);
+    for (std::size_t k = 0; k < skinnedCount; ++k) {
+      const Skinned& s = skinned[k];
+      glBindBuffer(GL_ARRAY_BUFFER, dynamic.vbo);
+      glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(s.vertices.size() * sizeof(Vertex)),
+                   s.vertices.data(), GL_STREAM_DRAW);
+      Instance i;
+      Eigen::Map<Mat4>(i.model) = Mat4::Identity();
+      i.color[0] = s.color[0], i.color[1] = s.color[1], i.color[2] = s.color[2], i.color[3] = alpha;
+      glBindBuffer(GL_ARRAY_BUFFER, dynamic.instances);
+      glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(sizeof(Instance)), &i, GL_STREAM_DRAW);
+      glDrawArraysInstanced(GL_TRIANGLES, 0, GLsizei(s.vertices.size()), 1);
+    }
+    skinnedCount = 0;
+  }
 
   void add(MeshKind k, const Mat4& m, const std::array<float, 3>& c, float alpha = 1.0f) {
     Instance i;
@@ -284,13 +328,15 @@ Renderer::Renderer() : impl_(std::make_unique<Impl>()) {
   impl_->checker = glGetUniformLocation(impl_->program, "checker");
   const std::vector<Vertex> data[kMeshCount] = {cube(), sphere(), cylinder(false), cylinder(true),
                                                 quad()};
-  for (int k = 0; k < kMeshCount; ++k) {
-    Mesh& m = impl_->meshes[k];
+  for (int k = 0; k <= kMeshCount; ++k) {
+    Mesh& m = k < kMeshCount ? impl_->meshes[k] : impl_->dynamic;
+    const std::vector<Vertex> none;
+    const std::vector<Vertex>& mesh = k < kMeshCount ? data[k] : none;
     glGenVertexArrays(1, &m.vao);
     glBindVertexArray(m.vao);
     glGenBuffers(1, &m.vbo);
     glBindBuffer(GL_ARRAY_BUFFER, m.vbo);
-    glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(data[k].size() * sizeof(Vertex)), data[k].data(),
+    glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(mesh.size() * sizeof(Vertex)), mesh.data(),
                  GL_STATIC_DRAW);
     glEnableVertexAttribArray(0);
     glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, sizeof(Vertex), nullptr);
@@ -305,18 +351,26 @@ Renderer::Renderer() : impl_(std::make_unique<Impl>()) {
                             reinterpret_cast<void*>(std::size_t(c) * 4 * sizeof(float)));
       glVertexAttribDivisor(GLuint(2 + c), 1);
     }
-    m.count = GLsizei(data[k].size());
+    m.count = GLsizei(mesh.size());
   }
   glBindVertexArray(0);
 }
 
 Renderer::~Renderer() {
-  for (Mesh& m : impl_->meshes) {
-    glDeleteBuffers(1, &m.vbo);
-    glDeleteBuffers(1, &m.instances);
-    glDeleteVertexArrays(1, &m.vao);
+  for (Mesh* m : {&impl_->meshes[0], &impl_->meshes[1], &impl_->meshes[2], &impl_->meshes[3],
+                  &impl_->meshes[4], &impl_->dynamic}) {
+    glDeleteBuffers(1, &m->vbo);
+    glDeleteBuffers(1, &m->instances);
+    glDeleteVertexArrays(1, &m->vao);
   }
   glDeleteProgram(impl_->program);
+}
+
+RenderOptions& Renderer::options() {
+  return impl_->options;
+}
+const RenderOptions& Renderer::options() const {
+  return impl_->options;
 }
 
 void Renderer::draw(const scenes::SceneWorld& sw, int width, int height,
@@ -363,6 +417,10 @@ void Renderer::draw(const scenes::SceneWorld& sw, int width, int height,
       bodyGroups.push_back(g);
       // Particles a little lighter than the body's colour, so both representations read.
       const std::array<float, 3> lc = {0.5f + 0.5f * c[0], 0.5f + 0.5f * c[1], 0.5f + 0.5f * c[2]};
+      const TriangleMesh* mesh = r.options.clusterMeshes ? r.skins.skin(w, id) : nullptr;
+      // The mesh lighter too, less so (flat faces wash out more than spheres).
+      if (mesh) r.addSkinned(*mesh, {0.3f + 0.7f * c[0], 0.3f + 0.7f * c[1], 0.3f + 0.7f * c[2]});
+      if (mesh && !r.options.clusterParticles) continue;
       const auto xs = pw.positions(g);
       const auto rad = pw.radii(g);
       for (std::size_t i = 0; i < xs.size(); ++i) {
@@ -385,6 +443,18 @@ void Renderer::draw(const scenes::SceneWorld& sw, int width, int height,
     }
   }
   for (int k = 0; k < kMeshCount; ++k) r.flush(MeshKind(k));
+  r.skins.prune();
+  if (r.options.clusterParticles) {
+    // Over the spheres, translucent, so both read.
+    glEnable(GL_BLEND);
+    glBlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
+    glDepthMask(GL_FALSE);
+    r.drawSkinned(0.45f);
+    glDepthMask(GL_TRUE);
+    glDisable(GL_BLEND);
+  } else {
+    r.drawSkinned(1.0f);
+  }
 
   // The region of interest, translucent, last.
   if (scene.region && sw.mode() == scenes::Mode::Hybrid) {

@@ -1,7 +1,8 @@
 #pragma once
 /// Draws a SceneWorld with OpenGL 3.3 core into the current framebuffer: rigid bodies as shaded
 /// meshes of their shapes (boxes, spheres, capsules, cylinders, cones; hull fragments as the
-/// spheres of their points), particles (bodies and ropes) as spheres, static geometry, and the
+/// spheres of their points), live clusters as their shape's mesh skinned to their particles
+/// and/or as particle spheres (RenderOptions), ropes as spheres, static geometry, and the
 /// region of interest as a translucent sphere. Needs a current 3.3 core context (OSMesa for the
 /// headless runner); the viewer can use the same class with its own window context.
 
@@ -10,6 +11,16 @@
 #include <memory>
 
 namespace chimera::compare {
+
+/// How bodies in the Particles representation are drawn.
+struct RenderOptions {
+  /// As their shape's render mesh deformed by skinning to the particles (body shapes without a
+  /// mesh, convex hulls, fall back to spheres).
+  bool clusterMeshes = true;
+  /// As their particles' spheres; with clusterMeshes too, the mesh is drawn translucent over
+  /// them. Both false: spheres.
+  bool clusterParticles = false;
+};
 
 class Renderer {
  public:
@@ -24,6 +35,9 @@ class Renderer {
   /// into it from `camera` (null: the scene's camera).
   void draw(const scenes::SceneWorld& world, int width, int height,
             const scenes::CameraDesc* camera = nullptr, int x = 0, int y = 0);
+
+  RenderOptions& options();
+  const RenderOptions& options() const;
 
  private:
   struct Impl;

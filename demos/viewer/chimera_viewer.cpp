@@ -4,11 +4,15 @@
 //   chimera-viewer [--scene NAME] [--frames N] [--screenshot FILE.png]
 //
 // Controls: space pause, N single step, R restart; right drag orbits the camera, scroll zooms;
-// left click on a body switches its representation (the run under the mouse). The panel has
-// the scene, layout, slow motion, live plots of energy, momentum and step time, and the
-// conversion report of the last switch. --frames N quits after N frames, stepping once per
-// frame (deterministic), and --screenshot writes the last frame first (the Xvfb test uses both).
+// left click on a body switches its representation (the run under the mouse); shift + left
+// drag on a body throws it on release (velocity change kThrowGain x the drag in the view
+// plane, through HybridWorld::applyImpulse). The panel has the scene, layout, slow motion, how
+// live clusters are drawn (skinned meshes and / or particle spheres), live plots of energy,
+// momentum and step time, and the conversion report of the last switch. --frames N quits after N
+// frames, stepping once per frame (deterministic), and --screenshot writes the last frame first
+// (the Xvfb test uses both).
 #include "image.h"
+#include "interaction.h"
 #include "renderer.h"
 
 #define GL_GLEXT_PROTOTYPES
@@ -25,7 +29,6 @@
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
-#include <numbers>
 #include <string>
 #include <vector>
 
@@ -81,6 +84,7 @@ struct Viewer {
   bool paused = false, stepOnce = false, sideBySide = true;
   int single = 2;  // run shown when not side by side
   float timeScale = 1.0f;
+  compare::RenderOptions render;
   double accumulator = 0.0;
   std::string lastSwitch = "(none yet)", message;
 
@@ -128,44 +132,75 @@ struct Viewer {
       v.push_back({single, {x0, 0, w, fh}});
     return v;
   }
-  // Left click at framebuffer pixel (px, py from the top): switch the body under it.
-  void pick(double px, double py, int fw, int fh) {
+  // The shown run under framebuffer pixel (px, py from the top): its index, viewport and the
+  // pixel relative to the viewport's bottom left; index -1 when none.
+  struct Hit {
+    int index = -1;
+    std::array<int, 4> viewport{};
+    double x = 0, y = 0;
+  };
+  Hit under(double px, double py, int fw, int fh) const {
     for (const auto& [index, vp] : viewports(fw, fh)) {
       const double gy = fh - py;
       if (px < vp[0] || px >= vp[0] + vp[2] || gy < vp[1] || gy >= vp[1] + vp[3]) continue;
-      const scenes::CameraDesc c = camera.desc();
-      const Vec3 f = (c.target - c.eye).normalized(), s = f.cross(Vec3::UnitY()).normalized(),
-                 u = s.cross(f);
-      const float t = std::tan(0.5f * c.fovDegrees * std::numbers::pi_v<float> / 180.0f);
-      const float nx = float(2.0 * (px - vp[0]) / vp[2] - 1.0),
-                  ny = float(2.0 * (gy - vp[1]) / vp[3] - 1.0);
-      const Vec3 dir = (f + s * (nx * t * float(vp[2]) / float(vp[3])) + u * (ny * t)).normalized();
-      HybridWorld& w = runs[std::size_t(index)].world->world();
-      float best = std::numeric_limits<float>::infinity();
-      BodyId hit;
-      for (BodyId id : w.bodies()) {
-        const Aabb b = w.bounds(id);
-        float t0 = 0, t1 = best;
-        for (int a = 0; a < 3; ++a) {
-          const float inv = 1.0f / dir[a];
-          float ta = (b.min[a] - c.eye[a]) * inv, tb = (b.max[a] - c.eye[a]) * inv;
-          if (ta > tb) std::swap(ta, tb);
-          t0 = std::max(t0, ta), t1 = std::min(t1, tb);
-        }
-        if (t0 <= t1 && t0 < best) best = t0, hit = id;
-      }
-      if (!hit.isSet()) return;
-      const Representation to = w.representation(hit) == Representation::Rigid
-                                    ? Representation::Particles
-                                    : Representation::Rigid;
+      return {index, vp, px - vp[0], gy - vp[1]};
+    }
+    return {};
+  }
+  BodyId bodyAt(const Hit& h) const {
+    if (h.index < 0) return {};
+    return viewer::pickBody(
+        runs[std::size_t(h.index)].world->world(),
+        viewer::pixelRay(camera.desc(), h.viewport[2], h.viewport[3], h.x, h.y));
+  }
+  // Left click at framebuffer pixel (px, py from the top): switch the body under it.
+  void pick(double px, double py, int fw, int fh) {
+    const Hit h = under(px, py, fw, fh);
+    const BodyId hit = bodyAt(h);
+    if (!hit.isSet()) return;
+    HybridWorld& w = runs[std::size_t(h.index)].world->world();
+    const Representation to = w.representation(hit) == Representation::Rigid
+                                  ? Representation::Particles
+                                  : Representation::Rigid;
+    try {
+      w.requestSwitch(hit, to);
+      message = "switch requested";
+    } catch (const Error& e) {
+      message = e.what();
+    }
+  }
+  // Shift + left drag throws: grab on press, throw on release (the drag in the view plane
+  // through the body's centre of mass, times kThrowGain, as a velocity change).
+  struct Grab {
+    int index = -1, viewportHeight = 1;
+    BodyId body;
+    double x = 0, y = 0;  // framebuffer pixel of the press
+  } grab;
+  void startThrow(double px, double py, int fw, int fh) {
+    const Hit h = under(px, py, fw, fh);
+    grab = {};
+    const BodyId hit = bodyAt(h);
+    if (!hit.isSet()) return;
+    grab = {h.index, h.viewport[3], hit, px, py};
+    message = "drag and release to throw";
+  }
+  void endThrow(double px, double py) {
+    if (grab.index < 0) return;
+    HybridWorld& w = runs[std::size_t(grab.index)].world->world();
+    if (w.contains(grab.body)) {
       try {
-        w.requestSwitch(hit, to);
-        message = "switch requested";
+        const Vec3 drag = viewer::viewPlaneDrag(camera.desc(), grab.viewportHeight, px - grab.x,
+                                                py - grab.y, w.centerOfMass(grab.body));
+        const Vec3 j = viewer::throwBody(w, grab.body, drag);
+        char buf[128];
+        std::snprintf(buf, sizeof buf, "thrown: impulse %.3g N s, dv %.3g m/s", j.norm(),
+                      (viewer::kThrowGain * drag).norm());
+        message = buf;
       } catch (const Error& e) {
         message = e.what();
       }
-      return;
     }
+    grab = {};
   }
   void panel() {
     ImGui::SetNextWindowPos(ImVec2(0, 0));
@@ -193,6 +228,9 @@ struct Viewer {
     ImGui::SameLine();
     if (ImGui::Button("restart")) restart();
     ImGui::SliderFloat("slow motion", &timeScale, 0.05f, 1.0f, "x %.2f");
+    ImGui::Checkbox("cluster meshes", &render.clusterMeshes);
+    ImGui::SameLine();
+    ImGui::Checkbox("particle spheres", &render.clusterParticles);
     ImGui::Text("t = %.2f s", runs[0].world->time());
     for (Run& r : runs) {
       const scenes::Measures m = r.world->measure();
@@ -300,9 +338,15 @@ int main(int argc, char** argv) {
               std::clamp(viewer.camera.pitch + float(my - gLastY) * 0.01f, -1.4f, 1.4f);
         }
         gOrbiting = right;
-        if (ImGui::IsMouseClicked(ImGuiMouseButton_Left) && ww > 0)
-          viewer.pick(mx * fw / ww, my * fh / wh, fw, fh);
+        if (ImGui::IsMouseClicked(ImGuiMouseButton_Left) && ww > 0) {
+          if (io.KeyShift)
+            viewer.startThrow(mx * fw / ww, my * fh / wh, fw, fh);
+          else
+            viewer.pick(mx * fw / ww, my * fh / wh, fw, fh);
+        }
       }
+      if (ImGui::IsMouseReleased(ImGuiMouseButton_Left) && ww > 0)
+        viewer.endThrow(mx * fw / ww, my * fh / wh);
       gLastX = mx, gLastY = my;
       if (!io.WantCaptureKeyboard) {
         if (ImGui::IsKeyPressed(GLFW_KEY_SPACE)) viewer.paused = !viewer.paused;
@@ -324,6 +368,7 @@ int main(int argc, char** argv) {
       viewer.stepOnce = false;
       last = now;
 
+      renderer.options() = viewer.render;
       const scenes::CameraDesc cam = viewer.camera.desc();
       for (const auto& [index, vp] : viewer.viewports(fw, fh))
         renderer.draw(*viewer.runs[std::size_t(index)].world, vp[2], vp[3], &cam, vp[0], vp[1]);

@@ -1,10 +1,13 @@
-# Tests of the demos: every bundled scene loads, bad scene files give the promised errors, and
-# the comparison runner (library and chimera-demo) writes every file with the expected fields.
+# Tests of the demos: every bundled scene loads, bad scene files give the promised errors, the
+# comparison runner (library and chimera-demo) writes every file with the expected fields, and
+# the viewer's throw and skinned cluster meshes do what they promise (no window needed).
 find_package(nlohmann_json 3 REQUIRED)
 add_executable(chimera_demos_tests
   test_scene_loader.cpp
-  test_comparison.cpp)
-target_link_libraries(chimera_demos_tests PRIVATE chimera_compare nlohmann_json::nlohmann_json
+  test_comparison.cpp
+  test_viewer_interaction.cpp)
+target_link_libraries(chimera_demos_tests PRIVATE chimera_compare chimera_interaction
+                      nlohmann_json::nlohmann_json
                       GTest::gtest_main)
 target_compile_definitions(chimera_demos_tests PRIVATE
   CHIMERA_DEMO_EXE="$<TARGET_FILE:chimera-demo>")

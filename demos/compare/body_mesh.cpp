@@ -1,0 +1,174 @@
+#include "body_mesh.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+namespace chimera::compare {
+namespace {
+
+using Tri = std::array<std::uint32_t, 3>;
+
+// Maps a lathe's local frame (radial x, z; height y) onto the shape axis.
+Vec3 onAxis(const Vec3& p, int axis) {
+  if (axis == 0) return Vec3(p.y(), p.z(), p.x());
+  if (axis == 2) return Vec3(p.z(), p.x(), p.y());
+  return p;
+}
+
+// Surface of revolution of a profile (radius, height), listed from the bottom up, about `axis`.
+void lathe(const std::vector<std::pair<float, float>>& profile, int axis, TriangleMesh& m,
+           int slices = 20) {
+  const float pi = std::numbers::pi_v<float>;
+  const auto base = std::uint32_t(m.vertices.size());
+  for (const auto& [r, y] : profile)
+    for (int i = 0; i < slices; ++i) {
+      const float a = 2.0f * pi * float(i) / float(slices);
+      m.vertices.push_back(onAxis(Vec3(r * std::cos(a), y, r * std::sin(a)), axis));
+    }
+  const auto at = [&](std::size_t j, int i) {
+    return base + std::uint32_t(j * std::size_t(slices) + std::size_t(i % slices));
+  };
+  for (std::size_t j = 0; j + 1 < profile.size(); ++j)
+    for (int i = 0; i < slices; ++i) {
+      // (a_i, b_i, a_i+1) and (a_i+1, b_i, b_i+1) face outwards for a profile going up.
+      if (profile[j].first > 0) m.triangles.push_back({at(j, i), at(j + 1, i), at(j, i + 1)});
+      if (profile[j + 1].first > 0)
+        m.triangles.push_back({at(j, i + 1), at(j + 1, i), at(j + 1, i + 1)});
+    }
+}
+
+// Half sphere profile of radius r about height y0, from the pole (-1: bottom, +1: top) or to it.
+void hemisphere(std::vector<std::pair<float, float>>& p, float r, float y0, bool top,
+                int stacks = 6) {
+  const float h = 0.5f * std::numbers::pi_v<float>;
+  for (int k = 0; k <= stacks; ++k) {
+    const float t = top ? h * float(k) / float(stacks) : -h + h * float(k) / float(stacks);
+    p.push_back({r * std::cos(t), y0 + r * std::sin(t)});
+  }
+}
+
+void box(const Vec3& half, TriangleMesh& m, int n = 4) {
+  for (int axis = 0; axis < 3; ++axis)
+    for (float s : {-1.0f, 1.0f}) {
+      Vec3 nrm = Vec3::Zero();
+      nrm[axis] = s;
+      const Vec3 u = Vec3::Unit((axis + 1) % 3), w = Vec3::Unit((axis + 2) % 3);
+      const auto base = std::uint32_t(m.vertices.size());
+      for (int j = 0; j <= n; ++j)
+        for (int i = 0; i <= n; ++i) {
+          const Vec3 p = nrm + u * (-1.0f + 2.0f * float(i) / float(n)) +
+                         w * (-1.0f + 2.0f * float(j) / float(n));
+          m.vertices.push_back(p.cwiseProduct(half));
+        }
+      const auto at = [&](int i, int j) { return base + std::uint32_t(j * (n + 1) + i); };
+      for (int j = 0; j < n; ++j)
+        for (int i = 0; i < n; ++i) {
+          // u x w = +normal: counter-clockwise for s > 0, flipped for s < 0.
+          if (s > 0) {
+            m.triangles.push_back({at(i, j), at(i + 1, j), at(i + 1, j + 1)});
+            m.triangles.push_back({at(i, j), at(i + 1, j + 1), at(i, j + 1)});
+          } else {
+            m.triangles.push_back({at(i, j), at(i + 1, j + 1), at(i + 1, j)});
+            m.triangles.push_back({at(i, j), at(i, j + 1), at(i + 1, j + 1)});
+          }
+        }
+    }
+}
+
+void append(const bridge::ShapeDesc& s, const Pose& pose, TriangleMesh& m) {
+  using bridge::ShapeType;
+  const auto first = m.vertices.size();
+  std::vector<std::pair<float, float>> profile;
+  switch (s.type) {
+    case ShapeType::Box:
+      box(s.halfExtents, m);
+      break;
+    case ShapeType::Sphere:
+      hemisphere(profile, s.radius, 0.0f, false, 6);
+      profile.pop_back();
+      hemisphere(profile, s.radius, 0.0f, true, 6);
+      lathe(profile, 1, m);
+      break;
+    case ShapeType::Capsule:
+      hemisphere(profile, s.radius, -s.halfHeight, false);
+      hemisphere(profile, s.radius, s.halfHeight, true);
+      lathe(profile, s.axis, m);
+      break;
+    case ShapeType::Cylinder:
+      profile = {{0.0f, -s.halfHeight}, {s.radius, -s.halfHeight}};
+      for (int k = 1; k <= 4; ++k)
+        profile.push_back({s.radius, -s.halfHeight + 2.0f * s.halfHeight * float(k) / 4.0f});
+      profile.push_back({0.0f, s.halfHeight});
+      lathe(profile, s.axis, m);
+      break;
+    case ShapeType::Cone:
+      profile = {{0.0f, -s.halfHeight}};
+      for (int k = 0; k <= 4; ++k)
+        profile.push_back({s.radius * (1.0f - float(k) / 4.0f),
+                           -s.halfHeight + 2.0f * s.halfHeight * float(k) / 4.0f});
+      lathe(profile, s.axis, m);
+      break;
+    case ShapeType::TriangleMesh: {
+      const auto base = std::uint32_t(m.vertices.size());
+      m.vertices.insert(m.vertices.end(), s.points.begin(), s.points.end());
+      for (const Tri& t : s.triangles)
+        m.triangles.push_back({base + t[0], base + t[1], base + t[2]});
+      break;
+    }
+    case ShapeType::ConvexHull:
+      break;
+    case ShapeType::Compound:
+      for (const bridge::ShapeChild& child : s.children) {
+        Pose p;
+        p.position = pose.position + pose.orientation * child.pose.position;
+        p.orientation = pose.orientation * child.pose.orientation;
+        append(child.shape, p, m);
+      }
+      return;
+  }
+  for (std::size_t i = first; i < m.vertices.size(); ++i)
+    m.vertices[i] = pose.position + pose.orientation * m.vertices[i];
+}
+
+}  // namespace
+
+TriangleMesh shapeMesh(const bridge::ShapeDesc& s) {
+  TriangleMesh m;
+  append(s, Pose{}, m);
+  return m;
+}
+
+TriangleMesh posed(const TriangleMesh& m, const Pose& pose) {
+  TriangleMesh out = m;
+  for (Vec3& v : out.vertices) v = pose.position + pose.orientation * v;
+  return out;
+}
+
+const TriangleMesh* ClusterSkins::skin(const HybridWorld& w, BodyId id) {
+  if (w.representation(id) != Representation::Particles) return nullptr;
+  std::shared_ptr<const bridge::ClusterTemplate> t = w.clusterTemplate(id);
+  if (!t) return nullptr;
+  auto it = entries_.find(t.get());
+  if (it == entries_.end()) {
+    Entry e;
+    e.cluster = t;
+    e.rest = shapeMesh(t->shape);
+    if (!e.rest.empty()) e.binding = bridge::bindSkin(*t, e.rest.vertices);
+    it = entries_.emplace(t.get(), std::move(e)).first;
+  }
+  const Entry& e = it->second;
+  if (e.rest.empty()) return nullptr;
+  const std::span<const Vec3> x = w.particlePositions(id);
+  if (x.size() != t->size()) return nullptr;  // particles lost (quarantine): no mesh
+  out_.triangles = e.rest.triangles;
+  out_.vertices.resize(e.rest.vertices.size());
+  bridge::skinVertices(e.binding, x, w.transform(id).orientation, out_.vertices);
+  return &out_;
+}
+
+void ClusterSkins::prune() {
+  std::erase_if(entries_, [](const auto& kv) { return kv.second.cluster.use_count() == 1; });
+}
+
+}  // namespace chimera::compare

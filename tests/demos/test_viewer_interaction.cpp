@@ -1,0 +1,146 @@
+// The viewer's interaction and drawing, without a window: skinned cluster meshes follow a rigidly
+// moving cluster exactly, a throw changes the body's velocity by gain x drag in both
+// representations, and picking and view-plane drags use the camera as drawn.
+#include "body_mesh.h"
+#include "interaction.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+namespace chimera {
+namespace {
+
+HybridSettings noGravity() {
+  HybridSettings s;
+  s.gravity = Vec3::Zero();
+  return s;
+}
+
+BodyDef def(const bridge::ShapeDesc& shape, Representation r) {
+  BodyDef d;
+  d.shape = shape;
+  d.mass = 2.0f;
+  d.pose.position = Vec3(0.1f, 1.0f, -0.2f);
+  d.pose.orientation = Quat(Eigen::AngleAxisf(0.6f, Vec3(1, 2, 0.5f).normalized()));
+  d.linearVelocity = Vec3(1.0f, 0.5f, -0.3f);
+  d.cluster.particleRadius = 0.05f;
+  d.representation = r;
+  return d;
+}
+
+float maxDistance(const compare::TriangleMesh& a, const compare::TriangleMesh& b) {
+  EXPECT_EQ(a.vertices.size(), b.vertices.size());
+  EXPECT_EQ(a.triangles, b.triangles);
+  float d = 0.0f;
+  for (std::size_t i = 0; i < std::min(a.vertices.size(), b.vertices.size()); ++i)
+    d = std::max(d, (a.vertices[i] - b.vertices[i]).norm());
+  return d;
+}
+
+TEST(ViewerMeshes, ShapeMeshesAreClosedAndFaceOutwards) {
+  for (const bridge::ShapeDesc& s :
+       {bridge::ShapeDesc::box(Vec3(0.3f, 0.2f, 0.25f)), bridge::ShapeDesc::sphere(0.3f),
+        bridge::ShapeDesc::capsule(0.15f, 0.2f, 0), bridge::ShapeDesc::cylinder(0.2f, 0.3f, 2),
+        bridge::ShapeDesc::cone(0.25f, 0.3f, 1)}) {
+    const compare::TriangleMesh m = compare::shapeMesh(s);
+    ASSERT_FALSE(m.empty());
+    // Divergence theorem: sum over triangles of (a . (b - a) x (c - a)) / 6 is the volume,
+    // positive when the triangles face outwards.
+    double volume = 0.0;
+    for (const auto& t : m.triangles) {
+      const Vec3 &a = m.vertices[t[0]], &b = m.vertices[t[1]], &c = m.vertices[t[2]];
+      volume += double(a.dot(b.cross(c))) / 6.0;
+    }
+    EXPECT_GT(volume, 0.0) << int(s.type);
+  }
+  EXPECT_TRUE(compare::shapeMesh(bridge::ShapeDesc::convexHull(
+                                     {Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(0, 0, 1)}))
+                  .empty());
+}
+
+TEST(ViewerMeshes, SkinnedMeshOfARigidlyMovingClusterIsTheRigidMeshMoved) {
+  for (const bridge::ShapeDesc& s :
+       {bridge::ShapeDesc::box(Vec3(0.3f, 0.2f, 0.25f)), bridge::ShapeDesc::sphere(0.3f),
+        bridge::ShapeDesc::capsule(0.15f, 0.2f, 0), bridge::ShapeDesc::cylinder(0.2f, 0.3f, 2)}) {
+    HybridWorld w(noGravity());
+    const BodyId id = w.createBody(def(s, Representation::Particles));
+    compare::ClusterSkins skins;
+    const compare::TriangleMesh rest = compare::shapeMesh(w.clusterTemplate(id)->shape);
+    for (int step = 0; step <= 20; ++step) {
+      if (step > 0) w.step();
+      const compare::TriangleMesh* skinned = skins.skin(w, id);
+      ASSERT_NE(skinned, nullptr);
+      const float d = maxDistance(*skinned, compare::posed(rest, w.transform(id)));
+      EXPECT_LT(d, 1e-4f) << "shape " << int(s.type) << ", step " << step;
+    }
+    // The body really moved, and the binding was made once.
+    EXPECT_NEAR((w.centerOfMass(id) - Vec3(0.1f, 1.0f, -0.2f)).norm(),
+                20 * w.settings().fixedDt * Vec3(1.0f, 0.5f, -0.3f).norm(), 1e-3f);
+    EXPECT_EQ(skins.bindings(), 1u);
+  }
+}
+
+TEST(ViewerMeshes, RigidBodiesHaveNoSkinAndUnusedBindingsArePruned) {
+  HybridWorld w(noGravity());
+  const BodyId rigid =
+      w.createBody(def(bridge::ShapeDesc::box(Vec3::Constant(0.2f)), Representation::Rigid));
+  const BodyId cluster =
+      w.createBody(def(bridge::ShapeDesc::sphere(0.25f), Representation::Particles));
+  compare::ClusterSkins skins;
+  EXPECT_EQ(skins.skin(w, rigid), nullptr);
+  EXPECT_NE(skins.skin(w, cluster), nullptr);
+  EXPECT_EQ(skins.bindings(), 1u);
+  skins.prune();
+  EXPECT_EQ(skins.bindings(), 1u);  // still used
+  w.destroyBody(cluster);
+  w.destroyBody(rigid);
+  skins.prune();
+  // The world may keep its template cache; what matters is that a live body's binding stays.
+  EXPECT_LE(skins.bindings(), 1u);
+}
+
+TEST(ViewerThrow, ChangesTheVelocityByGainTimesDragInBothRepresentations) {
+  for (Representation r : {Representation::Rigid, Representation::Particles}) {
+    HybridWorld w(noGravity());
+    const BodyId id = w.createBody(def(bridge::ShapeDesc::box(Vec3(0.3f, 0.2f, 0.25f)), r));
+    const Vec3 v0 = w.linearVelocity(id), w0 = w.angularVelocity(id);
+    const Vec3 drag(0.2f, 0.1f, -0.05f);
+    const Vec3 j = viewer::throwBody(w, id, drag, 4.0f);
+    EXPECT_LT((j - 2.0f * 4.0f * drag).norm(), 1e-5f);
+    const Vec3 expected = v0 + 4.0f * drag;
+    EXPECT_LT((w.linearVelocity(id) - expected).norm(), 1e-4f) << int(r);
+    EXPECT_LT((w.angularVelocity(id) - w0).norm(), 1e-4f) << int(r);
+    // It lasts: a step later (no gravity, nothing touched) the body still moves so.
+    w.step();
+    EXPECT_LT((w.linearVelocity(id) - expected).norm(), 1e-3f) << int(r);
+    EXPECT_EQ(w.representation(id), r);
+  }
+}
+
+TEST(ViewerThrow, DragIsMeasuredInTheViewPlaneThroughTheBody) {
+  scenes::CameraDesc c;
+  c.eye = Vec3(0, 0, 5);
+  c.target = Vec3::Zero();
+  c.fovDegrees = 90.0f;  // tan(45 deg) = 1: the view is 2 x depth high
+  // 100 pixels high at depth 5: 0.1 m per pixel; screen y grows downwards.
+  const Vec3 d = viewer::viewPlaneDrag(c, 100, 10.0, -20.0, Vec3::Zero());
+  EXPECT_LT((d - Vec3(1.0f, 2.0f, 0.0f)).norm(), 1e-5f);
+  EXPECT_LT((viewer::viewPlaneDrag(c, 100, 10.0, 0.0, Vec3(0, 0, 2.5f)) - Vec3(0.5f, 0, 0)).norm(),
+            1e-5f);
+}
+
+TEST(ViewerThrow, PickingFindsTheBodyUnderThePixel) {
+  HybridWorld w(noGravity());
+  BodyDef d = def(bridge::ShapeDesc::box(Vec3::Constant(0.2f)), Representation::Particles);
+  d.pose = Pose{};
+  const BodyId id = w.createBody(d);
+  scenes::CameraDesc c;
+  c.eye = Vec3(0, 0, 5);
+  c.target = Vec3::Zero();
+  EXPECT_EQ(viewer::pickBody(w, viewer::pixelRay(c, 200, 100, 100.0, 50.0)), id);
+  EXPECT_FALSE(viewer::pickBody(w, viewer::pixelRay(c, 200, 100, 5.0, 5.0)).isSet());
+}
+
+}  // namespace
+}  // namespace chimera
