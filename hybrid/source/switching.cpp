@@ -10,18 +10,10 @@ namespace chimera {
 
 using detail::Body;
 using detail::fromBt;
+using detail::inflate;
+using detail::overlap;
 
 namespace {
-
-bool overlap(const Aabb& a, const Aabb& b) {
-  return (a.min.array() <= b.max.array()).all() && (b.min.array() <= a.max.array()).all();
-}
-
-Aabb inflate(Aabb a, float by) {
-  a.min.array() -= by;
-  a.max.array() += by;
-  return a;
-}
 
 // Any contact point of the probed body nearer than the slop.
 struct TouchProbe : btCollisionWorld::ContactResultCallback {

@@ -35,6 +35,18 @@ template <class... A>
 inline btVector3 bt(const Vec3& v) {
   return btVector3(v.x(), v.y(), v.z());
 }
+/// True when two boxes touch or overlap.
+inline bool overlap(const Aabb& a, const Aabb& b) {
+  return (a.min.array() <= b.max.array()).all() && (b.min.array() <= a.max.array()).all();
+}
+
+/// The box grown by `by` on every side.
+inline Aabb inflate(Aabb a, float by) {
+  a.min.array() -= by;
+  a.max.array() += by;
+  return a;
+}
+
 inline Vec3 fromBt(const btVector3& v) {
   return Vec3(v.x(), v.y(), v.z());
 }

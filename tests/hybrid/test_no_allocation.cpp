@@ -2,29 +2,8 @@
 // rest on the ground) allocates nothing: counted by replacing the global operator new in this
 // test executable only (its own binary for that reason). Skipped under ASan, whose allocator
 // owns operator new.
-#include <atomic>
-#include <cstdlib>
-#include <new>
-
+#include "../common/allocation_counter.h"
 #include "hybrid_fixtures.h"
-
-namespace {
-std::atomic<long> allocations{0};
-}  // namespace
-
-#if !defined(__SANITIZE_ADDRESS__)
-void* operator new(std::size_t n) {
-  ++allocations;
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept {
-  std::free(p);
-}
-void operator delete(void* p, std::size_t) noexcept {
-  std::free(p);
-}
-#endif
 
 namespace chimera::test {
 namespace {
@@ -43,10 +22,10 @@ TEST(NoAllocation, SteadyHybridSceneStepsAllocateNothing) {
   // A rigid box far from every cluster: it has no proxy (or a parked one) and costs nothing.
   w.createBody(boxDef(Vec3::Constant(0.3f), 1.0f, Vec3(5, 0.3f, 0)));
   simulate(w, 120);  // warm-up: buffers reach their size, contacts settle
-  const long before = allocations.load();
+  const long before = chimera::test::allocations.load();
   std::uint32_t proxies = 0;
   for (int s = 0; s < 60; ++s) proxies = std::max(proxies, w.step().proxies);
-  const long during = allocations.load() - before;
+  const long during = chimera::test::allocations.load() - before;
   std::printf("hybrid steady state: %ld allocations in 60 steps, %u proxies\n", during, proxies);
   EXPECT_EQ(during, 0);
   EXPECT_EQ(proxies, 2u);

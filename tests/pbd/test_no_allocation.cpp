@@ -3,29 +3,8 @@
 // allocator owns operator new.
 #include <gtest/gtest.h>
 
-#include <atomic>
-#include <cstdlib>
-#include <new>
-
+#include "../common/allocation_counter.h"
 #include "pbd_fixtures.h"
-
-namespace {
-std::atomic<long> allocations{0};
-}  // namespace
-
-#if !defined(__SANITIZE_ADDRESS__)
-void* operator new(std::size_t n) {
-  ++allocations;
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept {
-  std::free(p);
-}
-void operator delete(void* p, std::size_t) noexcept {
-  std::free(p);
-}
-#endif
 
 namespace chimera::pbd {
 namespace {
@@ -55,12 +34,12 @@ TEST(NoAllocation, SteadyStateStepsAllocateNothing) {
   body.pose.position = Vec3(-1, 0.2f, 0);
   const ProxyHandle proxy = world.addRigidProxy(body);
   for (int s = 0; s < 60; ++s) world.step(1.0f / 60.0f);  // warm-up: buffers reach their size
-  const long before = allocations.load();
+  const long before = chimera::test::allocations.load();
   for (int s = 0; s < 60; ++s) {
     world.setRigidProxyState(proxy, body.pose, Vec3::Zero(), Vec3::Zero());
     world.step(1.0f / 60.0f);
   }
-  EXPECT_EQ(allocations.load() - before, 0);
+  EXPECT_EQ(chimera::test::allocations.load() - before, 0);
 }
 
 }  // namespace
