@@ -31,6 +31,20 @@ endfunction()
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 
+# One library module: target chimera_<name>, alias and export name chimera::<name>, public
+# headers in <module>/include, C++20, our warnings.
+function(chimera_add_module name)
+  set(target chimera_${name})
+  add_library(${target} ${ARGN})
+  add_library(chimera::${name} ALIAS ${target})
+  set_target_properties(${target} PROPERTIES EXPORT_NAME ${name} OUTPUT_NAME ${target})
+  target_include_directories(${target} PUBLIC
+    $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  target_compile_features(${target} PUBLIC cxx_std_20)
+  chimera_target_options(${target})
+endfunction()
+
 add_subdirectory(src)
 add_subdirectory(bridge)
 add_subdirectory(hybrid)
