@@ -296,6 +296,8 @@ struct ParticleWorld::Impl {
   std::vector<std::uint32_t> freeProxies;
   std::vector<ProxyAttachC> proxyAttachments;
   std::vector<ProxyCandidate> proxyCands;
+  std::vector<Vec3> groupCentre;  // candidate search: a bounding sphere per group
+  std::vector<float> groupRadius;
 
   // Step scratch, reused: no allocation once sizes have been seen.
   detail::SpatialHash hash;
@@ -827,12 +829,32 @@ void ParticleWorld::Impl::findCandidates(float dt) {
         pairs);
   }
 
+  // A bounding sphere per group: a shape whose distance from its centre exceeds its radius
+  // plus the reach cannot touch any of its particles (distances are 1-Lipschitz), so far
+  // shapes cost one distance per group instead of one per particle.
+  groupCentre.resize(groups.size());
+  groupRadius.resize(groups.size());
+  for (std::size_t k = 0; k < groups.size(); ++k) {
+    Aabb box;
+    float rg = 0.0f;
+    for (std::uint32_t i = groups[k].particles.first; i < groups[k].particles.end(); ++i) {
+      box.min = box.min.cwiseMin(x[i]);
+      box.max = box.max.cwiseMax(x[i]);
+      rg = std::max(rg, radius[i]);
+    }
+    groupCentre[k] = 0.5f * (box.min + box.max);
+    groupRadius[k] = 0.5f * (box.max - box.min).norm() + rg + settings.contactMargin + travel;
+  }
+
   statics.clear();
   for (std::uint32_t c = 0; c < colliders.size(); ++c) {
     if (!colliders[c].alive) continue;
     const Collider& col = colliders[c].collider;
-    for (const GroupRec& g : groups) {
+    for (std::size_t k = 0; k < groups.size(); ++k) {
+      const GroupRec& g = groups[k];
       if (!g.collideColliders) continue;
+      if (closestSurface(col, col.pose, groupCentre[k], groupRadius[k]).distance >= groupRadius[k])
+        continue;
       for (std::uint32_t i = g.particles.first; i < g.particles.end(); ++i) {
         if (w[i] <= 0.0f) continue;
         const float reach = radius[i] + settings.contactMargin + travel;
@@ -846,14 +868,21 @@ void ParticleWorld::Impl::findCandidates(float dt) {
     if (!pr.alive) continue;
     const float spin = pr.omega.norm();
     for (std::uint32_t sh = 0; sh < pr.shapes.size(); ++sh) {
-      const Pose world{pr.pose.position + pr.pose.orientation * pr.shapes[sh].pose.position,
-                       pr.pose.orientation * pr.shapes[sh].pose.orientation};
-      for (const GroupRec& g : groups) {
+      const Pose world = worldPose(pr.pose, pr.shapes[sh].pose);
+      for (std::size_t gk = 0; gk < groups.size(); ++gk) {
+        const GroupRec& g = groups[gk];
         if (!g.collideColliders) continue;
+        // Both move: the particle up to `travel`, the body's point there up to
+        // (|v| + |omega| |x - c|) dt.
+        const float groupReach =
+            groupRadius[gk] +
+            (pr.v.norm() + spin * ((groupCentre[gk] - pr.pose.position).norm() + groupRadius[gk])) *
+                dt;
+        if (closestSurface(pr.shapes[sh], world, groupCentre[gk], groupReach).distance >=
+            groupReach)
+          continue;
         for (std::uint32_t i = g.particles.first; i < g.particles.end(); ++i) {
           if (w[i] <= 0.0f) continue;
-          // Both move: the particle up to `travel`, the body's point there up to
-          // (|v| + |omega| |x - c|) dt.
           const float bodyTravel = (pr.v.norm() + spin * (x[i] - pr.pose.position).norm()) * dt;
           const float reach = radius[i] + settings.contactMargin + travel + bodyTravel;
           if (closestSurface(pr.shapes[sh], world, x[i]).distance < reach)
