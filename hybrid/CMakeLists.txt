@@ -1,8 +1,16 @@
 # chimera::hybrid - HybridWorld: a Bullet world and a particle world in one, coupled both ways,
-# bodies switching representation at step boundaries.
+# bodies switching representation at step boundaries. One concept per source file (README.md).
 chimera_add_module(hybrid
   source/hybrid_world.cpp
-  source/step.cpp
+  source/bodies.cpp
+  source/static_geometry.cpp
+  source/template_cache.cpp
+  source/queries.cpp
+  source/actions.cpp
+  source/ropes.cpp
   source/switching.cpp
-  source/coupling.cpp)
+  source/coupling.cpp
+  source/policies.cpp
+  source/quarantine.cpp
+  source/step.cpp)
 target_link_libraries(chimera_hybrid PUBLIC chimera_bridge Chimera::Bullet)

@@ -1,23 +1,31 @@
-// Two-way coupling: rigid proxies of Bullet bodies in the particle world (PHYSICS.md 5) and
-// ropes pinned to rigid bodies. A proxy is a one-step snapshot of a Bullet body; the particle
-// step pushes it through contacts with its generalised inverse mass, and the impulses it
-// received go back onto the Bullet body (stage 5).
+// Two-way coupling (stages 3, 5): rigid proxies, support and shock propagation, write-back.
 #include "world_impl.h"
 
 #include <LinearMath/btConvexHullComputer.h>
-
+#include <algorithm>
 #include <cmath>
 
 namespace chimera {
 
 using detail::Body;
-using detail::fail;
 using detail::fromBt;
-using detail::kNone;
+using detail::inflate;
+using detail::overlap;
 using detail::particleMaterial;
 
 namespace {
 
+// The body's world inertia tensor R I_b R^T (Bullet's local inertia in its current pose).
+Eigen::Matrix3f worldInertia(const Body& b) {
+  const Eigen::Matrix3f r = detail::fromBt(b.rigid->getOrientation()).toRotationMatrix();
+  return r * b.localInertia.asDiagonal() * r.transpose();
+}
+
+float maxSpeed(std::span<const Vec3> v) {
+  float s = 0.0f;
+  for (const Vec3& u : v) s = std::max(s, u.squaredNorm());
+  return std::sqrt(s);
+}
 // The rotation taking local Y (the particle world's capsule, cylinder and cone axis) to `axis`.
 Quat axisRotation(int axis) {
   if (axis == 0) return Quat(Eigen::AngleAxisf(-0.5f * float(M_PI), Vec3::UnitZ()));
@@ -177,68 +185,197 @@ void HybridWorld::Impl::refreshProxy(Body& b, float dt) {
   }
 }
 
-// ---------------------------------------------------------------------------------------------
-// Ropes
+// ---- 3. gather ------------------------------------------------------------------------------
 
-RopeId HybridWorld::createRope(const RopeDef& def) {
-  Impl& w = *impl_;
-  if (def.points.size() < 2) fail("RopeDef.points has ", def.points.size(), " points; need >= 2");
-  for (std::size_t i = 0; i < def.points.size(); ++i)
-    if (!def.points[i].allFinite()) fail("RopeDef.points[", i, "] is not finite");
-  if (!std::isfinite(def.mass) || !(def.mass > 0.0f))
-    fail("RopeDef.mass = ", def.mass, " must be finite and > 0");
-  if (!std::isfinite(def.radius) || !(def.radius > 0.0f))
-    fail("RopeDef.radius = ", def.radius, " must be finite and > 0");
-  if (!std::isfinite(def.compliance) || def.compliance < 0.0f)
-    fail("RopeDef.compliance = ", def.compliance, " must be finite and >= 0");
-  std::uint32_t ends[2] = {kNone, kNone};
-  const BodyId ids[2] = {def.startBody, def.endBody};
-  for (int k = 0; k < 2; ++k) {
-    if (!ids[k].isSet()) continue;
-    ends[k] = w.indexOf(ids[k]);
-    if (w.bodies[ends[k]].rep != Representation::Rigid)
-      fail("RopeDef: body (index ", ends[k], ") must be rigid to be pinned");
+void HybridWorld::Impl::stageGather() {
+  proxied.clear();
+  const float dt = settings.fixedDt;
+  groupBounds.clear();
+  for (std::uint32_t k : particleBodies) {
+    const pbd::GroupHandle g = bodies[k].group;
+    groupBounds.push_back(inflate(particles.bounds(g), maxSpeed(particles.velocities(g)) * dt +
+                                                           settings.particles.contactMargin));
   }
-  pbd::GroupDef g;
-  for (const Vec3& p : def.points) {
-    pbd::ParticleDef pd;
-    pd.position = p;
-    pd.mass = def.mass;
-    pd.radius = def.radius;
-    g.particles.push_back(pd);
+  groupMass.clear();
+  groupCentre.clear();
+  for (std::uint32_t k : particleBodies) {
+    groupMass.push_back(bodies[k].def.mass);
+    groupCentre.push_back(particles.centerOfMass(bodies[k].group));
   }
-  for (std::uint32_t i = 0; i + 1 < def.points.size(); ++i) {
-    pbd::DistanceDef d;
-    d.a = i;
-    d.b = i + 1;
-    d.compliance = def.compliance;
-    g.distances.push_back(d);
+  for (const detail::Rope& r : ropes) {
+    groupMass.push_back(particles.mass(r.group));
+    groupCentre.push_back(particles.centerOfMass(r.group));
   }
-  g.material = particleMaterial(def.material);
-  const pbd::GroupHandle group = w.particles.addGroup(g);
-  w.layoutChanged = true;
-  const std::uint32_t particleOf[2] = {0, std::uint32_t(def.points.size() - 1)};
-  const Vec3 locals[2] = {def.startLocal, def.endLocal};
-  try {
-    for (int k = 0; k < 2; ++k) {
-      if (ends[k] == kNone) continue;
-      Body& b = w.bodies[ends[k]];
-      if (!w.ensureProxy(b).isSet()) fail("RopeDef: body (index ", ends[k], ") has no proxy shape");
-      w.particles.attachToProxy(group, particleOf[k], b.proxy, locals[k], 0.0f);
+  const float g = settings.gravity.norm();
+  const Vec3 up = g > 0.0f ? Vec3(-settings.gravity / g) : Vec3::Zero();
+  for (const detail::Rope& r : ropes)
+    groupBounds.push_back(
+        inflate(particles.bounds(r.group),
+                maxSpeed(particles.velocities(r.group)) * dt + settings.particles.contactMargin));
+  if (groupBounds.empty() && proxyCount == 0) return;  // all rigid: nothing to gather
+  for (std::uint32_t i = 0; i < bodies.size(); ++i) {
+    Body& b = bodies[i];
+    if (!b.alive || b.rep != Representation::Rigid || b.quarantined) continue;
+    bool needed = b.ropePins > 0;
+    float above = 0.0f;  // mass of the particle groups overlapping it from above
+    Vec3 aboveCentre = Vec3::Zero();
+    if (!groupBounds.empty()) {
+      btVector3 lo, hi;
+      b.rigid->getAabb(lo, hi);
+      const float travel = b.rigid->getLinearVelocity().length() * dt;
+      const Aabb box = inflate({fromBt(lo), fromBt(hi)}, travel);
+      const float centre = up.dot(fromBt(b.rigid->getCenterOfMassPosition()));
+      for (std::size_t k = 0; k < groupBounds.size(); ++k) {
+        if (!overlap(box, groupBounds[k])) continue;
+        needed = true;
+        // The group's lowest point along `up` above the body's centre: it rests on the body
+        // (or falls onto it), pushing it into whatever holds it.
+        const Vec3 mid = 0.5f * (groupBounds[k].min + groupBounds[k].max);
+        const Vec3 half = 0.5f * (groupBounds[k].max - groupBounds[k].min);
+        if (up.dot(mid) - half.dot(up.cwiseAbs()) > centre) {
+          above += groupMass[k];
+          aboveCentre += groupMass[k] * groupCentre[k];
+        }
+      }
     }
-  } catch (...) {
-    w.particles.removeGroup(group);
-    throw;
+    if (needed) {
+      if (!ensureProxy(b).isSet()) continue;
+      b.proxyIdle = 0;
+      b.proxyParked = false;
+    } else if (b.proxy.isSet() && !b.proxyParked) {
+      // Kept for a few steps (a body bouncing at a group's edge does not churn proxies), and
+      // refreshed meanwhile so it never stands where the body no longer is; then parked.
+      if (++b.proxyIdle > detail::kProxyIdleSteps) {
+        parkProxy(b);
+        continue;
+      }
+    } else {
+      if (b.proxyParked && ++b.proxyIdle > detail::kProxyParkedSteps) removeProxy(b);
+      continue;
+    }
+    refreshProxy(b, dt);
+    // Shock propagation (FleX, Macklin et al. 2014): a body Bullet holds up, with particles
+    // resting on it from above, is heavier as the particles see it, so that they rest on it
+    // instead of pushing it into its support within the particle step.
+    float scale = 1.0f;
+    if (above > 0.0f && supportedBody(i))
+      scale = std::max(1.0f, settings.supportMassRatio * above * b.rigid->getInvMass());
+    if (scale > 1.0f) b.loadCentre = aboveCentre / above;
+    if (scale != b.proxyMassScale) {
+      particles.setRigidProxyMassScale(b.proxy, scale);
+      b.proxyMassScale = scale;
+    }
+    b.proxyUsed = true;
+    proxied.push_back(i);
   }
-  for (int k = 0; k < 2; ++k)
-    if (ends[k] != kNone) ++w.bodies[ends[k]].ropePins;
-  w.ropes.push_back({group, ends[0], ends[1]});
-  return {std::uint32_t(w.ropes.size() - 1)};
 }
 
-std::span<const Vec3> HybridWorld::ropePositions(RopeId id) const {
-  if (id.index >= impl_->ropes.size()) fail("RopeId (index ", id.index, ") is unknown");
-  return impl_->particles.positions(impl_->ropes[id.index].group);
+// A body Bullet holds up: a contact (within the slop) whose normal points up (against gravity)
+// into it from static geometry or from a body Bullet holds up, through stacks of any height.
+// Computed for the whole world once per step, on the first question.
+bool HybridWorld::Impl::supportedBody(std::uint32_t index) {
+  if (supportStep != steps + 1) {
+    supportStep = steps + 1;
+    ++supportStamp;
+    const float g = settings.gravity.norm();
+    if (g > 0.0f) {
+      const Vec3 up = -settings.gravity / g;
+      const int n = dispatcher->getNumManifolds();
+      auto held = [&](const btCollisionObject* o) {
+        const int i = o->getUserIndex();
+        return i < 0 ? o->isStaticOrKinematicObject()
+                     : bodies[std::size_t(i)].supportMark == supportStamp;
+      };
+      // Passes until nothing changes: each pass climbs at least one level of a stack.
+      for (bool changed = true; changed;) {
+        changed = false;
+        for (int m = 0; m < n; ++m) {
+          const btPersistentManifold* mf = dispatcher->getManifoldByIndexInternal(m);
+          const btCollisionObject* a = mf->getBody0();
+          const btCollisionObject* b = mf->getBody1();
+          for (int c = 0; c < mf->getNumContacts(); ++c) {
+            const btManifoldPoint& cp = mf->getContactPoint(c);
+            if (cp.getDistance() > settings.contactSlop) continue;
+            const float along = up.dot(fromBt(cp.m_normalWorldOnB));  // from b toward a
+            const btCollisionObject* top = along > 0.5f ? a : along < -0.5f ? b : nullptr;
+            const btCollisionObject* under = top == a ? b : a;
+            if (top == nullptr || top->getUserIndex() < 0 || !held(under)) continue;
+            Body& t = bodies[std::size_t(top->getUserIndex())];
+            if (t.supportMark == supportStamp) continue;
+            t.supportMark = supportStamp;
+            changed = true;
+          }
+        }
+      }
+    }
+  }
+  return bodies[index].supportMark == supportStamp;
+}
+
+// ---- 5. write back --------------------------------------------------------------------------
+
+void HybridWorld::Impl::stageWriteBack() {
+  for (std::uint32_t i : proxied) {
+    Body& b = bodies[i];
+    b.proxyUsed = false;
+    b.proxyImpulse = 0.0f;
+    if (particleReport == nullptr) continue;
+    const pbd::ProxyImpulse imp = particles.rigidProxyImpulse(b.proxy);
+    if (imp.linear.isZero(0.0f) && imp.angular.isZero(0.0f)) continue;
+    if (!imp.linear.allFinite() || !imp.angular.allFinite()) continue;
+    // Exact angular momentum about the origin: whatever pose the body ends in, its total
+    // L = c x P + I omega changes by exactly what the particles exerted about the origin.
+    const Vec3 c0 = fromBt(b.rigid->getCenterOfMassPosition());
+    const Vec3 p0 = fromBt(b.rigid->getLinearVelocity()) / b.rigid->getInvMass();
+    const Vec3 omega0 = fromBt(b.rigid->getAngularVelocity());
+    const Vec3 spin0 = worldInertia(b) * omega0;
+    // A free body takes the proxy's end pose: the particles moved it during the step, and the
+    // next step's proxy must start where this one ended, or the contact reopens with an overlap
+    // that the particle world resolves without momentum (moving the cluster by dx changes its
+    // angular momentum about the origin by dx x p). A supported body keeps Bullet's pose: its
+    // support holds it, and the impulse alone reaches Bullet's solver.
+    // Resting contacts (a velocity change below 2 |g| dt, the particle world's resting speed)
+    // keep Bullet's pose too: a box resting on a cluster would take the proxy's end pose with
+    // the overlap the cluster's shape matching reopens, and sink step after step.
+    const float resting = 2.0f * settings.gravity.norm() * settings.fixedDt;
+    if (imp.linear.norm() * b.rigid->getInvMass() > resting && !supportedBody(i)) {
+      const Pose end = particles.rigidProxyPose(b.proxy);
+      if (end.position.allFinite() && end.orientation.coeffs().allFinite()) {
+        b.rigid->setCenterOfMassTransform(
+            btTransform(detail::bt(end.orientation), detail::bt(end.position)));
+        b.rigid->updateInertiaTensor();
+      }
+    }
+    const Vec3 c1 = fromBt(b.rigid->getCenterOfMassPosition());
+    // Spin after = spin before + L_origin + c0 x P0 - c1 x (P0 + J). Without a pose change it is
+    // L_origin - c x J, the impulses' moment about the centre where Bullet applies them; with
+    // one it also absorbs the orbital term of the move, which cancels the lever-arm difference
+    // to first order (the particles pushed the proxy at its moving centre).
+    const Vec3 spin1 = spin0 + imp.angularAboutOrigin + c0.cross(p0) - c1.cross(p0 + imp.linear);
+    if (b.proxyMassScale > 1.0f) {
+      // Held up, with particles resting on it (shock propagation). The component along `up`
+      // goes to Bullet whole: its support takes it. Sideways, the particles stood on a proxy
+      // s times heavier than the body; handing the body the whole sideways impulse would make
+      // it s / (cluster-to-body mass ratio) times more mobile than the proxy it stood for, and
+      // a friction feedback between them diverges (measured: a 20 kg cluster on a 1 kg box
+      // doubled its sideways jitter every two steps). The body gets the velocity change the
+      // proxy had, J_t / s; the rest goes to its support, as static friction with the ground
+      // would take it. The load of a resting cluster acts through its centre of mass (how it
+      // spreads over the contacts of a nearly immovable proxy is undetermined, and whichever
+      // edge took it would spin a light box).
+      const float g = settings.gravity.norm();
+      const Vec3 up = -settings.gravity / g;
+      const Vec3 normal = up.dot(imp.linear) * up;
+      const Vec3 j = normal + (imp.linear - normal) / b.proxyMassScale;
+      b.rigid->applyCentralImpulse(detail::bt(j));
+      b.rigid->applyTorqueImpulse(detail::bt(Vec3((b.loadCentre - c1).cross(j))));
+    } else {
+      b.rigid->applyCentralImpulse(detail::bt(imp.linear));
+      b.rigid->applyTorqueImpulse(detail::bt(Vec3(spin1 - worldInertia(b) * omega0)));
+    }
+    b.rigid->activate(true);
+    b.proxyImpulse = imp.linear.norm();
+  }
 }
 
 }  // namespace chimera

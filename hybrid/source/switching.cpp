@@ -1,6 +1,4 @@
-// Switches between representations and fracture: stage 1 of the step. A switch moves a body's
-// state between the Bullet world and the particle world through the bridge's exact conversions
-// and keeps its id (Box2D's b2TransferBody is the model).
+// Switches of representation and fractures: the requests, and stage 1 that applies them.
 #include "world_impl.h"
 
 #include <algorithm>
@@ -9,6 +7,7 @@
 namespace chimera {
 
 using detail::Body;
+using detail::fail;
 using detail::fromBt;
 using detail::inflate;
 using detail::overlap;
@@ -39,14 +38,58 @@ struct TouchProbe : btCollisionWorld::ContactResultCallback {
 
 }  // namespace
 
-void HybridWorld::Impl::insertParticleBody(std::uint32_t index) {
-  particleBodies.insert(std::lower_bound(particleBodies.begin(), particleBodies.end(), index),
-                        index);
+// ---- 1. commands ----------------------------------------------------------------------------
+
+void HybridWorld::Impl::stageCommands() {
+  // The particle world's contact list refers to the layout of the last step: read the counts
+  // of the bodies about to turn rigid before any group is added or removed.
+  for (std::uint32_t i : pendingSwitches) {
+    Body& b = bodies[i];
+    b.contactsKnown = false;
+    if (!b.alive || !b.pending || b.rep != Representation::Particles ||
+        b.pendingTo != Representation::Rigid || b.framesInRep == 0 || layoutChanged)
+      continue;
+    b.lastContacts = particles.contactCount(b.group);
+    b.contactsKnown = true;
+  }
+  layoutChanged = false;
+  switchEvents.clear();
+  fractureEvents.clear();
+  quarantined.clear();
+  // Fractures first (they destroy their parent), then switches, each in ascending body index.
+  std::sort(pendingFractures.begin(), pendingFractures.end());
+  for (std::size_t q = 0; q < pendingFractures.size(); ++q) {
+    const std::uint32_t i = pendingFractures[q];
+    if (!bodies[i].alive || !bodies[i].fracturePending) continue;
+    bodies[i].fracturePending = false;
+    if (bodies[i].rep == Representation::Particles) fracture(i);
+  }
+  pendingFractures.clear();
+  std::sort(pendingSwitches.begin(), pendingSwitches.end());
+  for (std::size_t q = 0; q < pendingSwitches.size(); ++q) {
+    const std::uint32_t i = pendingSwitches[q];
+    Body& b = bodies[i];
+    if (!b.alive || !b.pending) continue;
+    b.pending = false;
+    if (b.pendingTo == b.rep) continue;
+    if (b.pendingTo == Representation::Particles)
+      toParticles(i, b.pendingCause);
+    else
+      toRigid(i, b.pendingCause);
+  }
+  pendingSwitches.clear();
 }
 
-void HybridWorld::Impl::eraseParticleBody(std::uint32_t index) {
-  auto it = std::lower_bound(particleBodies.begin(), particleBodies.end(), index);
-  if (it != particleBodies.end() && *it == index) particleBodies.erase(it);
+void HybridWorld::requestSwitch(BodyId id, Representation to) {
+  Impl& w = *impl_;
+  const std::uint32_t index = w.indexOf(id);
+  const Body& b = w.bodies[index];
+  if (to == Representation::Particles && b.ropePins > 0)
+    fail("requestSwitch: body (index ", index, ") has ", b.ropePins,
+         " rope pins; a pinned body must stay rigid");
+  if (to == Representation::Particles && !b.cluster)
+    fail("requestSwitch: body (index ", index, ") has no cluster template (a flat fragment)");
+  w.queueSwitch(index, to, SwitchCause::Request);
 }
 
 void HybridWorld::Impl::queueSwitch(std::uint32_t index, Representation to, SwitchCause cause) {

@@ -1,5 +1,5 @@
 #pragma once
-// Private state of HybridWorld, shared by its source files (one per group of stages).
+// Private state of HybridWorld, shared by its source files (one per concept), and their helpers.
 
 #include <chimera/bridge/bullet_translation.h>
 #include <chimera/bridge/conversion.h>
@@ -8,6 +8,7 @@
 
 #include <btBulletDynamicsCommon.h>
 
+#include <cmath>
 #include <map>
 #include <memory>
 #include <sstream>
@@ -30,6 +31,26 @@ template <class... A>
   std::ostringstream s;
   (s << ... << a);
   throw Error(s.str());
+}
+
+inline bool finite(const Vec3& v) {
+  return v.allFinite();
+}
+
+inline void validateMaterial(const Material& m, const char* what) {
+  if (!std::isfinite(m.friction) || m.friction < 0.0f)
+    fail(what, ".friction = ", m.friction, " must be finite and >= 0");
+  if (!std::isfinite(m.restitution) || m.restitution < 0.0f || m.restitution > 1.0f)
+    fail(what, ".restitution = ", m.restitution, " must be in [0, 1]");
+}
+
+inline void validatePose(const Pose& p, const char* what) {
+  if (!finite(p.position))
+    fail(what, ".position = (", p.position.x(), ", ", p.position.y(), ", ", p.position.z(),
+         ") must be finite");
+  const float n = p.orientation.norm();
+  if (!std::isfinite(n) || std::fabs(n - 1.0f) > 1e-3f)
+    fail(what, ".orientation has norm ", n, "; it must be a unit quaternion (within 1e-3)");
 }
 
 inline btVector3 bt(const Vec3& v) {
@@ -188,26 +209,33 @@ struct HybridWorld::Impl {
   const pbd::StepReport* particleReport = nullptr;  // this step's, or null
   std::uint64_t steps = 0;
 
-  // ---- ids ----
+  // ---- the body table (bodies.cpp) ----
   std::uint32_t indexOf(BodyId id) const;
   detail::Body& body(BodyId id) { return bodies[indexOf(id)]; }
   const detail::Body& body(BodyId id) const { return bodies[indexOf(id)]; }
   BodyId idOf(std::uint32_t index) const { return {index, bodies[index].generation}; }
-
-  // ---- creation (hybrid_world.cpp) ----
-  std::shared_ptr<const bridge::ClusterTemplate> clusterFor(const BodyDef& def,
-                                                            const Vec3& inertia);
   std::uint32_t allocateSlot();
   void releaseSlot(std::uint32_t index);
   void countPolicies(const detail::Body& b, int sign);
-  void applyParticleImpulse(detail::Body& b, const Vec3& linear, const Vec3& angular);
+  void insertParticleBody(std::uint32_t index);
+  void eraseParticleBody(std::uint32_t index);
+
+  // ---- static geometry (static_geometry.cpp) ----
   void addStatic(std::unique_ptr<btCollisionShape> shape, std::unique_ptr<btTriangleMesh> mesh,
                  const btTransform& pose, const Material& m, const pbd::Collider* collider);
 
-  // ---- queries of a particle body ----
-  Vec3 particleAngularVelocity(const detail::Body& b) const;
+  // ---- the template cache (template_cache.cpp) ----
+  std::shared_ptr<const bridge::ClusterTemplate> clusterFor(const BodyDef& def,
+                                                            const Vec3& inertia);
 
-  // ---- switching (switching.cpp) ----
+  // ---- queries and actions (queries.cpp, actions.cpp) ----
+  Vec3 particleAngularVelocity(const detail::Body& b) const;
+  void applyParticleImpulse(detail::Body& b, const Vec3& linear, const Vec3& angular);
+  void applyRigidForces();
+  void applyParticleForces();
+
+  // ---- switching, stage 1 (switching.cpp) ----
+  void stageCommands();
   void queueSwitch(std::uint32_t index, Representation to, SwitchCause cause);
   bool rigidTouching(btRigidBody& body, std::uint32_t self) const;
   void closeGap(btRigidBody& body) const;
@@ -215,29 +243,28 @@ struct HybridWorld::Impl {
   bool toParticles(std::uint32_t index, SwitchCause cause);
   bool toRigid(std::uint32_t index, SwitchCause cause);
   void fracture(std::uint32_t index);
-  void insertParticleBody(std::uint32_t index);
-  void eraseParticleBody(std::uint32_t index);
 
-  // ---- coupling (coupling.cpp) ----
+  // ---- coupling, stages 3 and 5 (coupling.cpp) ----
+  void stageGather();
+  void stageWriteBack();
   void removeProxy(detail::Body& b);
   void parkProxy(detail::Body& b);
   bool supportedBody(std::uint32_t index);
   pbd::ProxyHandle ensureProxy(detail::Body& b);
   void refreshProxy(detail::Body& b, float dt);
 
-  // ---- the stages (step.cpp) ----
-  void stageCommands();
-  void stageRigidStep();
-  void stageGather();
-  void stageParticleStep();
-  void stageWriteBack();
+  // ---- policies, stage 6 (policies.cpp) ----
   void stagePolicies();
-  void stageReport();
-  void quarantineRigid();
   void policyImpact();
   void policyRest();
   void policyRegions();
   void policyBudget();
+
+  // ---- stages 2, 4 and 7 (step.cpp, quarantine.cpp) ----
+  void stageRigidStep();
+  void stageParticleStep();
+  void stageReport();
+  void quarantineRigid();
 };
 
 }  // namespace chimera

@@ -1,0 +1,190 @@
+// The body table: slots and generations, creation and destruction, the list of particle bodies.
+#include "world_impl.h"
+
+#include <cmath>
+
+namespace chimera {
+
+using detail::Body;
+using detail::fail;
+using detail::finite;
+using detail::fromBt;
+using detail::kNone;
+using detail::validateMaterial;
+using detail::validatePose;
+
+std::uint32_t HybridWorld::Impl::indexOf(BodyId id) const {
+  if (id.index >= bodies.size() || !bodies[id.index].alive ||
+      bodies[id.index].generation != id.generation)
+    fail("BodyId (index ", id.index, ", generation ", id.generation,
+         ") is unknown, stale or destroyed");
+  return id.index;
+}
+
+std::uint32_t HybridWorld::Impl::allocateSlot() {
+  if (!freeSlots.empty()) {
+    const std::uint32_t i = freeSlots.back();
+    freeSlots.pop_back();
+    return i;
+  }
+  bodies.emplace_back();
+  return std::uint32_t(bodies.size() - 1);
+}
+
+void HybridWorld::Impl::countPolicies(const Body& b, int sign) {
+  if (b.def.policies.impact.enabled) impactBodies += std::size_t(sign);
+  if (b.def.policies.regionOfInterest) roiBodies += std::size_t(sign);
+}
+
+void HybridWorld::Impl::releaseSlot(std::uint32_t index) {
+  Body& b = bodies[index];
+  countPolicies(b, -1);
+  const std::uint32_t generation = b.generation + 1;
+  b = Body{};
+  b.generation = generation;
+  freeSlots.push_back(index);
+}
+
+void HybridWorld::Impl::insertParticleBody(std::uint32_t index) {
+  particleBodies.insert(std::lower_bound(particleBodies.begin(), particleBodies.end(), index),
+                        index);
+}
+
+void HybridWorld::Impl::eraseParticleBody(std::uint32_t index) {
+  auto it = std::lower_bound(particleBodies.begin(), particleBodies.end(), index);
+  if (it != particleBodies.end() && *it == index) particleBodies.erase(it);
+}
+
+BodyId HybridWorld::createBody(const BodyDef& def) {
+  Impl& w = *impl_;
+  // Validation first: nothing changes until everything that can throw has run.
+  bridge::validate(def.shape);
+  if (!std::isfinite(def.mass) || !(def.mass > 0.0f))
+    fail("BodyDef.mass = ", def.mass, " must be finite and > 0");
+  validateMaterial(def.material, "BodyDef.material");
+  validatePose(def.pose, "BodyDef.pose");
+  if (!finite(def.linearVelocity)) fail("BodyDef.linearVelocity must be finite");
+  if (!finite(def.angularVelocity)) fail("BodyDef.angularVelocity must be finite");
+  const Policies& p = def.policies;
+  if (p.impact.enabled && (!std::isfinite(p.impact.threshold) || !(p.impact.threshold > 0.0f)))
+    fail("BodyDef.policies.impact.threshold = ", p.impact.threshold, " must be finite and > 0");
+  if (p.rest.enabled) {
+    if (!(p.rest.residual > 0.0f))
+      fail("BodyDef.policies.rest.residual = ", p.rest.residual, " must be > 0");
+    if (!(p.rest.strainRate > 0.0f))
+      fail("BodyDef.policies.rest.strainRate = ", p.rest.strainRate, " must be > 0");
+    if (!(p.rest.speed > 0.0f))
+      fail("BodyDef.policies.rest.speed = ", p.rest.speed, " must be > 0");
+    if (p.rest.frames < 1) fail("BodyDef.policies.rest.frames = ", p.rest.frames, " must be >= 1");
+  }
+  if (p.fracture.enabled && !def.cluster.breakable && !def.clusterTemplate)
+    fail("BodyDef.policies.fracture is enabled but BodyDef.cluster.breakable is false");
+
+  bridge::BulletShape shape = bridge::makeBulletShape(def.shape);
+  btVector3 inertia(0, 0, 0);
+  shape.get()->calculateLocalInertia(def.mass, inertia);
+  const Vec3 localInertia = fromBt(inertia);
+
+  std::shared_ptr<const bridge::ClusterTemplate> cluster = def.clusterTemplate;
+  if (cluster) {
+    const bridge::MassProperties& mp = cluster->massProperties;
+    if (std::fabs(mp.mass - def.mass) > 1e-5f * def.mass ||
+        !((mp.inertia - localInertia).norm() <= 1e-4f * localInertia.norm()))
+      fail("BodyDef.clusterTemplate has mass ", mp.mass, " and inertia (", mp.inertia.x(), ", ",
+           mp.inertia.y(), ", ", mp.inertia.z(), "); the body has mass ", def.mass,
+           " and Bullet inertia (", localInertia.x(), ", ", localInertia.y(), ", ",
+           localInertia.z(), ")");
+  } else {
+    cluster = w.clusterFor(def, localInertia);
+  }
+
+  const Pose pose{def.pose.position, def.pose.orientation.normalized()};
+  pbd::GroupHandle group;
+  if (def.representation == Representation::Particles) {
+    bridge::RigidState s;
+    s.mass = def.mass;
+    s.inertia = localInertia;
+    s.position = pose.position;
+    s.orientation = pose.orientation;
+    s.linearVelocity = def.linearVelocity;
+    s.angularVelocity = def.angularVelocity;
+    group = w.particles.addGroup(bridge::rigidToCluster(*cluster, s));
+    w.layoutChanged = true;
+  }
+
+  // Commit: from here on nothing throws. The btRigidBody is built exactly as a plain Bullet
+  // program builds one (construction info, then velocities, then addRigidBody).
+  const std::uint32_t index = w.allocateSlot();
+  Body& b = w.bodies[index];
+  b.alive = true;
+  b.rep = def.representation;
+  b.group = group;
+  b.pose = pose;
+  b.shape = std::move(shape);
+  b.cluster = std::move(cluster);
+  b.localInertia = localInertia;
+  b.def = def;
+  b.def.pose = pose;
+  b.lastFinite = pose;
+  btRigidBody::btRigidBodyConstructionInfo info(def.mass, nullptr, b.shape.get(), inertia);
+  // The orientation as given (Bullet's setRotation divides by its norm), as a plain program
+  // would pass it.
+  info.m_startWorldTransform =
+      btTransform(detail::bt(def.pose.orientation), detail::bt(pose.position));
+  info.m_friction = def.material.friction;
+  info.m_restitution = def.material.restitution;
+  b.rigid = std::make_unique<btRigidBody>(info);
+  b.rigid->setLinearVelocity(detail::bt(def.linearVelocity));
+  b.rigid->setAngularVelocity(detail::bt(def.angularVelocity));
+  b.rigid->setUserIndex(int(index));
+  w.countPolicies(b, +1);
+  if (b.rep == Representation::Rigid)
+    w.world->addRigidBody(b.rigid.get());
+  else
+    w.insertParticleBody(index);
+  ++w.liveBodies;
+  return w.idOf(index);
+}
+
+void HybridWorld::destroyBody(BodyId id) {
+  Impl& w = *impl_;
+  const std::uint32_t index = w.indexOf(id);
+  Body& b = w.bodies[index];
+  w.layoutChanged = true;
+  if (b.proxy.isSet()) w.removeProxy(b);
+  for (detail::Rope& r : w.ropes) {
+    if (r.startBody == index) r.startBody = kNone;
+    if (r.endBody == index) r.endBody = kNone;
+  }
+  if (b.rep == Representation::Rigid) {
+    if (!b.quarantined) w.world->removeRigidBody(b.rigid.get());
+  } else {
+    w.particles.removeGroup(b.group);
+    w.eraseParticleBody(index);
+  }
+  // Queued commands of the body are dropped when the queues are read (the slot's generation
+  // changes; a reused slot starts with no pending flags).
+  std::erase(w.pendingSwitches, index);
+  std::erase(w.pendingFractures, index);
+  w.releaseSlot(index);
+  --w.liveBodies;
+}
+
+bool HybridWorld::contains(BodyId id) const {
+  return id.index < impl_->bodies.size() && impl_->bodies[id.index].alive &&
+         impl_->bodies[id.index].generation == id.generation;
+}
+
+std::vector<BodyId> HybridWorld::bodies() const {
+  std::vector<BodyId> out;
+  out.reserve(impl_->liveBodies);
+  for (std::uint32_t i = 0; i < impl_->bodies.size(); ++i)
+    if (impl_->bodies[i].alive) out.push_back(impl_->idOf(i));
+  return out;
+}
+
+std::size_t HybridWorld::bodyCount() const {
+  return impl_->liveBodies;
+}
+
+}  // namespace chimera

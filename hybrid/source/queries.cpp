@@ -1,0 +1,99 @@
+// Per-body queries in both representations: pose, velocities, mass, momenta, energy, bounds.
+#include "world_impl.h"
+
+namespace chimera {
+
+using detail::Body;
+using detail::fromBt;
+
+Vec3 HybridWorld::Impl::particleAngularVelocity(const Body& b) const {
+  const Eigen::Matrix3f r = b.pose.orientation.toRotationMatrix();
+  const Eigen::Matrix3f inertia =
+      r * b.cluster->massProperties.inertia.asDiagonal() * r.transpose();
+  return inertia.ldlt().solve(particles.angularMomentum(b.group));
+}
+
+Representation HybridWorld::representation(BodyId id) const {
+  return impl_->body(id).rep;
+}
+
+bool HybridWorld::switchPending(BodyId id) const {
+  return impl_->body(id).pending;
+}
+
+Pose HybridWorld::transform(BodyId id) const {
+  const Body& b = impl_->body(id);
+  if (b.rep == Representation::Particles) return b.pose;
+  const btTransform& t = b.rigid->getWorldTransform();
+  return {fromBt(t.getOrigin()), detail::fromBt(t.getRotation())};
+}
+
+Vec3 HybridWorld::centerOfMass(BodyId id) const {
+  const Body& b = impl_->body(id);
+  if (b.rep == Representation::Particles) return impl_->particles.centerOfMass(b.group);
+  return fromBt(b.rigid->getCenterOfMassPosition());
+}
+
+Vec3 HybridWorld::linearVelocity(BodyId id) const {
+  const Body& b = impl_->body(id);
+  if (b.rep == Representation::Particles)
+    return impl_->particles.linearMomentum(b.group) / impl_->particles.mass(b.group);
+  return fromBt(b.rigid->getLinearVelocity());
+}
+
+Vec3 HybridWorld::angularVelocity(BodyId id) const {
+  const Body& b = impl_->body(id);
+  if (b.rep == Representation::Particles) return impl_->particleAngularVelocity(b);
+  return fromBt(b.rigid->getAngularVelocity());
+}
+
+float HybridWorld::mass(BodyId id) const {
+  const Body& b = impl_->body(id);
+  if (b.rep == Representation::Particles) return impl_->particles.mass(b.group);
+  return 1.0f / b.rigid->getInvMass();
+}
+
+Vec3 HybridWorld::linearMomentum(BodyId id) const {
+  const Body& b = impl_->body(id);
+  if (b.rep == Representation::Particles) return impl_->particles.linearMomentum(b.group);
+  return fromBt(b.rigid->getLinearVelocity()) / b.rigid->getInvMass();
+}
+
+Vec3 HybridWorld::angularMomentum(BodyId id) const {
+  const Body& b = impl_->body(id);
+  if (b.rep == Representation::Particles) return impl_->particles.angularMomentum(b.group);
+  const btMatrix3x3& invI = b.rigid->getInvInertiaTensorWorld();
+  return fromBt(invI.inverse() * b.rigid->getAngularVelocity());
+}
+
+float HybridWorld::kineticEnergy(BodyId id) const {
+  const Body& b = impl_->body(id);
+  if (b.rep == Representation::Particles) return impl_->particles.kineticEnergy(b.group);
+  const Vec3 v = fromBt(b.rigid->getLinearVelocity());
+  const Vec3 omega = fromBt(b.rigid->getAngularVelocity());
+  return 0.5f * v.squaredNorm() / b.rigid->getInvMass() + 0.5f * omega.dot(angularMomentum(id));
+}
+
+Aabb HybridWorld::bounds(BodyId id) const {
+  const Body& b = impl_->body(id);
+  if (b.rep == Representation::Particles) return impl_->particles.bounds(b.group);
+  btVector3 lo, hi;
+  b.rigid->getAabb(lo, hi);
+  return {fromBt(lo), fromBt(hi)};
+}
+
+std::shared_ptr<const bridge::ClusterTemplate> HybridWorld::clusterTemplate(BodyId id) const {
+  return impl_->body(id).cluster;
+}
+
+pbd::GroupHandle HybridWorld::particleGroup(BodyId id) const {
+  return impl_->body(id).group;
+}
+
+std::span<const Vec3> HybridWorld::particlePositions(BodyId id) const {
+  const Body& b = impl_->body(id);
+  if (b.rep == Representation::Rigid) return {};
+  return impl_->particles.positions(b.group);
+}
+
+}  // namespace chimera

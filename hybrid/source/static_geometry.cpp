@@ -1,0 +1,84 @@
+// Static geometry: planes, boxes, triangle meshes (a Bullet static body + a particle collider).
+#include "world_impl.h"
+
+#include <cmath>
+
+namespace chimera {
+
+using detail::fail;
+using detail::finite;
+using detail::particleMaterial;
+using detail::validateMaterial;
+using detail::validatePose;
+
+void HybridWorld::Impl::addStatic(std::unique_ptr<btCollisionShape> shape,
+                                  std::unique_ptr<btTriangleMesh> mesh, const btTransform& pose,
+                                  const Material& m, const pbd::Collider* collider) {
+  detail::StaticGeometry g;
+  if (collider) g.collider = particles.addCollider(*collider);  // may throw: nothing added yet
+  btRigidBody::btRigidBodyConstructionInfo info(0.0f, nullptr, shape.get());
+  info.m_startWorldTransform = pose;
+  info.m_friction = m.friction;
+  info.m_restitution = m.restitution;
+  g.body = std::make_unique<btRigidBody>(info);
+  g.body->setUserIndex(-1);
+  g.shape = std::move(shape);
+  g.mesh = std::move(mesh);
+  world->addRigidBody(g.body.get());
+  statics.push_back(std::move(g));
+}
+
+StaticId HybridWorld::addStaticPlane(const Vec3& normal, float offset, const Material& m) {
+  const float n = normal.norm();
+  if (!finite(normal) || !(n > 1e-6f))
+    fail("addStaticPlane: normal = (", normal.x(), ", ", normal.y(), ", ", normal.z(),
+         ") must be finite and non-zero");
+  if (!std::isfinite(offset)) fail("addStaticPlane: offset = ", offset, " must be finite");
+  validateMaterial(m, "addStaticPlane: material");
+  const Vec3 unit = normal / n;
+  const pbd::Collider c = pbd::Collider::plane(unit, offset, particleMaterial(m));
+  impl_->addStatic(std::make_unique<btStaticPlaneShape>(detail::bt(unit), offset), nullptr,
+                   btTransform::getIdentity(), m, &c);
+  return {std::uint32_t(impl_->statics.size() - 1)};
+}
+
+StaticId HybridWorld::addStaticBox(const Vec3& half, const Pose& pose, const Material& m) {
+  if (!finite(half) || !(half.minCoeff() > 0.0f))
+    fail("addStaticBox: half = (", half.x(), ", ", half.y(), ", ", half.z(),
+         ") must be finite and > 0");
+  validatePose(pose, "addStaticBox: pose");
+  validateMaterial(m, "addStaticBox: material");
+  const Pose unit{pose.position, pose.orientation.normalized()};
+  const pbd::Collider c = pbd::Collider::box(half, unit, particleMaterial(m));
+  impl_->addStatic(std::make_unique<btBoxShape>(detail::bt(half)), nullptr,
+                   btTransform(detail::bt(unit.orientation), detail::bt(unit.position)), m, &c);
+  return {std::uint32_t(impl_->statics.size() - 1)};
+}
+
+StaticId HybridWorld::addStaticMesh(std::span<const Vec3> vertices,
+                                    std::span<const std::array<std::uint32_t, 3>> triangles,
+                                    const Material& m) {
+  if (triangles.empty()) fail("addStaticMesh: triangles is empty");
+  for (std::size_t i = 0; i < vertices.size(); ++i)
+    if (!finite(vertices[i])) fail("addStaticMesh: vertices[", i, "] is not finite");
+  for (std::size_t i = 0; i < triangles.size(); ++i)
+    for (std::uint32_t k : triangles[i])
+      if (k >= vertices.size())
+        fail("addStaticMesh: triangles[", i, "] index ", k, " >= vertex count ", vertices.size());
+  validateMaterial(m, "addStaticMesh: material");
+  auto mesh = std::make_unique<btTriangleMesh>();
+  for (const auto& t : triangles)
+    mesh->addTriangle(detail::bt(vertices[t[0]]), detail::bt(vertices[t[1]]),
+                      detail::bt(vertices[t[2]]));
+  auto shape = std::make_unique<btBvhTriangleMeshShape>(mesh.get(), true);
+  // The particle side: the particle world's BVH mesh collider (throws on degenerate triangles
+  // before anything is added).
+  const pbd::Collider c = pbd::Collider::triangleMesh(
+      pbd::TriangleMeshShape::create({vertices.begin(), vertices.end()},
+                                     {triangles.begin(), triangles.end()}),
+      Pose{}, particleMaterial(m));
+  impl_->addStatic(std::move(shape), std::move(mesh), btTransform::getIdentity(), m, &c);
+  return {std::uint32_t(impl_->statics.size() - 1)};
+}
+
+}  // namespace chimera
