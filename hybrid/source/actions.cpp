@@ -13,17 +13,17 @@ using detail::finite;
 // centre of mass: dV = J/M, d omega = I^-1 T, each particle getting m_i (dV + d omega x r_i).
 // Changes P by J and L by T exactly for an undeformed cluster (whose inertia is the template's).
 void HybridWorld::Impl::applyParticleImpulse(Body& b, const Vec3& linear, const Vec3& angular) {
-  const float m = particles.mass(b.group);
-  const Vec3 c = particles.centerOfMass(b.group);
-  const Eigen::Matrix3f r = b.pose.orientation.toRotationMatrix();
+  const float m = particles.mass(b.particle.group);
+  const Vec3 c = particles.centerOfMass(b.particle.group);
+  const Eigen::Matrix3f r = b.particle.pose.orientation.toRotationMatrix();
   const Eigen::Matrix3f inertia =
       r * b.cluster->massProperties.inertia.asDiagonal() * r.transpose();
   const Vec3 dOmega = inertia.ldlt().solve(angular);
   const Vec3 dV = linear / m;
-  const std::span<const Vec3> x = particles.positions(b.group);
-  const std::span<const float> masses = particles.masses(b.group);
+  const std::span<const Vec3> x = particles.positions(b.particle.group);
+  const std::span<const float> masses = particles.masses(b.particle.group);
   for (std::uint32_t i = 0; i < x.size(); ++i)
-    particles.applyImpulse(b.group, i, masses[i] * (dV + dOmega.cross(x[i] - c)));
+    particles.applyImpulse(b.particle.group, i, masses[i] * (dV + dOmega.cross(x[i] - c)));
 }
 
 void HybridWorld::applyImpulse(BodyId id, const Vec3& impulse, const Vec3& worldPoint) {
@@ -31,13 +31,13 @@ void HybridWorld::applyImpulse(BodyId id, const Vec3& impulse, const Vec3& world
   if (!finite(impulse) || !finite(worldPoint))
     fail("applyImpulse: impulse and worldPoint must be finite");
   if (b.rep == Representation::Rigid) {
-    b.rigid->applyImpulse(detail::bt(impulse),
-                          detail::bt(worldPoint) - b.rigid->getCenterOfMassPosition());
-    b.rigid->activate(true);
+    b.rigid.body->applyImpulse(detail::bt(impulse),
+                               detail::bt(worldPoint) - b.rigid.body->getCenterOfMassPosition());
+    b.rigid.body->activate(true);
     return;
   }
-  impl_->applyParticleImpulse(b, impulse,
-                              (worldPoint - impl_->particles.centerOfMass(b.group)).cross(impulse));
+  impl_->applyParticleImpulse(
+      b, impulse, (worldPoint - impl_->particles.centerOfMass(b.particle.group)).cross(impulse));
 }
 
 void HybridWorld::applyForce(BodyId id, const Vec3& force, const Vec3& worldPoint) {
@@ -53,22 +53,22 @@ void HybridWorld::setVelocity(BodyId id, const Vec3& linear, const Vec3& angular
   Body& b = impl_->body(id);
   if (!finite(linear) || !finite(angular)) fail("setVelocity: velocities must be finite");
   if (b.rep == Representation::Rigid) {
-    if (b.quarantined) {
+    if (b.rigid.quarantined) {
       // Lifts a quarantine: back into the Bullet world at its restored pose.
-      b.quarantined = false;
-      impl_->world->addRigidBody(b.rigid.get());
+      b.rigid.quarantined = false;
+      impl_->world->addRigidBody(b.rigid.body.get());
     }
-    b.rigid->setLinearVelocity(detail::bt(linear));
-    b.rigid->setAngularVelocity(detail::bt(angular));
-    b.rigid->activate(true);
+    b.rigid.body->setLinearVelocity(detail::bt(linear));
+    b.rigid.body->setAngularVelocity(detail::bt(angular));
+    b.rigid.body->activate(true);
     return;
   }
   pbd::ParticleWorld& pw = impl_->particles;
-  const Vec3 c = pw.centerOfMass(b.group);
-  const std::span<const Vec3> x = pw.positions(b.group);
+  const Vec3 c = pw.centerOfMass(b.particle.group);
+  const std::span<const Vec3> x = pw.positions(b.particle.group);
   std::vector<Vec3> v(x.size());
   for (std::size_t i = 0; i < x.size(); ++i) v[i] = linear + angular.cross(x[i] - c);
-  pw.setVelocities(b.group, v);
+  pw.setVelocities(b.particle.group, v);
 }
 
 // Stage 2: the forces and torques applied since the last step act on the rigid bodies for one
@@ -77,9 +77,9 @@ void HybridWorld::Impl::applyRigidForces() {
   for (Body& b : bodies) {
     if (!b.alive || b.rep != Representation::Rigid) continue;
     if (b.force.isZero(0.0f) && b.torque.isZero(0.0f)) continue;
-    b.rigid->applyCentralForce(detail::bt(b.force));
-    b.rigid->applyTorque(detail::bt(b.torque));
-    b.rigid->activate(true);
+    b.rigid.body->applyCentralForce(detail::bt(b.force));
+    b.rigid.body->applyTorque(detail::bt(b.torque));
+    b.rigid.body->activate(true);
     b.force.setZero();
     b.torque.setZero();
   }

@@ -118,28 +118,28 @@ BodyId HybridWorld::createBody(const BodyDef& def) {
   Body& b = w.bodies[index];
   b.alive = true;
   b.rep = def.representation;
-  b.group = group;
-  b.pose = pose;
-  b.shape = std::move(shape);
+  b.particle.group = group;
+  b.particle.pose = pose;
+  b.rigid.shape = std::move(shape);
   b.cluster = std::move(cluster);
-  b.localInertia = localInertia;
+  b.rigid.localInertia = localInertia;
   b.def = def;
   b.def.pose = pose;
-  b.lastFinite = pose;
-  btRigidBody::btRigidBodyConstructionInfo info(def.mass, nullptr, b.shape.get(), inertia);
+  b.rigid.lastFinite = pose;
+  btRigidBody::btRigidBodyConstructionInfo info(def.mass, nullptr, b.rigid.shape.get(), inertia);
   // The orientation as given (Bullet's setRotation divides by its norm), as a plain program
   // would pass it.
   info.m_startWorldTransform =
       btTransform(detail::bt(def.pose.orientation), detail::bt(pose.position));
   info.m_friction = def.material.friction;
   info.m_restitution = def.material.restitution;
-  b.rigid = std::make_unique<btRigidBody>(info);
-  b.rigid->setLinearVelocity(detail::bt(def.linearVelocity));
-  b.rigid->setAngularVelocity(detail::bt(def.angularVelocity));
-  b.rigid->setUserIndex(int(index));
+  b.rigid.body = std::make_unique<btRigidBody>(info);
+  b.rigid.body->setLinearVelocity(detail::bt(def.linearVelocity));
+  b.rigid.body->setAngularVelocity(detail::bt(def.angularVelocity));
+  b.rigid.body->setUserIndex(int(index));
   w.countPolicies(b, +1);
   if (b.rep == Representation::Rigid)
-    w.world->addRigidBody(b.rigid.get());
+    w.world->addRigidBody(b.rigid.body.get());
   else
     w.insertParticleBody(index);
   ++w.liveBodies;
@@ -151,15 +151,15 @@ void HybridWorld::destroyBody(BodyId id) {
   const std::uint32_t index = w.indexOf(id);
   Body& b = w.bodies[index];
   w.layoutChanged = true;
-  if (b.proxy.isSet()) w.removeProxy(b);
+  if (b.proxy.handle.isSet()) w.removeProxy(b);
   for (detail::Rope& r : w.ropes) {
     if (r.startBody == index) r.startBody = kNone;
     if (r.endBody == index) r.endBody = kNone;
   }
   if (b.rep == Representation::Rigid) {
-    if (!b.quarantined) w.world->removeRigidBody(b.rigid.get());
+    if (!b.rigid.quarantined) w.world->removeRigidBody(b.rigid.body.get());
   } else {
-    w.particles.removeGroup(b.group);
+    w.particles.removeGroup(b.particle.group);
     w.eraseParticleBody(index);
   }
   // Queued commands of the body are dropped when the queues are read (the slot's generation

@@ -17,8 +17,8 @@ namespace {
 
 // The body's world inertia tensor R I_b R^T (Bullet's local inertia in its current pose).
 Eigen::Matrix3f worldInertia(const Body& b) {
-  const Eigen::Matrix3f r = detail::fromBt(b.rigid->getOrientation()).toRotationMatrix();
-  return r * b.localInertia.asDiagonal() * r.transpose();
+  const Eigen::Matrix3f r = detail::fromBt(b.rigid.body->getOrientation()).toRotationMatrix();
+  return r * b.rigid.localInertia.asDiagonal() * r.transpose();
 }
 
 float maxSpeed(std::span<const Vec3> v) {
@@ -111,19 +111,19 @@ void appendColliders(const bridge::ShapeDesc& s, const Pose& pose, const pbd::Ma
 }  // namespace
 
 void HybridWorld::Impl::removeProxy(Body& b) {
-  if (b.proxy.isSet()) {
+  if (b.proxy.handle.isSet()) {
     --proxyCount;
     try {
-      particles.removeRigidProxy(b.proxy);
+      particles.removeRigidProxy(b.proxy.handle);
     } catch (const Error&) {
       // Already gone with the world's bookkeeping: nothing to undo.
     }
   }
-  b.proxy = {};
-  b.proxyIdle = 0;
-  b.proxyUsed = false;
-  b.proxyParked = false;
-  b.proxyMassScale = 1.0f;
+  b.proxy.handle = {};
+  b.proxy.idle = 0;
+  b.proxy.used = false;
+  b.proxy.parked = false;
+  b.proxy.massScale = 1.0f;
 }
 
 void HybridWorld::Impl::parkProxy(Body& b) {
@@ -131,55 +131,55 @@ void HybridWorld::Impl::parkProxy(Body& b) {
   // allocation when particles come near the body again.
   const Pose far{Vec3::Constant(detail::kParkDistance), Quat::Identity()};
   try {
-    particles.setRigidProxyState(b.proxy, far, Vec3::Zero(), Vec3::Zero());
+    particles.setRigidProxyState(b.proxy.handle, far, Vec3::Zero(), Vec3::Zero());
   } catch (const Error&) {
     removeProxy(b);
     return;
   }
-  b.proxyParked = true;
-  b.proxyIdle = 0;
-  b.proxyUsed = false;
+  b.proxy.parked = true;
+  b.proxy.idle = 0;
+  b.proxy.used = false;
 }
 
 pbd::ProxyHandle HybridWorld::Impl::ensureProxy(Body& b) {
-  if (b.proxy.isSet()) return b.proxy;
-  if (!b.proxyShapesBuilt) {
-    appendColliders(b.def.shape, Pose{}, particleMaterial(b.def.material), b.proxyShapes);
-    b.proxyShapesBuilt = true;
+  if (b.proxy.handle.isSet()) return b.proxy.handle;
+  if (!b.proxy.shapesBuilt) {
+    appendColliders(b.def.shape, Pose{}, particleMaterial(b.def.material), b.proxy.shapes);
+    b.proxy.shapesBuilt = true;
   }
-  if (b.proxyShapes.empty()) return {};
+  if (b.proxy.shapes.empty()) return {};
   pbd::RigidProxyDef def;
-  def.shapes = b.proxyShapes;
-  def.mass = 1.0f / b.rigid->getInvMass();
-  def.inertia = b.localInertia;
-  const btTransform& t = b.rigid->getWorldTransform();
+  def.shapes = b.proxy.shapes;
+  def.mass = 1.0f / b.rigid.body->getInvMass();
+  def.inertia = b.rigid.localInertia;
+  const btTransform& t = b.rigid.body->getWorldTransform();
   def.pose = {fromBt(t.getOrigin()), detail::fromBt(t.getRotation())};
-  def.linearVelocity = fromBt(b.rigid->getLinearVelocity());
-  def.angularVelocity = fromBt(b.rigid->getAngularVelocity());
+  def.linearVelocity = fromBt(b.rigid.body->getLinearVelocity());
+  def.angularVelocity = fromBt(b.rigid.body->getAngularVelocity());
   def.material = particleMaterial(b.def.material);
   try {
-    b.proxy = particles.addRigidProxy(def);
+    b.proxy.handle = particles.addRigidProxy(def);
     ++proxyCount;
   } catch (const Error&) {
-    b.proxy = {};
+    b.proxy.handle = {};
   }
-  b.proxyIdle = 0;
-  return b.proxy;
+  b.proxy.idle = 0;
+  return b.proxy.handle;
 }
 
 void HybridWorld::Impl::refreshProxy(Body& b, float dt) {
   // Bullet has just moved the body by x += v dt with its new velocities: the proxy starts the
   // particle step where the body started Bullet's step, so both sweep the same path.
-  const btTransform& t = b.rigid->getWorldTransform();
-  const Vec3 v = fromBt(b.rigid->getLinearVelocity());
-  const Vec3 omega = fromBt(b.rigid->getAngularVelocity());
+  const btTransform& t = b.rigid.body->getWorldTransform();
+  const Vec3 v = fromBt(b.rigid.body->getLinearVelocity());
+  const Vec3 omega = fromBt(b.rigid.body->getAngularVelocity());
   Pose start{fromBt(t.getOrigin()) - dt * v, detail::fromBt(t.getRotation())};
   const float angle = omega.norm() * dt;
   if (angle > 0.0f)
     start.orientation =
         (Quat(Eigen::AngleAxisf(-angle, omega.normalized())) * start.orientation).normalized();
   try {
-    particles.setRigidProxyState(b.proxy, start, v, omega);
+    particles.setRigidProxyState(b.proxy.handle, start, v, omega);
   } catch (const Error&) {
     // A non-finite Bullet body: leave the proxy where it was (the particles see it frozen).
   }
@@ -192,7 +192,7 @@ void HybridWorld::Impl::stageGather() {
   const float dt = settings.fixedDt;
   groupBounds.clear();
   for (std::uint32_t k : particleBodies) {
-    const pbd::GroupHandle g = bodies[k].group;
+    const pbd::GroupHandle g = bodies[k].particle.group;
     groupBounds.push_back(inflate(particles.bounds(g), maxSpeed(particles.velocities(g)) * dt +
                                                            settings.particles.contactMargin));
   }
@@ -200,7 +200,7 @@ void HybridWorld::Impl::stageGather() {
   groupCentre.clear();
   for (std::uint32_t k : particleBodies) {
     groupMass.push_back(bodies[k].def.mass);
-    groupCentre.push_back(particles.centerOfMass(bodies[k].group));
+    groupCentre.push_back(particles.centerOfMass(bodies[k].particle.group));
   }
   for (const detail::Rope& r : ropes) {
     groupMass.push_back(particles.mass(r.group));
@@ -215,16 +215,16 @@ void HybridWorld::Impl::stageGather() {
   if (groupBounds.empty() && proxyCount == 0) return;  // all rigid: nothing to gather
   for (std::uint32_t i = 0; i < bodies.size(); ++i) {
     Body& b = bodies[i];
-    if (!b.alive || b.rep != Representation::Rigid || b.quarantined) continue;
-    bool needed = b.ropePins > 0;
+    if (!b.alive || b.rep != Representation::Rigid || b.rigid.quarantined) continue;
+    bool needed = b.proxy.ropePins > 0;
     float above = 0.0f;  // mass of the particle groups overlapping it from above
     Vec3 aboveCentre = Vec3::Zero();
     if (!groupBounds.empty()) {
       btVector3 lo, hi;
-      b.rigid->getAabb(lo, hi);
-      const float travel = b.rigid->getLinearVelocity().length() * dt;
+      b.rigid.body->getAabb(lo, hi);
+      const float travel = b.rigid.body->getLinearVelocity().length() * dt;
       const Aabb box = inflate({fromBt(lo), fromBt(hi)}, travel);
-      const float centre = up.dot(fromBt(b.rigid->getCenterOfMassPosition()));
+      const float centre = up.dot(fromBt(b.rigid.body->getCenterOfMassPosition()));
       for (std::size_t k = 0; k < groupBounds.size(); ++k) {
         if (!overlap(box, groupBounds[k])) continue;
         needed = true;
@@ -240,17 +240,17 @@ void HybridWorld::Impl::stageGather() {
     }
     if (needed) {
       if (!ensureProxy(b).isSet()) continue;
-      b.proxyIdle = 0;
-      b.proxyParked = false;
-    } else if (b.proxy.isSet() && !b.proxyParked) {
+      b.proxy.idle = 0;
+      b.proxy.parked = false;
+    } else if (b.proxy.handle.isSet() && !b.proxy.parked) {
       // Kept for a few steps (a body bouncing at a group's edge does not churn proxies), and
       // refreshed meanwhile so it never stands where the body no longer is; then parked.
-      if (++b.proxyIdle > detail::kProxyIdleSteps) {
+      if (++b.proxy.idle > detail::kProxyIdleSteps) {
         parkProxy(b);
         continue;
       }
     } else {
-      if (b.proxyParked && ++b.proxyIdle > detail::kProxyParkedSteps) removeProxy(b);
+      if (b.proxy.parked && ++b.proxy.idle > detail::kProxyParkedSteps) removeProxy(b);
       continue;
     }
     refreshProxy(b, dt);
@@ -259,13 +259,13 @@ void HybridWorld::Impl::stageGather() {
     // instead of pushing it into its support within the particle step.
     float scale = 1.0f;
     if (above > 0.0f && supportedBody(i))
-      scale = std::max(1.0f, settings.supportMassRatio * above * b.rigid->getInvMass());
-    if (scale > 1.0f) b.loadCentre = aboveCentre / above;
-    if (scale != b.proxyMassScale) {
-      particles.setRigidProxyMassScale(b.proxy, scale);
-      b.proxyMassScale = scale;
+      scale = std::max(1.0f, settings.supportMassRatio * above * b.rigid.body->getInvMass());
+    if (scale > 1.0f) b.proxy.loadCentre = aboveCentre / above;
+    if (scale != b.proxy.massScale) {
+      particles.setRigidProxyMassScale(b.proxy.handle, scale);
+      b.proxy.massScale = scale;
     }
-    b.proxyUsed = true;
+    b.proxy.used = true;
     proxied.push_back(i);
   }
 }
@@ -284,7 +284,7 @@ bool HybridWorld::Impl::supportedBody(std::uint32_t index) {
       auto held = [&](const btCollisionObject* o) {
         const int i = o->getUserIndex();
         return i < 0 ? o->isStaticOrKinematicObject()
-                     : bodies[std::size_t(i)].supportMark == supportStamp;
+                     : bodies[std::size_t(i)].rigid.supportMark == supportStamp;
       };
       // Passes until nothing changes: each pass climbs at least one level of a stack.
       for (bool changed = true; changed;) {
@@ -301,15 +301,15 @@ bool HybridWorld::Impl::supportedBody(std::uint32_t index) {
             const btCollisionObject* under = top == a ? b : a;
             if (top == nullptr || top->getUserIndex() < 0 || !held(under)) continue;
             Body& t = bodies[std::size_t(top->getUserIndex())];
-            if (t.supportMark == supportStamp) continue;
-            t.supportMark = supportStamp;
+            if (t.rigid.supportMark == supportStamp) continue;
+            t.rigid.supportMark = supportStamp;
             changed = true;
           }
         }
       }
     }
   }
-  return bodies[index].supportMark == supportStamp;
+  return bodies[index].rigid.supportMark == supportStamp;
 }
 
 // ---- 5. write back --------------------------------------------------------------------------
@@ -317,17 +317,17 @@ bool HybridWorld::Impl::supportedBody(std::uint32_t index) {
 void HybridWorld::Impl::stageWriteBack() {
   for (std::uint32_t i : proxied) {
     Body& b = bodies[i];
-    b.proxyUsed = false;
-    b.proxyImpulse = 0.0f;
+    b.proxy.used = false;
+    b.proxy.impulse = 0.0f;
     if (particleReport == nullptr) continue;
-    const pbd::ProxyImpulse imp = particles.rigidProxyImpulse(b.proxy);
+    const pbd::ProxyImpulse imp = particles.rigidProxyImpulse(b.proxy.handle);
     if (imp.linear.isZero(0.0f) && imp.angular.isZero(0.0f)) continue;
     if (!imp.linear.allFinite() || !imp.angular.allFinite()) continue;
     // Exact angular momentum about the origin: whatever pose the body ends in, its total
     // L = c x P + I omega changes by exactly what the particles exerted about the origin.
-    const Vec3 c0 = fromBt(b.rigid->getCenterOfMassPosition());
-    const Vec3 p0 = fromBt(b.rigid->getLinearVelocity()) / b.rigid->getInvMass();
-    const Vec3 omega0 = fromBt(b.rigid->getAngularVelocity());
+    const Vec3 c0 = fromBt(b.rigid.body->getCenterOfMassPosition());
+    const Vec3 p0 = fromBt(b.rigid.body->getLinearVelocity()) / b.rigid.body->getInvMass();
+    const Vec3 omega0 = fromBt(b.rigid.body->getAngularVelocity());
     const Vec3 spin0 = worldInertia(b) * omega0;
     // A free body takes the proxy's end pose: the particles moved it during the step, and the
     // next step's proxy must start where this one ended, or the contact reopens with an overlap
@@ -338,21 +338,21 @@ void HybridWorld::Impl::stageWriteBack() {
     // keep Bullet's pose too: a box resting on a cluster would take the proxy's end pose with
     // the overlap the cluster's shape matching reopens, and sink step after step.
     const float resting = 2.0f * settings.gravity.norm() * settings.fixedDt;
-    if (imp.linear.norm() * b.rigid->getInvMass() > resting && !supportedBody(i)) {
-      const Pose end = particles.rigidProxyPose(b.proxy);
+    if (imp.linear.norm() * b.rigid.body->getInvMass() > resting && !supportedBody(i)) {
+      const Pose end = particles.rigidProxyPose(b.proxy.handle);
       if (end.position.allFinite() && end.orientation.coeffs().allFinite()) {
-        b.rigid->setCenterOfMassTransform(
+        b.rigid.body->setCenterOfMassTransform(
             btTransform(detail::bt(end.orientation), detail::bt(end.position)));
-        b.rigid->updateInertiaTensor();
+        b.rigid.body->updateInertiaTensor();
       }
     }
-    const Vec3 c1 = fromBt(b.rigid->getCenterOfMassPosition());
+    const Vec3 c1 = fromBt(b.rigid.body->getCenterOfMassPosition());
     // Spin after = spin before + L_origin + c0 x P0 - c1 x (P0 + J). Without a pose change it is
     // L_origin - c x J, the impulses' moment about the centre where Bullet applies them; with
     // one it also absorbs the orbital term of the move, which cancels the lever-arm difference
     // to first order (the particles pushed the proxy at its moving centre).
     const Vec3 spin1 = spin0 + imp.angularAboutOrigin + c0.cross(p0) - c1.cross(p0 + imp.linear);
-    if (b.proxyMassScale > 1.0f) {
+    if (b.proxy.massScale > 1.0f) {
       // Held up, with particles resting on it (shock propagation). The component along `up`
       // goes to Bullet whole: its support takes it. Sideways, the particles stood on a proxy
       // s times heavier than the body; handing the body the whole sideways impulse would make
@@ -366,15 +366,15 @@ void HybridWorld::Impl::stageWriteBack() {
       const float g = settings.gravity.norm();
       const Vec3 up = -settings.gravity / g;
       const Vec3 normal = up.dot(imp.linear) * up;
-      const Vec3 j = normal + (imp.linear - normal) / b.proxyMassScale;
-      b.rigid->applyCentralImpulse(detail::bt(j));
-      b.rigid->applyTorqueImpulse(detail::bt(Vec3((b.loadCentre - c1).cross(j))));
+      const Vec3 j = normal + (imp.linear - normal) / b.proxy.massScale;
+      b.rigid.body->applyCentralImpulse(detail::bt(j));
+      b.rigid.body->applyTorqueImpulse(detail::bt(Vec3((b.proxy.loadCentre - c1).cross(j))));
     } else {
-      b.rigid->applyCentralImpulse(detail::bt(imp.linear));
-      b.rigid->applyTorqueImpulse(detail::bt(Vec3(spin1 - worldInertia(b) * omega0)));
+      b.rigid.body->applyCentralImpulse(detail::bt(imp.linear));
+      b.rigid.body->applyTorqueImpulse(detail::bt(Vec3(spin1 - worldInertia(b) * omega0)));
     }
-    b.rigid->activate(true);
-    b.proxyImpulse = imp.linear.norm();
+    b.rigid.body->activate(true);
+    b.proxy.impulse = imp.linear.norm();
   }
 }
 

@@ -59,8 +59,8 @@ HybridWorld::Impl::~Impl() {
   // Bodies leave the Bullet world before anything is destroyed (Bullet's world destructor
   // touches the broadphase proxies of the objects still in it).
   for (std::size_t i = bodies.size(); i-- > 0;)
-    if (bodies[i].alive && bodies[i].rep == Representation::Rigid && !bodies[i].quarantined)
-      world->removeRigidBody(bodies[i].rigid.get());
+    if (bodies[i].alive && bodies[i].rep == Representation::Rigid && !bodies[i].rigid.quarantined)
+      world->removeRigidBody(bodies[i].rigid.body.get());
   for (std::size_t i = statics.size(); i-- > 0;) world->removeRigidBody(statics[i].body.get());
   bodies.clear();
   statics.clear();
@@ -96,18 +96,18 @@ std::uint64_t HybridWorld::stateHash() const {
     h ^= i + (std::uint64_t(b.rep) << 32);
     h *= 1099511628211ull;
     if (b.rep == Representation::Rigid) {
-      const btTransform& t = b.rigid->getWorldTransform();
+      const btTransform& t = b.rigid.body->getWorldTransform();
       mixV(fromBt(t.getOrigin()));
       const btQuaternion q = t.getRotation();
       mix(q.x());
       mix(q.y());
       mix(q.z());
       mix(q.w());
-      mixV(fromBt(b.rigid->getLinearVelocity()));
-      mixV(fromBt(b.rigid->getAngularVelocity()));
+      mixV(fromBt(b.rigid.body->getLinearVelocity()));
+      mixV(fromBt(b.rigid.body->getAngularVelocity()));
     } else {
-      for (const Vec3& x : w.particles.positions(b.group)) mixV(x);
-      for (const Vec3& v : w.particles.velocities(b.group)) mixV(v);
+      for (const Vec3& x : w.particles.positions(b.particle.group)) mixV(x);
+      for (const Vec3& v : w.particles.velocities(b.particle.group)) mixV(v);
     }
   }
   for (const detail::Rope& r : w.ropes) {
@@ -122,7 +122,7 @@ const pbd::ParticleWorld& HybridWorld::particleWorld() const {
 }
 
 btRigidBody* HybridWorld::bulletBody(BodyId id) {
-  return impl_->body(id).rigid.get();
+  return impl_->body(id).rigid.body.get();
 }
 
 btDiscreteDynamicsWorld* HybridWorld::bulletWorld() {

@@ -18,12 +18,13 @@ void HybridWorld::Impl::stagePolicies() {
   // the rest policy's reference).
   for (std::uint32_t k : particleBodies) {
     Body& b = bodies[k];
-    ++b.framesInRep;
+    ++b.policy.framesInRep;
     try {
       bridge::FitOptions fit;
-      fit.warmStart = b.pose.orientation;
+      fit.warmStart = b.particle.pose.orientation;
       fit.maxIterations = 8;
-      b.pose = bridge::fitCluster(*b.cluster, particles.positions(b.group), fit).pose;
+      b.particle.pose =
+          bridge::fitCluster(*b.cluster, particles.positions(b.particle.group), fit).pose;
     } catch (const Error&) {
       // Non-finite (quarantined) cluster: keep the last pose.
     }
@@ -34,9 +35,9 @@ void HybridWorld::Impl::stagePolicies() {
     for (const pbd::BrokenLink& l : particleReport->brokenLinks) {
       for (std::uint32_t k : particleBodies) {
         Body& b = bodies[k];
-        if (!(b.group == l.group)) continue;
-        if (b.def.policies.fracture.enabled && !b.fracturePending) {
-          b.fracturePending = true;
+        if (!(b.particle.group == l.group)) continue;
+        if (b.def.policies.fracture.enabled && !b.pending.fracture) {
+          b.pending.fracture = true;
           pendingFractures.push_back(k);
         }
         break;
@@ -59,15 +60,15 @@ void HybridWorld::Impl::policyImpact() {
       if (i < 0) continue;
       Body& b = bodies[std::size_t(i)];
       if (!b.alive || b.rep != Representation::Rigid || !b.def.policies.impact.enabled) continue;
-      if (largest > b.def.policies.impact.threshold && b.cluster && b.ropePins == 0)
+      if (largest > b.def.policies.impact.threshold && b.cluster && b.proxy.ropePins == 0)
         queueSwitch(std::uint32_t(i), Representation::Particles, SwitchCause::Impact);
     }
   }
   // Impacts of particles on rigid bodies, through their proxies.
   for (std::uint32_t i : proxied) {
     Body& b = bodies[i];
-    if (b.alive && b.def.policies.impact.enabled && b.cluster && b.ropePins == 0 &&
-        b.proxyImpulse > b.def.policies.impact.threshold)
+    if (b.alive && b.def.policies.impact.enabled && b.cluster && b.proxy.ropePins == 0 &&
+        b.proxy.impulse > b.def.policies.impact.threshold)
       queueSwitch(i, Representation::Particles, SwitchCause::Impact);
   }
 }
@@ -80,12 +81,12 @@ void HybridWorld::Impl::policyRest() {
     // Rigidity of the cluster against its rigid fit: residual of positions, and of velocities
     // against the rigid field V + omega x r (the strain rate).
     const bridge::ClusterTemplate& t = *b.cluster;
-    const std::span<const Vec3> x = particles.positions(b.group);
-    const std::span<const Vec3> v = particles.velocities(b.group);
-    const float m = particles.mass(b.group);
-    const Vec3 c = b.pose.position;
-    const Eigen::Matrix3f r = b.pose.orientation.toRotationMatrix();
-    const Vec3 vel = particles.linearMomentum(b.group) / m;
+    const std::span<const Vec3> x = particles.positions(b.particle.group);
+    const std::span<const Vec3> v = particles.velocities(b.particle.group);
+    const float m = particles.mass(b.particle.group);
+    const Vec3 c = b.particle.pose.position;
+    const Eigen::Matrix3f r = b.particle.pose.orientation.toRotationMatrix();
+    const Vec3 vel = particles.linearMomentum(b.particle.group) / m;
     const Vec3 omega = particleAngularVelocity(b);
     double residual = 0.0, strain = 0.0;
     float speed = 0.0f;
@@ -103,10 +104,10 @@ void HybridWorld::Impl::policyRest() {
     const bool above =
         rms > 2.0f * rp.residual || rate > 2.0f * rp.strainRate || speed > 2.0f * rp.speed;
     if (below)
-      ++b.restFrames;
+      ++b.policy.restFrames;
     else if (above)
-      b.restFrames = 0;
-    if (b.restFrames >= rp.frames && b.framesInRep >= std::uint64_t(rp.frames))
+      b.policy.restFrames = 0;
+    if (b.policy.restFrames >= rp.frames && b.policy.framesInRep >= std::uint64_t(rp.frames))
       queueSwitch(k, Representation::Rigid, SwitchCause::Rest);
   }
 }
@@ -114,9 +115,10 @@ void HybridWorld::Impl::policyRest() {
 void HybridWorld::Impl::policyRegions() {
   for (std::uint32_t i = 0; i < bodies.size(); ++i) {
     Body& b = bodies[i];
-    if (!b.alive || !b.def.policies.regionOfInterest || !b.cluster || b.ropePins > 0) continue;
-    const Vec3 c = b.rep == Representation::Rigid ? fromBt(b.rigid->getCenterOfMassPosition())
-                                                  : b.pose.position;
+    if (!b.alive || !b.def.policies.regionOfInterest || !b.cluster || b.proxy.ropePins > 0)
+      continue;
+    const Vec3 c = b.rep == Representation::Rigid ? fromBt(b.rigid.body->getCenterOfMassPosition())
+                                                  : b.particle.pose.position;
     bool inside = false;
     for (const Aabb& box : roiBoxes)
       inside =
@@ -124,7 +126,7 @@ void HybridWorld::Impl::policyRegions() {
     for (std::size_t s = 0; s < roiCentres.size() && !inside; ++s)
       inside = (c - roiCentres[s]).norm() <= roiRadii[s];
     const Representation want = inside ? Representation::Particles : Representation::Rigid;
-    if (want != b.rep || b.pending) queueSwitch(i, want, SwitchCause::RegionOfInterest);
+    if (want != b.rep || b.pending.queued) queueSwitch(i, want, SwitchCause::RegionOfInterest);
   }
 }
 
@@ -135,11 +137,11 @@ void HybridWorld::Impl::policyBudget() {
   std::uint64_t live = particles.particleCount();
   for (std::uint32_t k : particleBodies) {
     const Body& b = bodies[k];
-    if (b.pending && b.pendingTo == Representation::Rigid) {
+    if (b.pending.queued && b.pending.to == Representation::Rigid) {
       live -= b.cluster->size();
       continue;
     }
-    if (b.def.policies.budget) ranking.emplace_back(particles.kineticEnergy(b.group), k);
+    if (b.def.policies.budget) ranking.emplace_back(particles.kineticEnergy(b.particle.group), k);
   }
   std::sort(ranking.begin(), ranking.end());
   for (const auto& [energy, k] : ranking) {

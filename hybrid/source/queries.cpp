@@ -7,10 +7,10 @@ using detail::Body;
 using detail::fromBt;
 
 Vec3 HybridWorld::Impl::particleAngularVelocity(const Body& b) const {
-  const Eigen::Matrix3f r = b.pose.orientation.toRotationMatrix();
+  const Eigen::Matrix3f r = b.particle.pose.orientation.toRotationMatrix();
   const Eigen::Matrix3f inertia =
       r * b.cluster->massProperties.inertia.asDiagonal() * r.transpose();
-  return inertia.ldlt().solve(particles.angularMomentum(b.group));
+  return inertia.ldlt().solve(particles.angularMomentum(b.particle.group));
 }
 
 Representation HybridWorld::representation(BodyId id) const {
@@ -18,67 +18,69 @@ Representation HybridWorld::representation(BodyId id) const {
 }
 
 bool HybridWorld::switchPending(BodyId id) const {
-  return impl_->body(id).pending;
+  return impl_->body(id).pending.queued;
 }
 
 Pose HybridWorld::transform(BodyId id) const {
   const Body& b = impl_->body(id);
-  if (b.rep == Representation::Particles) return b.pose;
-  const btTransform& t = b.rigid->getWorldTransform();
+  if (b.rep == Representation::Particles) return b.particle.pose;
+  const btTransform& t = b.rigid.body->getWorldTransform();
   return {fromBt(t.getOrigin()), detail::fromBt(t.getRotation())};
 }
 
 Vec3 HybridWorld::centerOfMass(BodyId id) const {
   const Body& b = impl_->body(id);
-  if (b.rep == Representation::Particles) return impl_->particles.centerOfMass(b.group);
-  return fromBt(b.rigid->getCenterOfMassPosition());
+  if (b.rep == Representation::Particles) return impl_->particles.centerOfMass(b.particle.group);
+  return fromBt(b.rigid.body->getCenterOfMassPosition());
 }
 
 Vec3 HybridWorld::linearVelocity(BodyId id) const {
   const Body& b = impl_->body(id);
   if (b.rep == Representation::Particles)
-    return impl_->particles.linearMomentum(b.group) / impl_->particles.mass(b.group);
-  return fromBt(b.rigid->getLinearVelocity());
+    return impl_->particles.linearMomentum(b.particle.group) /
+           impl_->particles.mass(b.particle.group);
+  return fromBt(b.rigid.body->getLinearVelocity());
 }
 
 Vec3 HybridWorld::angularVelocity(BodyId id) const {
   const Body& b = impl_->body(id);
   if (b.rep == Representation::Particles) return impl_->particleAngularVelocity(b);
-  return fromBt(b.rigid->getAngularVelocity());
+  return fromBt(b.rigid.body->getAngularVelocity());
 }
 
 float HybridWorld::mass(BodyId id) const {
   const Body& b = impl_->body(id);
-  if (b.rep == Representation::Particles) return impl_->particles.mass(b.group);
-  return 1.0f / b.rigid->getInvMass();
+  if (b.rep == Representation::Particles) return impl_->particles.mass(b.particle.group);
+  return 1.0f / b.rigid.body->getInvMass();
 }
 
 Vec3 HybridWorld::linearMomentum(BodyId id) const {
   const Body& b = impl_->body(id);
-  if (b.rep == Representation::Particles) return impl_->particles.linearMomentum(b.group);
-  return fromBt(b.rigid->getLinearVelocity()) / b.rigid->getInvMass();
+  if (b.rep == Representation::Particles) return impl_->particles.linearMomentum(b.particle.group);
+  return fromBt(b.rigid.body->getLinearVelocity()) / b.rigid.body->getInvMass();
 }
 
 Vec3 HybridWorld::angularMomentum(BodyId id) const {
   const Body& b = impl_->body(id);
-  if (b.rep == Representation::Particles) return impl_->particles.angularMomentum(b.group);
-  const btMatrix3x3& invI = b.rigid->getInvInertiaTensorWorld();
-  return fromBt(invI.inverse() * b.rigid->getAngularVelocity());
+  if (b.rep == Representation::Particles) return impl_->particles.angularMomentum(b.particle.group);
+  const btMatrix3x3& invI = b.rigid.body->getInvInertiaTensorWorld();
+  return fromBt(invI.inverse() * b.rigid.body->getAngularVelocity());
 }
 
 float HybridWorld::kineticEnergy(BodyId id) const {
   const Body& b = impl_->body(id);
-  if (b.rep == Representation::Particles) return impl_->particles.kineticEnergy(b.group);
-  const Vec3 v = fromBt(b.rigid->getLinearVelocity());
-  const Vec3 omega = fromBt(b.rigid->getAngularVelocity());
-  return 0.5f * v.squaredNorm() / b.rigid->getInvMass() + 0.5f * omega.dot(angularMomentum(id));
+  if (b.rep == Representation::Particles) return impl_->particles.kineticEnergy(b.particle.group);
+  const Vec3 v = fromBt(b.rigid.body->getLinearVelocity());
+  const Vec3 omega = fromBt(b.rigid.body->getAngularVelocity());
+  return 0.5f * v.squaredNorm() / b.rigid.body->getInvMass() +
+         0.5f * omega.dot(angularMomentum(id));
 }
 
 Aabb HybridWorld::bounds(BodyId id) const {
   const Body& b = impl_->body(id);
-  if (b.rep == Representation::Particles) return impl_->particles.bounds(b.group);
+  if (b.rep == Representation::Particles) return impl_->particles.bounds(b.particle.group);
   btVector3 lo, hi;
-  b.rigid->getAabb(lo, hi);
+  b.rigid.body->getAabb(lo, hi);
   return {fromBt(lo), fromBt(hi)};
 }
 
@@ -87,13 +89,13 @@ std::shared_ptr<const bridge::ClusterTemplate> HybridWorld::clusterTemplate(Body
 }
 
 pbd::GroupHandle HybridWorld::particleGroup(BodyId id) const {
-  return impl_->body(id).group;
+  return impl_->body(id).particle.group;
 }
 
 std::span<const Vec3> HybridWorld::particlePositions(BodyId id) const {
   const Body& b = impl_->body(id);
   if (b.rep == Representation::Rigid) return {};
-  return impl_->particles.positions(b.group);
+  return impl_->particles.positions(b.particle.group);
 }
 
 }  // namespace chimera

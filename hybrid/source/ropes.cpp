@@ -54,14 +54,14 @@ RopeId HybridWorld::createRope(const RopeDef& def) {
       if (ends[k] == kNone) continue;
       Body& b = w.bodies[ends[k]];
       if (!w.ensureProxy(b).isSet()) fail("RopeDef: body (index ", ends[k], ") has no proxy shape");
-      w.particles.attachToProxy(group, particleOf[k], b.proxy, locals[k], 0.0f);
+      w.particles.attachToProxy(group, particleOf[k], b.proxy.handle, locals[k], 0.0f);
     }
   } catch (...) {
     w.particles.removeGroup(group);
     throw;
   }
   for (int k = 0; k < 2; ++k)
-    if (ends[k] != kNone) ++w.bodies[ends[k]].ropePins;
+    if (ends[k] != kNone) ++w.bodies[ends[k]].proxy.ropePins;
   w.ropes.push_back({group, ends[0], ends[1]});
   return {std::uint32_t(w.ropes.size() - 1)};
 }

@@ -69,7 +69,7 @@ void HybridWorld::Impl::stageReport() {
   if (particleReport != nullptr) {
     for (const pbd::GroupHandle& g : particleReport->quarantined)
       for (std::uint32_t k : particleBodies)
-        if (bodies[k].group == g) quarantined.push_back(idOf(k));
+        if (bodies[k].particle.group == g) quarantined.push_back(idOf(k));
   }
   report.switches = switchEvents;
   report.fractures = fractureEvents;

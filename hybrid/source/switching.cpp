@@ -45,12 +45,12 @@ void HybridWorld::Impl::stageCommands() {
   // of the bodies about to turn rigid before any group is added or removed.
   for (std::uint32_t i : pendingSwitches) {
     Body& b = bodies[i];
-    b.contactsKnown = false;
-    if (!b.alive || !b.pending || b.rep != Representation::Particles ||
-        b.pendingTo != Representation::Rigid || b.framesInRep == 0 || layoutChanged)
+    b.particle.contactsKnown = false;
+    if (!b.alive || !b.pending.queued || b.rep != Representation::Particles ||
+        b.pending.to != Representation::Rigid || b.policy.framesInRep == 0 || layoutChanged)
       continue;
-    b.lastContacts = particles.contactCount(b.group);
-    b.contactsKnown = true;
+    b.particle.lastContacts = particles.contactCount(b.particle.group);
+    b.particle.contactsKnown = true;
   }
   layoutChanged = false;
   switchEvents.clear();
@@ -60,8 +60,8 @@ void HybridWorld::Impl::stageCommands() {
   std::sort(pendingFractures.begin(), pendingFractures.end());
   for (std::size_t q = 0; q < pendingFractures.size(); ++q) {
     const std::uint32_t i = pendingFractures[q];
-    if (!bodies[i].alive || !bodies[i].fracturePending) continue;
-    bodies[i].fracturePending = false;
+    if (!bodies[i].alive || !bodies[i].pending.fracture) continue;
+    bodies[i].pending.fracture = false;
     if (bodies[i].rep == Representation::Particles) fracture(i);
   }
   pendingFractures.clear();
@@ -69,13 +69,13 @@ void HybridWorld::Impl::stageCommands() {
   for (std::size_t q = 0; q < pendingSwitches.size(); ++q) {
     const std::uint32_t i = pendingSwitches[q];
     Body& b = bodies[i];
-    if (!b.alive || !b.pending) continue;
-    b.pending = false;
-    if (b.pendingTo == b.rep) continue;
-    if (b.pendingTo == Representation::Particles)
-      toParticles(i, b.pendingCause);
+    if (!b.alive || !b.pending.queued) continue;
+    b.pending.queued = false;
+    if (b.pending.to == b.rep) continue;
+    if (b.pending.to == Representation::Particles)
+      toParticles(i, b.pending.cause);
     else
-      toRigid(i, b.pendingCause);
+      toRigid(i, b.pending.cause);
   }
   pendingSwitches.clear();
 }
@@ -84,8 +84,8 @@ void HybridWorld::requestSwitch(BodyId id, Representation to) {
   Impl& w = *impl_;
   const std::uint32_t index = w.indexOf(id);
   const Body& b = w.bodies[index];
-  if (to == Representation::Particles && b.ropePins > 0)
-    fail("requestSwitch: body (index ", index, ") has ", b.ropePins,
+  if (to == Representation::Particles && b.proxy.ropePins > 0)
+    fail("requestSwitch: body (index ", index, ") has ", b.proxy.ropePins,
          " rope pins; a pinned body must stay rigid");
   if (to == Representation::Particles && !b.cluster)
     fail("requestSwitch: body (index ", index, ") has no cluster template (a flat fragment)");
@@ -96,16 +96,16 @@ void HybridWorld::Impl::queueSwitch(std::uint32_t index, Representation to, Swit
   Body& b = bodies[index];
   if (to == b.rep) {
     // Asking for the current representation cancels a queued switch.
-    if (b.pending) {
-      b.pending = false;
+    if (b.pending.queued) {
+      b.pending.queued = false;
       std::erase(pendingSwitches, index);
     }
     return;
   }
-  if (!b.pending) pendingSwitches.push_back(index);
-  b.pending = true;
-  b.pendingTo = to;
-  b.pendingCause = cause;
+  if (!b.pending.queued) pendingSwitches.push_back(index);
+  b.pending.queued = true;
+  b.pending.to = to;
+  b.pending.cause = cause;
 }
 
 bool HybridWorld::Impl::rigidTouching(btRigidBody& body, std::uint32_t self) const {
@@ -137,7 +137,7 @@ void HybridWorld::Impl::closeGap(btRigidBody& body) const {
 bool HybridWorld::Impl::boundsTouchParticles(const Aabb& box, std::uint32_t self) const {
   const Aabb grown = inflate(box, settings.contactSlop);
   for (std::uint32_t k : particleBodies)
-    if (k != self && overlap(grown, particles.bounds(bodies[k].group))) return true;
+    if (k != self && overlap(grown, particles.bounds(bodies[k].particle.group))) return true;
   for (const detail::Rope& r : ropes)
     if (overlap(grown, particles.bounds(r.group))) return true;
   return false;
@@ -145,7 +145,7 @@ bool HybridWorld::Impl::boundsTouchParticles(const Aabb& box, std::uint32_t self
 
 bool HybridWorld::Impl::toParticles(std::uint32_t index, SwitchCause cause) {
   Body& b = bodies[index];
-  if (!b.cluster || b.ropePins > 0 || b.quarantined) return false;
+  if (!b.cluster || b.proxy.ropePins > 0 || b.rigid.quarantined) return false;
   if (b.def.policies.budget &&
       std::uint64_t(particles.particleCount()) + b.cluster->size() > settings.particleBudget)
     return false;
@@ -155,20 +155,20 @@ bool HybridWorld::Impl::toParticles(std::uint32_t index, SwitchCause cause) {
   e.to = Representation::Particles;
   e.cause = cause;
   try {
-    bridge::RigidState s = bridge::rigidStateFromBullet(*b.rigid);
+    bridge::RigidState s = bridge::rigidStateFromBullet(*b.rigid.body);
     // Bullet's free-flight velocity lags the true one by g dt / 2 (see hybrid_world.h).
-    e.freeFlight = !rigidTouching(*b.rigid, index);
+    e.freeFlight = !rigidTouching(*b.rigid.body, index);
     if (e.freeFlight) s.linearVelocity += 0.5f * settings.fixedDt * settings.gravity;
-    b.group = particles.addGroup(bridge::rigidToCluster(*b.cluster, s, &e.report));
-    b.pose = s.pose();
+    b.particle.group = particles.addGroup(bridge::rigidToCluster(*b.cluster, s, &e.report));
+    b.particle.pose = s.pose();
   } catch (const Error&) {
     return false;  // a non-finite body: it stays rigid (the step never throws)
   }
-  if (b.proxy.isSet()) removeProxy(b);
-  world->removeRigidBody(b.rigid.get());
+  if (b.proxy.handle.isSet()) removeProxy(b);
+  world->removeRigidBody(b.rigid.body.get());
   b.rep = Representation::Particles;
-  b.framesInRep = 0;
-  b.restFrames = 0;
+  b.policy.framesInRep = 0;
+  b.policy.restFrames = 0;
   insertParticleBody(index);
   switchEvents.push_back(e);
   return true;
@@ -183,41 +183,43 @@ bool HybridWorld::Impl::toRigid(std::uint32_t index, SwitchCause cause) {
   e.cause = cause;
   try {
     bridge::FitOptions fit;
-    fit.warmStart = b.pose.orientation;
-    bridge::RigidConversion c = bridge::clusterToRigid(*b.cluster, particles.positions(b.group),
-                                                       particles.velocities(b.group), fit);
+    fit.warmStart = b.particle.pose.orientation;
+    bridge::RigidConversion c =
+        bridge::clusterToRigid(*b.cluster, particles.positions(b.particle.group),
+                               particles.velocities(b.particle.group), fit);
     e.report = c.report;
     // The Bullet body keeps its own mass and inertia (the template reproduces them).
     c.state.mass = b.def.mass;
-    c.state.inertia = b.localInertia;
-    bridge::applyRigidState(c.state, *b.rigid);
-    b.rigid->clearForces();
+    c.state.inertia = b.rigid.localInertia;
+    bridge::applyRigidState(c.state, *b.rigid.body);
+    b.rigid.body->clearForces();
     // Probe before entering the world: contactTest needs only the shape and the transform.
     eraseParticleBody(index);
     // Free flight: no contact of the group in the last sub-step (the particle world's own
     // count, taken at the end of the last step before any structural change). A group that
     // has not been stepped yet is judged by a contact probe of the rigid body.
-    e.freeFlight = b.contactsKnown ? b.lastContacts == 0 : !rigidTouching(*b.rigid, index);
-    closeGap(*b.rigid);
+    e.freeFlight = b.particle.contactsKnown ? b.particle.lastContacts == 0
+                                            : !rigidTouching(*b.rigid.body, index);
+    closeGap(*b.rigid.body);
     if (e.freeFlight)
-      b.rigid->setLinearVelocity(
+      b.rigid.body->setLinearVelocity(
           detail::bt(c.state.linearVelocity - 0.5f * settings.fixedDt * settings.gravity));
   } catch (const Error&) {
     insertParticleBody(index);
     return false;
   }
-  particles.removeGroup(b.group);
-  b.group = {};
+  particles.removeGroup(b.particle.group);
+  b.particle.group = {};
   {
-    const btTransform& t = b.rigid->getWorldTransform();
-    b.lastFinite = {fromBt(t.getOrigin()), detail::fromBt(t.getRotation())};
+    const btTransform& t = b.rigid.body->getWorldTransform();
+    b.rigid.lastFinite = {fromBt(t.getOrigin()), detail::fromBt(t.getRotation())};
   }
-  b.rigid->forceActivationState(ACTIVE_TAG);
-  b.rigid->setDeactivationTime(0.0f);
-  world->addRigidBody(b.rigid.get());
+  b.rigid.body->forceActivationState(ACTIVE_TAG);
+  b.rigid.body->setDeactivationTime(0.0f);
+  world->addRigidBody(b.rigid.body.get());
   b.rep = Representation::Rigid;
-  b.framesInRep = 0;
-  b.restFrames = 0;
+  b.policy.framesInRep = 0;
+  b.policy.restFrames = 0;
   switchEvents.push_back(e);
   return true;
 }
@@ -229,12 +231,12 @@ void HybridWorld::Impl::fracture(std::uint32_t index) {
   const bridge::ClusterTemplate& t = *held;
   scratch.clear();
   for (std::uint32_t l = 0; l < t.links.size(); ++l)
-    if (particles.isBroken(parent.group, l)) scratch.push_back(l);
+    if (particles.isBroken(parent.particle.group, l)) scratch.push_back(l);
   if (scratch.empty()) return;
   std::vector<bridge::Fragment> fragments;
   try {
-    fragments = bridge::splitFragments(t, particles.positions(parent.group),
-                                       particles.velocities(parent.group), scratch);
+    fragments = bridge::splitFragments(t, particles.positions(parent.particle.group),
+                                       particles.velocities(parent.particle.group), scratch);
   } catch (const Error&) {
     return;
   }
@@ -243,14 +245,15 @@ void HybridWorld::Impl::fracture(std::uint32_t index) {
   FractureEvent e;
   e.parent = idOf(index);
   {
-    const Vec3 c = particles.centerOfMass(parent.group);
-    const Vec3 p = particles.linearMomentum(parent.group);
+    const Vec3 c = particles.centerOfMass(parent.particle.group);
+    const Vec3 p = particles.linearMomentum(parent.particle.group);
     e.linearMomentumBefore = p.cast<double>();
-    e.angularMomentumBefore = (particles.angularMomentum(parent.group) + c.cross(p)).cast<double>();
+    e.angularMomentumBefore =
+        (particles.angularMomentum(parent.particle.group) + c.cross(p)).cast<double>();
   }
   const BodyDef parentDef = parent.def;
-  const pbd::GroupHandle parentGroup = parent.group;
-  if (parent.proxy.isSet()) removeProxy(parent);
+  const pbd::GroupHandle parentGroup = parent.particle.group;
+  if (parent.proxy.handle.isSet()) removeProxy(parent);
   particles.removeGroup(parentGroup);
   eraseParticleBody(index);
   releaseSlot(index);
@@ -279,28 +282,28 @@ void HybridWorld::Impl::fracture(std::uint32_t index) {
       b.def.policies.impact.enabled = false;
       b.def.policies.regionOfInterest = false;
     }
-    b.localInertia = s.inertia;
-    b.pose = s.pose();
-    b.lastFinite = s.pose();
+    b.rigid.localInertia = s.inertia;
+    b.particle.pose = s.pose();
+    b.rigid.lastFinite = s.pose();
     try {
-      b.shape = bridge::makeBulletShape(f.shape);
+      b.rigid.shape = bridge::makeBulletShape(f.shape);
     } catch (const Error&) {
-      b.shape = bridge::makeBulletShape(bridge::ShapeDesc::sphere(t.settings.particleRadius));
+      b.rigid.shape = bridge::makeBulletShape(bridge::ShapeDesc::sphere(t.settings.particleRadius));
     }
-    btRigidBody::btRigidBodyConstructionInfo info(s.mass, nullptr, b.shape.get(),
+    btRigidBody::btRigidBodyConstructionInfo info(s.mass, nullptr, b.rigid.shape.get(),
                                                   detail::bt(s.inertia));
     info.m_startWorldTransform = btTransform(detail::bt(s.orientation), detail::bt(s.position));
     info.m_friction = parentDef.material.friction;
     info.m_restitution = parentDef.material.restitution;
-    b.rigid = std::make_unique<btRigidBody>(info);
-    b.rigid->setUserIndex(int(k));
+    b.rigid.body = std::make_unique<btRigidBody>(info);
+    b.rigid.body->setUserIndex(int(k));
     countPolicies(b, +1);
-    b.rigid->setAngularVelocity(detail::bt(s.angularVelocity));
-    const bool freeFlight = !rigidTouching(*b.rigid, k);
-    b.rigid->setLinearVelocity(
+    b.rigid.body->setAngularVelocity(detail::bt(s.angularVelocity));
+    const bool freeFlight = !rigidTouching(*b.rigid.body, k);
+    b.rigid.body->setLinearVelocity(
         detail::bt(freeFlight ? Vec3(s.linearVelocity - 0.5f * settings.fixedDt * settings.gravity)
                               : s.linearVelocity));
-    world->addRigidBody(b.rigid.get());
+    world->addRigidBody(b.rigid.body.get());
     ++liveBodies;
     e.fragments.push_back(idOf(k));
   }

@@ -6,6 +6,8 @@
 #include <chimera/bridge/fragments.h>
 #include <chimera/hybrid/hybrid_world.h>
 
+#include "body_record.h"
+
 #include <btBulletDynamicsCommon.h>
 
 #include <cmath>
@@ -90,53 +92,6 @@ inline pbd::Material particleMaterial(const Material& m) {
   p.restitution = m.restitution;
   return p;
 }
-
-// A body: hot state first, the definition (cold) last. The Bullet shape and body live as long
-// as the body, whichever its representation (the btRigidBody is merely out of the world while
-// the body is particles). Declaration order matters: `rigid` is destroyed before `shape`.
-struct Body {
-  std::uint32_t generation = 0;
-  bool alive = false;
-  Representation rep = Representation::Rigid;
-  pbd::GroupHandle group;    // Particles only
-  pbd::ProxyHandle proxy;    // Rigid, near particles (or pinned by a rope)
-  bool proxyUsed = false;    // refreshed by this step's gather
-  bool proxyParked = false;  // kept for reuse, far away (no allocation when it is needed again)
-  int proxyIdle = 0;         // steps without particles near it (active, then parked)
-  float proxyMassScale = 1.0f;
-  Vec3 loadCentre = Vec3::Zero();  // mass centre of the particle groups resting on it
-  std::uint64_t supportMark = 0;   // == Impl::supportStamp: Bullet holds it up this step
-  float proxyImpulse = 0.0f;       // |linear impulse| the particles gave it in the last step, N s
-  int ropePins = 0;
-  // Rigid: the last finite pose seen at the end of a step (restored if Bullet's state turns
-  // non-finite), and whether the body is quarantined (out of the Bullet world, frozen).
-  Pose lastFinite;
-  bool quarantined = false;
-  // Particles: contacts of its group in the last sub-step of the last step (free-flight test of
-  // a switch to rigid); known once the group has been through a step.
-  std::uint32_t lastContacts = 0;
-  bool contactsKnown = false;
-  Pose pose;  // Particles: last fitted pose (warm start of the next fit)
-  // Queued switch.
-  bool pending = false;
-  Representation pendingTo = Representation::Rigid;
-  SwitchCause pendingCause = SwitchCause::Request;
-  bool fracturePending = false;
-  // Policies' memory.
-  int restFrames = 0;
-  std::uint64_t framesInRep = 0;
-  // Force and torque (about the centre of mass) for the next step.
-  Vec3 force = Vec3::Zero();
-  Vec3 torque = Vec3::Zero();
-  bridge::BulletShape shape;
-  std::unique_ptr<btRigidBody> rigid;
-  std::shared_ptr<const bridge::ClusterTemplate> cluster;
-  Vec3 localInertia = Vec3::Ones();
-  // The body's shape as particle-world colliders in the body frame (built on first use).
-  std::vector<pbd::Collider> proxyShapes;
-  bool proxyShapesBuilt = false;
-  BodyDef def;
-};
 
 // Static geometry: a Bullet static body plus (for planes and boxes) a particle collider.
 struct StaticGeometry {
