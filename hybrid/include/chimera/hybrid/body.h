@@ -104,7 +104,7 @@ struct BodyDef {
   float mass = 1.0f;  ///< kg, finite, > 0 (static geometry has its own calls).
   Material material;
   Pose pose;                            ///< Centre of mass and orientation (unit quaternion).
-  Vec3 linearVelocity = Vec3::Zero();   ///< m/s, Bullet's convention (see HybridWorld).
+  Vec3 linearVelocity = Vec3::Zero();   ///< m/s, Bullet's convention (hybrid/README.md).
   Vec3 angularVelocity = Vec3::Zero();  ///< rad/s, world frame.
   /// How the body is sampled into particles. The material of the particle group is taken from
   /// `material` (settings.material is ignored).

@@ -26,7 +26,7 @@ struct SwitchEvent {
   Representation to = Representation::Particles;
   SwitchCause cause = SwitchCause::Request;
   /// True when the body was in free flight (no contact) and its velocity was shifted by
-  /// g dt / 2 between Bullet's and the particles' convention (see HybridWorld).
+  /// g dt / 2 between Bullet's and the particles' convention (hybrid/README.md).
   bool freeFlight = false;
   /// The bridge's figures for the conversion (momenta, energies, fit).
   bridge::ConversionReport report;
@@ -44,7 +44,7 @@ struct FractureEvent {
   bridge::Vec3d angularMomentumAfter = bridge::Vec3d::Zero();  ///< Sum, about the origin.
 };
 
-/// Wall-clock time of each stage of the last step (DESIGN.md), milliseconds.
+/// Wall-clock time of each stage of the last step (hybrid/README.md, Stages of the step), ms.
 struct StepProfile {
   double commands = 0.0;      ///< 1. Apply queued switches and fractures.
   double rigidStep = 0.0;     ///< 2. Bullet's stepSimulation.

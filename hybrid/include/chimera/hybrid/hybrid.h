@@ -1,6 +1,6 @@
 #pragma once
 /// chimera::hybrid: HybridWorld, bodies that are Bullet rigid bodies or XPBD particle clusters
-/// and switch between the two while the game runs (see hybrid_world.h for the design notes).
+/// and switch between the two while the game runs (design notes: hybrid/README.md).
 
 #include <chimera/hybrid/body.h>
 #include <chimera/hybrid/events.h>

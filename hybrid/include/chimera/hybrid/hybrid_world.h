@@ -1,55 +1,14 @@
 #pragma once
 /// HybridWorld: one world in which each body is a Bullet rigid body or an XPBD particle cluster,
 /// the two kinds touching each other both ways, and bodies changing representation at step
-/// boundaries while keeping their id.
-///
-/// Design
-/// ------
-/// The world owns a btDiscreteDynamicsWorld (with its broadphase, dispatcher, solver, shapes and
-/// bodies, all by RAII) and a pbd::ParticleWorld. A body owns its Bullet shape and its
-/// btRigidBody for its whole life; in the Particles representation the btRigidBody is merely
-/// out of the Bullet world, and a particle group sampled from the body's shared ClusterTemplate
-/// stands in for it. A switch moves the state (bridge conversions, exact momenta) and keeps the
-/// id. One step(dt) runs seven stages, each timed in StepProfile:
-///   1. commands: queued switches and fractures, in ascending body index;
-///   2. rigid step: stepSimulation(dt, 0), one Bullet step of exactly dt;
-///   3. gather: every rigid body whose bounds overlap a particle group's (inflated by the
-///      distance it can travel) gets a rigid proxy in the particle world, set to its pose at
-///      the start of the step (x - v dt) with Bullet's new velocity, so during the particle
-///      step the proxy sweeps the same path the Bullet body just took;
-///   4. particle step: sub-steps of the particle world (proxies pushed by the contacts);
-///   5. write back: the impulses the particles gave each proxy go onto its Bullet body (the
-///      body is woken). The angular part keeps the total angular momentum about the origin
-///      exact (pbd::ProxyImpulse::angularAboutOrigin). A free body hit harder than a resting
-///      contact (velocity change > 2 |g| dt) also takes the proxy's end pose, so the next
-///      step's proxy starts where this one ended. A body Bullet holds up with particles resting
-///      on it is a heavier proxy (HybridSettings::supportMassRatio) and gets the impulse along
-///      `up` whole, sideways J_t / scale, with the load through the groups' centre of mass;
-///   Proxies are pooled: an unneeded proxy is parked far away and reused (removed after 600
-///   idle steps), so a steady scene allocates nothing. A rigid body that turns non-finite is
-///   quarantined (HybridStepReport::quarantined).
-///   6. policies: impact, rest, fracture, region of interest, budget; they queue switches;
-///   7. report: cluster poses (warm-started shape matching fit), quarantines, events.
-/// With every body rigid, stages 3 to 5 do nothing and the Bullet world evolves exactly as a
-/// plain btDiscreteDynamicsWorld built with the same settings and creation order would.
-///
-/// Velocity convention. Bullet integrates v += g dt; x += v dt, so in free flight its stored
-/// velocity is the true velocity half a step earlier: its trajectory is the exact parabola of a
-/// body whose velocity at the step time is v_bullet + g dt / 2. The particle world's velocities
-/// are true velocities at the step time. Queries return each representation's own velocity
-/// (Rigid: Bullet's stored velocity; Particles: the particles' mass-weighted mean), and so do
-/// momentum and kinetic energy. A switch of a body in free flight (no contact within the
-/// contact slop, judged by a Bullet contact test, or for particles by their bounds touching
-/// static geometry, a rigid body or another cluster) converts between the conventions
-/// (v_particles = v_bullet + g dt / 2 and back), so a switched body continues on its twin's
-/// parabola. A body in contact is converted without the shift: Bullet's post-solver velocity is
-/// then an end-of-step velocity (a resting body has v = 0 on both sides), and shifting it would
-/// push a resting body into its support at g dt / 2 (8 cm/s at 60 Hz).
-///
+/// boundaries while keeping their id. One step() runs seven timed stages (commands, rigid step,
+/// gather, particle step, write back, policies, report). Velocities follow each
+/// representation's convention: Bullet's stored velocity lags the true one by g dt / 2 in free
+/// flight, and a switch in free flight converts between the two. The design (stages, coupling,
+/// velocity convention, policies, switching, ids) is in hybrid/README.md.
 /// Not thread-safe; no hidden threads; deterministic: the same calls give bit-identical results.
-/// Errors: every call that rejects its input throws chimera::Error naming the field and value and
-/// leaves the world unchanged. step() never throws (except for a non-positive dt, before any
-/// change).
+/// Errors: a call that rejects its input throws chimera::Error naming the field and value and
+/// leaves the world unchanged; step() never throws.
 
 #include <chimera/bridge/conversion.h>
 #include <chimera/hybrid/body.h>
@@ -117,7 +76,7 @@ struct RopeId {
   friend bool operator==(const RopeId&, const RopeId&) = default;
 };
 
-/// The hybrid world (see the design notes above).
+/// The hybrid world (hybrid/README.md).
 class HybridWorld {
  public:
   /// Throws chimera::Error on invalid settings.
@@ -197,8 +156,8 @@ class HybridWorld {
   Pose transform(BodyId id) const;
   /// Centre of mass, m.
   Vec3 centerOfMass(BodyId id) const;
-  /// m/s, in the representation's convention (see the design notes: Rigid is Bullet's stored
-  /// velocity, which in free flight lags the true velocity by g dt / 2).
+  /// m/s, in the representation's convention (Rigid: Bullet's stored velocity, which in free
+  /// flight lags the true velocity by g dt / 2; hybrid/README.md).
   Vec3 linearVelocity(BodyId id) const;
   /// rad/s, world frame (Particles: I^-1 L with the template inertia in the fitted frame).
   Vec3 angularVelocity(BodyId id) const;
