@@ -4,6 +4,7 @@
 #include "moments.h"
 
 #include <algorithm>
+#include <limits>
 #include <numbers>
 
 namespace chimera::bridge {
@@ -58,6 +59,55 @@ class PreparedShape {
     return false;
   }
 
+  // Depth of p below the collision surface, m (> 0 inside): exact for boxes, spheres, capsules,
+  // cylinders, hulls (of the planes found) and meshes, a lower bound for cones (distance to the
+  // lateral line and the base plane) and compounds (the deepest child).
+  double depth(const Vec3d& p) const {
+    switch (s_.type) {
+      case ShapeType::Box:
+        return (s_.halfExtents.cast<double>() - p.cwiseAbs()).minCoeff();
+      case ShapeType::Sphere:
+        return s_.radius - p.norm();
+      case ShapeType::Capsule: {
+        Vec3d q = p;
+        q[s_.axis] -= std::clamp(p[s_.axis], -double(s_.halfHeight), double(s_.halfHeight));
+        return s_.radius - q.norm();
+      }
+      case ShapeType::Cylinder:
+        return std::min(s_.halfHeight - std::fabs(p[s_.axis]), s_.radius - radial(p));
+      case ShapeType::Cone: {
+        const double a = p[s_.axis], h = s_.halfHeight, r = s_.radius;
+        const double lateral = (2.0 * h * (r - radial(p)) - r * (a + h)) / std::hypot(r, 2.0 * h);
+        return std::min(a + h, lateral) + s_.margin;
+      }
+      case ShapeType::ConvexHull: {
+        double d = std::numeric_limits<double>::infinity();
+        for (const Plane& pl : planes_) d = std::min(d, pl.d - pl.n.dot(p));
+        return d + s_.margin;
+      }
+      case ShapeType::Compound: {
+        double d = -std::numeric_limits<double>::infinity();
+        for (std::size_t i = 0; i < children_.size(); ++i) {
+          const ShapeChild& c = s_.children[i];
+          const Vec3d local =
+              c.pose.orientation.cast<double>().conjugate() * (p - c.pose.position.cast<double>());
+          d = std::max(d, children_[i].depth(local));
+        }
+        return d;
+      }
+      case ShapeType::TriangleMesh: {
+        double d2 = std::numeric_limits<double>::infinity();
+        for (const auto& t : s_.triangles)
+          d2 = std::min(d2, (p - closestOnTriangle(p, s_.points[t[0]].cast<double>(),
+                                                   s_.points[t[1]].cast<double>(),
+                                                   s_.points[t[2]].cast<double>()))
+                                .squaredNorm());
+        return windingNumber(p) > 0.5 ? std::sqrt(d2) : -std::sqrt(d2);
+      }
+    }
+    return -std::numeric_limits<double>::infinity();
+  }
+
  private:
   struct Plane {
     Vec3d n;
@@ -67,6 +117,28 @@ class PreparedShape {
   double radial(const Vec3d& p) const {
     const int i = (s_.axis + 1) % 3, j = (s_.axis + 2) % 3;
     return std::hypot(p[i], p[j]);
+  }
+
+  // Closest point to p on triangle abc (Ericson, Real-Time Collision Detection, 5.1.5).
+  static Vec3d closestOnTriangle(const Vec3d& p, const Vec3d& a, const Vec3d& b, const Vec3d& c) {
+    const Vec3d ab = b - a, ac = c - a, ap = p - a;
+    const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+    if (d1 <= 0 && d2 <= 0) return a;
+    const Vec3d bp = p - b;
+    const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+    if (d3 >= 0 && d4 <= d3) return b;
+    const double vc = d1 * d4 - d3 * d2;
+    if (vc <= 0 && d1 >= 0 && d3 <= 0) return a + d1 / (d1 - d3) * ab;
+    const Vec3d cp = p - c;
+    const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+    if (d6 >= 0 && d5 <= d6) return c;
+    const double vb = d5 * d2 - d1 * d6;
+    if (vb <= 0 && d2 >= 0 && d6 <= 0) return a + d2 / (d2 - d6) * ac;
+    const double va = d3 * d6 - d5 * d4;
+    if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0)
+      return b + (d4 - d3) / ((d4 - d3) + (d5 - d6)) * (c - b);
+    const double denom = 1.0 / (va + vb + vc);
+    return a + ab * (vb * denom) + ac * (vc * denom);
   }
 
   // Generalised winding number (sum of solid angles / 4 pi, Van Oosterom & Strackee 1983):
@@ -154,10 +226,215 @@ void validateSettings(const ClusterSettings& c) {
 }
 
 struct Lattice {
-  Eigen::Vector3i n;  // cells per axis
+  Eigen::Vector3i n = Eigen::Vector3i::Zero();  // nodes per axis
   std::vector<Vec3d> points;
   std::vector<Eigen::Vector3i> cells;
 };
+
+// True when the lattice is a usable three-dimensional sample: enough points for the 10 moment
+// equations, two layers in every direction, and a non-degenerate spread.
+bool solidSample(const Lattice& lat) {
+  if (lat.points.size() < 10) return false;
+  Eigen::Vector3i minC = lat.cells[0], maxC = lat.cells[0];
+  for (const auto& c : lat.cells) {
+    minC = minC.cwiseMin(c);
+    maxC = maxC.cwiseMax(c);
+  }
+  if (((maxC - minC).array() < 1).any()) return false;
+  Vec3d mean = Vec3d::Zero();
+  for (const Vec3d& p : lat.points) mean += p;
+  mean /= double(lat.points.size());
+  Mat3d s = Mat3d::Zero();
+  for (const Vec3d& p : lat.points) s += (p - mean) * (p - mean).transpose();
+  const Vec3d ev = Eigen::SelfAdjointEigenSolver<Mat3d>(s).eigenvalues();
+  return ev[0] > 1e-8 * ev[2];
+}
+
+void checkBudget(double cells, std::size_t kept, const ShapeDesc& shape, double r,
+                 const ClusterSettings& settings) {
+  if (cells > 8.0 * settings.maxParticles + 64.0)
+    fail("Sampling ", toString(shape.type), " with ClusterSettings.particleRadius ", r,
+         " m needs a lattice of ", cells, " cells, more than 8 x ClusterSettings.maxParticles ",
+         settings.maxParticles);
+  if (kept > settings.maxParticles)
+    fail("Sampling ", toString(shape.type), " with ClusterSettings.particleRadius ", r, " m needs ",
+         kept, " particles > ClusterSettings.maxParticles ", settings.maxParticles);
+}
+
+// Nodes from lo + r to hi - r of the collision bounds (spacing <= 2r), kept where the core
+// contains them and they lie at least r below the collision surface. Refined (spacing halved)
+// while the kept nodes are not a solid sample (cone tips, thin children). Empty when the shape
+// is thinner than 2r along an axis or no refinement gives a solid sample.
+Lattice insetLattice(const ShapeDesc& shape, const PreparedShape& prepared, double r,
+                     const ClusterSettings& settings) {
+  const pbd::Aabb box = localBounds(shape);
+  const Vec3d lo = box.min.cast<double>() + Vec3d::Constant(r);
+  const Vec3d w = (box.max - box.min).cast<double>() - Vec3d::Constant(2.0 * r);
+  Lattice lat;
+  if (!(w.minCoeff() > 1e-6 * r)) return lat;
+  const double tol =
+      1e-9 * std::max(1.0, double(box.max.cwiseAbs().cwiseMax(box.min.cwiseAbs()).maxCoeff()));
+  Eigen::Vector3i n;
+  for (int k = 0; k < 3; ++k) n[k] = std::max(2, int(std::ceil(w[k] / (2.0 * r) - 1e-6)) + 1);
+  for (int refine = 0; refine < 5; ++refine, n = 2 * n - Eigen::Vector3i::Ones()) {
+    const double cells = double(n[0]) * n[1] * n[2];
+    if (refine > 0 && cells > 8.0 * settings.maxParticles + 64.0) break;
+    checkBudget(cells, 0, shape, r, settings);
+    lat.n = n;
+    lat.points.clear();
+    lat.cells.clear();
+    const Vec3d step = w.cwiseQuotient((n - Eigen::Vector3i::Ones()).cast<double>());
+    for (int i = 0; i < n[0]; ++i)
+      for (int j = 0; j < n[1]; ++j)
+        for (int k = 0; k < n[2]; ++k) {
+          const Vec3d p = lo + Vec3d(i, j, k).cwiseProduct(step);
+          if (prepared.contains(p) && prepared.depth(p) >= r - tol) {
+            lat.points.push_back(p);
+            lat.cells.emplace_back(i, j, k);
+          }
+        }
+    checkBudget(cells, lat.points.size(), shape, r, settings);
+    if (solidSample(lat)) return lat;
+  }
+  return {};
+}
+
+// The cell-centred lattice of the core bounds (spacing ~2r, at least two cells per axis),
+// refined while it is not a solid sample: for shapes too thin for an inset lattice.
+Lattice coreLattice(const ShapeDesc& shape, const PreparedShape& prepared, double r,
+                    const ClusterSettings& settings) {
+  const pbd::Aabb box = coreBounds(shape);
+  const Vec3d lo = box.min.cast<double>(), ext = (box.max - box.min).cast<double>();
+  Lattice lat;
+  Eigen::Vector3i n;
+  for (int k = 0; k < 3; ++k) n[k] = std::max(2, int(std::lround(ext[k] / (2.0 * r))));
+  for (int refine = 0; refine < 5; ++refine, n *= 2) {
+    const double cells = double(n[0]) * n[1] * n[2];
+    if (refine > 0 && cells > 8.0 * settings.maxParticles + 64.0) break;
+    checkBudget(cells, 0, shape, r, settings);
+    lat.n = n;
+    lat.points.clear();
+    lat.cells.clear();
+    for (int i = 0; i < n[0]; ++i)
+      for (int j = 0; j < n[1]; ++j)
+        for (int k = 0; k < n[2]; ++k) {
+          const Vec3d p =
+              lo + Vec3d((i + 0.5) / n[0], (j + 0.5) / n[1], (k + 0.5) / n[2]).cwiseProduct(ext);
+          if (prepared.contains(p)) {
+            lat.points.push_back(p);
+            lat.cells.emplace_back(i, j, k);
+          }
+        }
+    checkBudget(cells, lat.points.size(), shape, r, settings);
+    if (solidSample(lat)) return lat;
+  }
+  fail("ShapeDesc(", toString(shape.type), ") is too thin for ClusterSettings.particleRadius ", r,
+       " m: the sample does not span two layers in every direction");
+}
+
+// The moment equations: sum_i m_i phi(q_i) = target, with phi the 10 monomials of degree <= 2
+// of the positions scaled to O(1), and masses normalised to a unit total.
+using Vec10 = Eigen::Matrix<double, 10, 1>;
+using Mat10 = Eigen::Matrix<double, 10, 10>;
+
+Vec10 phi(const Vec3d& q) {
+  Vec10 f;
+  f << 1.0, q.x(), q.y(), q.z(), q.x() * q.x(), q.y() * q.y(), q.z() * q.z(), q.x() * q.y(),
+      q.x() * q.z(), q.y() * q.z();
+  return f;
+}
+
+// Pseudo-inverse solve of a symmetric positive semi-definite system (a lattice with only two
+// layers along an axis makes the monomials dependent: x^2 is then affine in x).
+Vec10 solvePsd(const Mat10& a, const Vec10& b) {
+  const Eigen::SelfAdjointEigenSolver<Mat10> es(a);
+  const Vec10 ev = es.eigenvalues();
+  const double cut = 1e-13 * std::max(ev.cwiseAbs().maxCoeff(), 1e-300);
+  Vec10 y = es.eigenvectors().transpose() * b;
+  for (int k = 0; k < 10; ++k) y[k] = ev[k] > cut ? y[k] / ev[k] : 0.0;
+  return es.eigenvectors() * y;
+}
+
+// Masses normalised to sum 1, each >= 1e-3 of the mean, meeting the moments to 1e-10;
+// empty when no such masses were found. Quadratic first, then maximum entropy.
+struct MassSolution {
+  std::vector<double> m;
+  SamplingPath path = SamplingPath::MomentMatchedMasses;
+};
+
+bool acceptable(const std::vector<double>& m, const std::vector<Vec3d>& q, const Vec10& target) {
+  const double floor = 1e-3 / double(m.size());
+  Vec10 sum = Vec10::Zero();
+  for (std::size_t i = 0; i < m.size(); ++i) {
+    if (!(m[i] >= floor)) return false;
+    sum += m[i] * phi(q[i]);
+  }
+  return (sum - target).cwiseAbs().maxCoeff() <= 1e-10;
+}
+
+MassSolution solveMasses(const std::vector<Vec3d>& q, const Vec10& target) {
+  const std::size_t n = q.size();
+  MassSolution out;
+  // m_i = c.phi(q_i): the Gram system sum_i phi_i phi_i^T c = target (m0 = c_0, m0 d = c_1..3,
+  // m0 A = the quadratic coefficients).
+  Mat10 g = Mat10::Zero();
+  for (const Vec3d& p : q) {
+    const Vec10 f = phi(p);
+    g.selfadjointView<Eigen::Lower>().rankUpdate(f);
+  }
+  g = g.selfadjointView<Eigen::Lower>();
+  const Vec10 c = solvePsd(g, target);
+  std::vector<double> m(n);
+  for (std::size_t i = 0; i < n; ++i) m[i] = c.dot(phi(q[i]));
+  if (acceptable(m, q, target)) {
+    out.m = std::move(m);
+    out.path = SamplingPath::MomentMatchedMasses;
+    return out;
+  }
+  // m_i = exp(c.phi(q_i)) / n: Newton on the convex dual F(c) = sum_i m_i(c) - c.target, whose
+  // gradient is the moment residual; it has a minimiser exactly when positive masses exist.
+  Vec10 lambda = Vec10::Zero();
+  auto masses = [&](const Vec10& l, std::vector<double>& mm) {
+    double f = -l.dot(target);
+    for (std::size_t i = 0; i < n; ++i) {
+      const double e = l.dot(phi(q[i]));
+      if (!(e < 300.0)) return std::numeric_limits<double>::infinity();
+      mm[i] = std::exp(e) / double(n);
+      f += mm[i];
+    }
+    return f;
+  };
+  std::vector<double> trial(n);
+  double f = masses(lambda, m);
+  for (int it = 0; it < 100; ++it) {
+    Vec10 grad = -target;
+    Mat10 h = Mat10::Zero();
+    for (std::size_t i = 0; i < n; ++i) {
+      const Vec10 fi = phi(q[i]);
+      grad += m[i] * fi;
+      h.selfadjointView<Eigen::Lower>().rankUpdate(fi, m[i]);
+    }
+    if (grad.cwiseAbs().maxCoeff() <= 1e-12) break;
+    h = h.selfadjointView<Eigen::Lower>();
+    const Vec10 step = -solvePsd(h, grad);
+    const double slope = grad.dot(step);
+    if (!(slope < 0)) break;
+    double s = 1.0, ft = 0;
+    for (int k = 0; k < 60; ++k, s *= 0.5) {
+      ft = masses(lambda + s * step, trial);
+      if (ft <= f + 1e-4 * s * slope) break;
+    }
+    if (!(ft <= f + 1e-4 * s * slope)) break;  // no descent: infeasible (c runs off)
+    lambda += s * step;
+    f = ft;
+    m.swap(trial);
+  }
+  if (acceptable(m, q, target)) {
+    out.m = std::move(m);
+    out.path = SamplingPath::PositiveMasses;
+  }
+  return out;
+}
 
 }  // namespace
 
@@ -172,94 +449,91 @@ std::shared_ptr<const ClusterTemplate> buildClusterTemplate(const ShapeDesc& sha
   validate(mass);
   validateSettings(settings);
 
-  const pbd::Aabb box = coreBounds(shape);
-  const Vec3d lo = box.min.cast<double>(), ext = (box.max - box.min).cast<double>();
+  const pbd::Aabb core = coreBounds(shape);
   const double r = settings.particleRadius;
-  if (0.5 * ext.maxCoeff() < r)
+  const double halfMax = 0.5 * (core.max - core.min).cast<double>().maxCoeff();
+  if (halfMax < r)
     fail("ShapeDesc(", toString(shape.type), ") is smaller than one particle: largest half extent ",
-         0.5 * ext.maxCoeff(), " m < ClusterSettings.particleRadius ", r, " m");
+         halfMax, " m < ClusterSettings.particleRadius ", r, " m");
 
-  // Cell-centred lattice, spacing 2r, never fewer than two cells along an axis; refined while
-  // the kept points do not span two layers in every direction (cone tips, thin children).
   const PreparedShape prepared(shape);
-  Lattice lat;
-  Eigen::Vector3i n;
-  for (int k = 0; k < 3; ++k) n[k] = std::max(2, int(std::lround(ext[k] / (2.0 * r))));
-  bool ok = false;
-  for (int refine = 0; refine < 5 && !ok; ++refine, n *= 2) {
-    const double cells = double(n[0]) * n[1] * n[2];
-    if (cells > 8.0 * settings.maxParticles + 64.0) {
-      if (refine > 0) break;  // refining for thinness ran out of budget: "too thin" below
-      fail("Sampling ", toString(shape.type), " with ClusterSettings.particleRadius ", r,
-           " m needs a lattice of ", cells, " cells, more than 8 x ClusterSettings.maxParticles ",
-           settings.maxParticles);
-    }
-    lat.n = n;
-    lat.points.clear();
-    lat.cells.clear();
-    for (int i = 0; i < n[0]; ++i)
-      for (int j = 0; j < n[1]; ++j)
-        for (int k = 0; k < n[2]; ++k) {
-          const Vec3d p =
-              lo + Vec3d((i + 0.5) / n[0], (j + 0.5) / n[1], (k + 0.5) / n[2]).cwiseProduct(ext);
-          if (prepared.contains(p)) {
-            lat.points.push_back(p);
-            lat.cells.emplace_back(i, j, k);
-          }
-        }
-    if (lat.points.size() > settings.maxParticles)
-      fail("Sampling ", toString(shape.type), " with ClusterSettings.particleRadius ", r,
-           " m needs ", lat.points.size(), " particles > ClusterSettings.maxParticles ",
-           settings.maxParticles);
-    if (lat.points.size() < 8) continue;
-    Eigen::Vector3i minC = lat.cells[0], maxC = lat.cells[0];
-    for (const auto& c : lat.cells) {
-      minC = minC.cwiseMin(c);
-      maxC = maxC.cwiseMax(c);
-    }
-    if (((maxC - minC).array() < 1).any()) continue;
-    Vec3d mean = Vec3d::Zero();
-    for (const Vec3d& p : lat.points) mean += p;
-    mean /= double(lat.points.size());
-    Mat3d s = Mat3d::Zero();
-    for (const Vec3d& p : lat.points) s += (p - mean) * (p - mean).transpose();
-    const Vec3d ev = Eigen::SelfAdjointEigenSolver<Mat3d>(s).eigenvalues();
-    ok = ev[0] > 1e-8 * ev[2];
-  }
-  if (!ok)
-    fail("ShapeDesc(", toString(shape.type), ") is too thin for ClusterSettings.particleRadius ", r,
-         " m: the sample does not span two layers in every direction");
-
+  Lattice lat = insetLattice(shape, prepared, r, settings);
+  if (lat.points.empty()) lat = coreLattice(shape, prepared, r, settings);
   const std::size_t count = lat.points.size();
-  auto t = std::make_shared<ClusterTemplate>();
-  t->shape = shape;
-  t->massProperties = mass;
-  t->settings = settings;
-  const double mi = double(mass.mass) / double(count);
-  t->masses.assign(count, float(mi));
 
-  // Shift: sum m_i r_i = 0.
+  // Target moments, positions scaled by the largest half extent so the monomials are O(1).
+  // Second moment S* = tr(I)/2 Id - I (diagonal); its entries are >= 0 exactly when the inertia
+  // satisfies the triangle inequality (validated above; clamp the rounding).
+  const double scale = halfMax;
+  const Vec3d ib = mass.inertia.cast<double>();
+  const Vec3d second = (Vec3d::Constant(0.5 * ib.sum()) - ib).cwiseMax(0.0);
+  Vec10 target = Vec10::Zero();
+  target[0] = 1.0;
+  target.segment<3>(4) = second / (double(mass.mass) * scale * scale);
+
+  // The inertia map of the equal-mass lattice about its centroid (the blend's end point).
   Vec3d mean = Vec3d::Zero();
   for (const Vec3d& p : lat.points) mean += p;
   mean /= double(count);
-  t->samplingShift = (-mean).cast<float>();
   Mat3d s = Mat3d::Zero();
-  for (Vec3d& p : lat.points) {
-    p -= mean;
-    s += mi * p * p.transpose();
-  }
-  // Target second moment S* = tr(I)/2 Id - I (diagonal); its entries are >= 0 exactly when the
-  // inertia satisfies the triangle inequality (validated above; clamp the rounding).
-  const Vec3d ib = mass.inertia.cast<double>();
-  const Vec3d target = (Vec3d::Constant(0.5 * ib.sum()) - ib).cwiseMax(0.0);
+  for (const Vec3d& p : lat.points) s += (p - mean) * (p - mean).transpose() / double(count);
   const Eigen::SelfAdjointEigenSolver<Mat3d> es(s);
   const Mat3d sInvSqrt = es.eigenvectors() *
                          es.eigenvalues().cwiseSqrt().cwiseInverse().asDiagonal() *
                          es.eigenvectors().transpose();
-  const Mat3d tmap = target.cwiseSqrt().asDiagonal() * sInvSqrt;
-  t->inertiaMap = tmap.cast<float>();
+  const Mat3d tmap = (second / double(mass.mass)).cwiseSqrt().asDiagonal() * sInvSqrt;
+
+  // Positions for blend b: ((1 - b) Id + b T) p - b T mean, scaled.
+  std::vector<Vec3d> q(count);
+  auto place = [&](double b) {
+    const Mat3d m = (1.0 - b) * Mat3d::Identity() + b * tmap;
+    const Vec3d shift = -b * (tmap * mean);
+    for (std::size_t i = 0; i < count; ++i) q[i] = (m * lat.points[i] + shift) / scale;
+  };
+  double blend = 0.0;
+  place(0.0);
+  MassSolution sol = solveMasses(q, target);
+  if (sol.m.empty()) {
+    // The smallest blend with positive masses, by bisection (b = 1, the inertia map with equal
+    // masses, always has them).
+    double lo = 0.0, hi = 1.0;
+    place(1.0);
+    MassSolution best = solveMasses(q, target);
+    if (best.m.empty()) best.m.assign(count, 1.0 / double(count));
+    for (int it = 0; it < 12; ++it) {
+      const double mid = 0.5 * (lo + hi);
+      place(mid);
+      MassSolution trial = solveMasses(q, target);
+      if (trial.m.empty()) {
+        lo = mid;
+      } else {
+        hi = mid;
+        best = std::move(trial);
+      }
+    }
+    blend = hi;
+    place(blend);
+    sol = std::move(best);
+    sol.path = SamplingPath::BlendedMap;
+  }
+
+  auto t = std::make_shared<ClusterTemplate>();
+  t->shape = shape;
+  t->massProperties = mass;
+  t->settings = settings;
+  t->samplingPath = sol.path;
+  t->mapBlend = float(blend);
+  t->inertiaMap = ((1.0 - blend) * Mat3d::Identity() + blend * tmap).cast<float>();
+  t->samplingShift = (-blend * (tmap * mean)).cast<float>();
+  t->masses.resize(count);
   t->restOffsets.resize(count);
-  for (std::size_t i = 0; i < count; ++i) t->restOffsets[i] = (tmap * lat.points[i]).cast<float>();
+  double overshoot = 0.0;
+  for (std::size_t i = 0; i < count; ++i) {
+    t->masses[i] = float(double(mass.mass) * sol.m[i]);
+    t->restOffsets[i] = (q[i] * scale).cast<float>();
+    overshoot = std::max(overshoot, r - prepared.depth(t->restOffsets[i].cast<double>()));
+  }
+  t->surfaceOvershoot = float(overshoot);
 
   if (settings.model != ClusterModel::ShapeMatching) {
     std::vector<std::int32_t> grid(std::size_t(lat.n[0]) * lat.n[1] * lat.n[2], -1);

@@ -29,19 +29,20 @@ TEST(Sampling, MassCentreAndFullInertiaMatchTheBodyForEveryShape) {
   }
 }
 
-// The sample fills the shape: for a box (whose Bullet inertia is exact for a solid box) the
-// inertia map is the identity up to the lattice's discretisation, so particles stay inside
-// the box. A cell-centred lattice of n cells per axis has second moment (n^2-1)/n^2 times the
-// solid one, so the map scales by n/sqrt(n^2-1): 0.5% for n=10.
+// The sample fills the shape and stays inside it: the lattice nodes of a box run from r to
+// h - r, and moment-matched masses (not a map) give the solid box's inertia, so positions are
+// untouched (inertiaMap = identity) and every particle sphere is inside the box (<= 1e-6 m:
+// float rounding of offsets of ~0.5 m is ~3e-8 m).
 TEST(Sampling, BoxSampleStaysInsideTheBox) {
   const ShapeDesc box = ShapeDesc::box(Vec3(0.5f, 0.5f, 0.5f));
   const auto t =
       buildClusterTemplate(box, {1.0f, bulletLocalInertia(box, 1.0f)}, settingsFor(0.05f));
   EXPECT_EQ(t->size(), 1000u);
-  const double expect = 10.0 / std::sqrt(99.0);
-  EXPECT_NEAR(t->inertiaMap(0, 0), expect, 1e-5);
-  EXPECT_NEAR(t->inertiaMap(0, 1), 0.0, 1e-6);
-  for (const Vec3& r : t->restOffsets) EXPECT_LE(r.cwiseAbs().maxCoeff(), 0.5f);
+  EXPECT_EQ(t->samplingPath, SamplingPath::MomentMatchedMasses);
+  EXPECT_EQ(t->inertiaMap, Mat3::Identity());
+  EXPECT_EQ(t->samplingShift, Vec3::Zero());
+  EXPECT_EQ(t->surfaceOvershoot, 0.0f);
+  for (const Vec3& r : t->restOffsets) EXPECT_LE(r.cwiseAbs().maxCoeff() + 0.05f, 0.5f + 1e-6f);
 }
 
 // A box thinner than a particle still gets at least two layers across its thickness, so its
@@ -90,12 +91,27 @@ TEST(Sampling, DistanceNetworkHasNeighboursAndDiagonals) {
 }
 
 // A compound's centre of mass is its origin (Bullet's convention) even though its volume is
-// not centred there: the sample is shifted by minus the lattice centroid, reported.
-TEST(Sampling, CompoundReportsTheShiftToItsCentreOfMass) {
+// not centred there. Its Bullet inertia (the box of its children's bounds) needs more spread
+// than points inside it have, so the sample is blended towards the inertia map, and the affine
+// map recorded in the template reproduces the rest offsets from the lattice.
+TEST(Sampling, CompoundReportsTheMapToItsCentreOfMass) {
   const ShapeDesc s = threePartCompound();
   const auto t = buildClusterTemplate(s, {1.0f, bulletLocalInertia(s, 1.0f)}, settingsFor(0.04f));
-  EXPECT_GT(t->samplingShift.norm(), 0.01f);
-  EXPECT_TRUE(t->samplingShift.allFinite());
+  // The masses, not a shift, put the centre of mass on the origin: the unweighted centroid of
+  // the offsets, (1 - b) x the lattice's, stays off it (the lattice centroid is ~0.1 m away).
+  Vec3d plain = Vec3d::Zero(), weighted = Vec3d::Zero();
+  for (std::size_t i = 0; i < t->size(); ++i) {
+    plain += t->restOffsets[i].cast<double>() / double(t->size());
+    weighted += double(t->masses[i]) * t->restOffsets[i].cast<double>();
+  }
+  EXPECT_LT(t->mapBlend, 1.0f);
+  EXPECT_GT(plain.norm(), 0.01);
+  EXPECT_LE(weighted.norm(), 1e-6);
+  // r_i = inertiaMap p_i + samplingShift: the shift is -b T p_mean, zero on the mass paths.
+  if (t->samplingPath == SamplingPath::BlendedMap)
+    EXPECT_GT(t->samplingShift.norm(), 0.0f);
+  else
+    EXPECT_EQ(t->samplingShift, Vec3::Zero());
 }
 
 // A hull of many points (as keepDent and fragments make: one point per particle) samples from

@@ -43,6 +43,23 @@ struct ClusterLink {
   float restLength = 0.0f;
 };
 
+/// How buildClusterTemplate met the moments (see bridge/README.md, "Sampling").
+enum class SamplingPath : std::uint8_t {
+  /// Lattice positions untouched, masses m_i = m0 (1 + d.r_i + r_i^T A r_i) from the 10x10
+  /// linear moment system (all m_i >= 1e-3 of the mean).
+  MomentMatchedMasses,
+  /// Lattice positions untouched, masses m_i = m0 exp(c.phi(r_i)) (phi: the 10 monomials of
+  /// degree <= 2), the maximum-entropy positive solution of the same 10 equations; used when
+  /// the quadratic masses are not all >= 1e-3 of the mean.
+  PositiveMasses,
+  /// No positive masses exist for the lattice (the target inertia needs more spread than points
+  /// inside the surface have, e.g. Bullet's bounding-box inertia of a capsule, cone or hull):
+  /// positions blended towards the inertia map, r_i = ((1 - b) Id + b T) p_i - b T p_mean, with
+  /// the smallest blend b (to 1/4096) for which positive masses exist. Exact inertia; particle
+  /// spheres may cross the surface by surfaceOvershoot.
+  BlendedMap
+};
+
 /// The shared, immutable sampling of a shape. Rest offsets are in the body frame with the
 /// centre of mass at the origin, and satisfy exactly (up to float rounding):
 ///   sum m_i = mass,  sum m_i r_i = 0,  sum m_i (|r_i|^2 Id - r_i r_i^T) = diag(inertia).
@@ -51,22 +68,36 @@ struct ClusterTemplate {
   MassProperties massProperties;       ///< The inertia it reproduces.
   ClusterSettings settings;            ///< Settings it was built with.
   std::vector<pbd::Vec3> restOffsets;  ///< r_i, m, body frame.
-  std::vector<float> masses;           ///< m_i, kg (all equal when sampled from a shape).
-  std::vector<ClusterLink> links;      ///< Empty unless the model has a distance network.
-  /// Shift applied to the raw lattice to put its centroid on the centre of mass, m (non-zero
-  /// when the body's centre of mass is not the shape's centroid, e.g. a Bullet compound).
+  /// m_i, kg. Not equal in general: sampled templates weight the particles so the moments are
+  /// exact with the particles at their lattice positions (samplingPath).
+  std::vector<float> masses;
+  std::vector<ClusterLink> links;  ///< Empty unless the model has a distance network.
+  /// The affine map from the raw lattice points p_i (body frame, the frame of the shape) to the
+  /// rest offsets: r_i = inertiaMap p_i + samplingShift. Identity and zero on the mass paths
+  /// (positions stay where the lattice put them, inside the surface; the masses put the centre
+  /// of mass at the origin); on BlendedMap inertiaMap = (1 - b) Id + b T with
+  /// T = S*^(1/2) S^(-1/2) (PHYSICS.md 7) and samplingShift = -b T p_mean (p_mean: the
+  /// unweighted lattice centroid).
   pbd::Vec3 samplingShift = pbd::Vec3::Zero();
-  /// The symmetric map T = S*^(1/2) S^(-1/2) applied to the shifted lattice (PHYSICS.md 7).
-  Mat3 inertiaMap = Mat3::Identity();
+  Mat3 inertiaMap = Mat3::Identity();                             ///< See samplingShift.
+  SamplingPath samplingPath = SamplingPath::MomentMatchedMasses;  ///< How the moments were met.
+  float mapBlend = 0.0f;  ///< b of BlendedMap, in (0, 1]; 0 on the mass paths.
+  /// max_i (particleRadius - depth of r_i below the collision surface), clamped at 0, m: how far
+  /// the deepest-protruding particle sphere crosses the surface (0: every sphere inside). A
+  /// conservative estimate (the depth used is a lower bound for cones, compounds).
+  float surfaceOvershoot = 0.0f;
 
   /// Number of particles.
   std::size_t size() const { return restOffsets.size(); }
 };
 
-/// Samples `shape` on a cell-centred lattice (spacing 2 * particleRadius, at least two layers
-/// along every axis: thin boxes get a finer spacing across their thickness), keeps the points
-/// inside the core geometry, then shifts and linearly maps them so mass, centre of mass and the
-/// full inertia tensor equal `mass` exactly (PHYSICS.md section 7). Deterministic.
+/// Samples `shape` on a lattice whose points lie inside the core geometry at a depth of at least
+/// particleRadius below the collision surface (nodes from r to extent - r per axis, spacing at
+/// most 2 * particleRadius), so every particle sphere is inside the body; then solves for
+/// particle masses so mass, centre of mass and the full inertia tensor equal `mass` exactly
+/// (samplingPath says how). A shape thinner than two particle diameters along an axis is
+/// sampled on a cell-centred lattice of its core (at least two layers, thin boxes get a finer
+/// spacing across their thickness), whose spheres cross the surface. Deterministic.
 /// Throws chimera::Error on an invalid shape or settings, on inertia that violates the triangle
 /// inequality, when the shape is smaller than one particle (largest half extent below the
 /// radius) or too thin to give a three-dimensional sample, and when more than maxParticles
