@@ -1,6 +1,7 @@
 # chimera::hybrid - HybridWorld: a Bullet world and a particle world in one, coupled both ways,
 # bodies switching representation at step boundaries.
 chimera_add_module(hybrid
+  source/limits.cpp
   source/hybrid_world.cpp
   source/step.cpp
   source/switching.cpp

@@ -5,9 +5,18 @@
 // here for what the file format promises (types, ranges, names); then the scene is built once
 // in every mode in scratch worlds, so anything HybridWorld would refuse (a shape that cannot
 // be sampled, say) is found at load time too, with the body's index and name.
+//
+// Limits (chimera/hybrid/limits.h) bound every number a scene declares, so a scene that loads
+// can run to completion in single precision: sizes, masses, the world extent, speeds, gravity,
+// dt, sub-steps, steps per run, bodies and particles. Whatever the JSON library throws
+// (syntax, a number beyond double range, a wrong type) is turned into the same
+// "file: field: reason" error: the parser tracks the path it is at, so even "1e400" names its
+// field.
 #include "scene.h"
 
 #include "scene_world.h"
+
+#include <chimera/hybrid/limits.h>
 
 #include <nlohmann/json.hpp>
 
@@ -18,6 +27,7 @@
 #include <initializer_list>
 #include <numbers>
 #include <sstream>
+#include <vector>
 
 #ifndef CHIMERA_SCENES_SOURCE_DIR
 #define CHIMERA_SCENES_SOURCE_DIR "."
@@ -37,10 +47,110 @@ struct FieldError {
   throw FieldError{path, reason};
 }
 
-std::string show(float v) {
+std::string show(double v) {
   std::ostringstream s;
   s << v;
   return s.str();
+}
+
+// Throws unless lo <= v <= hi, naming the limits.h constants that set the bounds.
+void limit(const std::string& path, double v, double lo, double hi, const char* unit,
+           const char* names) {
+  if (!(v >= lo && v <= hi))
+    fail(path, show(v) + " is outside [" + show(lo) + ", " + show(hi) + "]" + (*unit ? " " : "") +
+                   unit + " (" + names + ")");
+}
+
+void sizeLimit(const std::string& path, double v) {
+  limit(path, v, limits::kMinSize, limits::kMaxSize, "m", "limits::kMinSize, kMaxSize");
+}
+
+void extentLimit(const std::string& path, const Vec3& x) {
+  for (int i = 0; i < 3; ++i)
+    if (!(std::abs(x[i]) <= limits::kMaxCoordinate))
+      fail(path, "component " + std::to_string(i) + " = " + show(x[i]) +
+                     " m is beyond the world extent " + show(limits::kMaxCoordinate) +
+                     " m (limits::kMaxCoordinate)");
+}
+
+void massLimit(const std::string& path, double m) {
+  limit(path, m, limits::kMinMass, limits::kMaxMass, "kg", "limits::kMinMass, kMaxMass");
+}
+
+// The path of the value the JSON parser is reading ("bodies[2].mass"), kept by a parser
+// callback, so an exception the parser throws midway names the field it stood in.
+class JsonPath {
+ public:
+  json::parser_callback_t callback() {
+    return [this](int, json::parse_event_t event, json& parsed) {
+      switch (event) {
+        case json::parse_event_t::object_start:
+          nextValue();
+          frames_.push_back({false, -1, {}});
+          break;
+        case json::parse_event_t::array_start:
+          nextValue();
+          frames_.push_back({true, -1, {}});
+          break;
+        case json::parse_event_t::key:
+          if (!frames_.empty() && parsed.is_string())
+            frames_.back().key = parsed.get<std::string>();
+          break;
+        case json::parse_event_t::value:
+          nextValue();
+          valueDone();
+          break;
+        case json::parse_event_t::object_end:
+        case json::parse_event_t::array_end:
+          if (!frames_.empty()) frames_.pop_back();
+          valueDone();
+          break;
+      }
+      return true;
+    };
+  }
+  /// Empty between the members of the top-level object (or outside it).
+  std::string path() const {
+    std::string p;
+    for (std::size_t i = 0; i < frames_.size(); ++i) {
+      const Frame& f = frames_[i];
+      if (f.array) {
+        // The innermost array is reading the element after the last one it finished.
+        const long index = i + 1 == frames_.size() ? f.index + 1 : f.index;
+        p += "[" + std::to_string(index) + "]";
+      } else if (!f.key.empty()) {
+        p += (p.empty() ? "" : ".") + f.key;
+      }
+    }
+    return p;
+  }
+
+ private:
+  struct Frame {
+    bool array = false;
+    long index = -1;
+    std::string key;
+  };
+  void nextValue() {
+    if (!frames_.empty() && frames_.back().array) ++frames_.back().index;
+  }
+  // A member's value is complete: between members the path is the object's own.
+  void valueDone() {
+    if (!frames_.empty() && !frames_.back().array) frames_.back().key.clear();
+  }
+  std::vector<Frame> frames_;
+};
+
+// The JSON library's message without its "[json.exception.parse_error.101] " prefix, plus
+// which kind of failure it was.
+std::string jsonReason(const json::exception& e) {
+  std::string what = e.what();
+  if (const std::size_t close = what.find("] ");
+      what.starts_with("[json.exception.") && close != std::string::npos)
+    what = what.substr(close + 2);
+  if (dynamic_cast<const json::out_of_range*>(&e)) return "number or index out of range: " + what;
+  if (dynamic_cast<const json::parse_error*>(&e)) return "malformed JSON: " + what;
+  return what;
 }
 
 class Reader {
@@ -167,6 +277,7 @@ Material readMaterial(const Reader& r, const char* key) {
   if (!r.has(key)) return m;
   const Reader q(r.raw(key), r.at(key), {"friction", "restitution"});
   m.friction = q.nonNegative("friction", m.friction);
+  limit(q.at("friction"), m.friction, 0.0, limits::kMaxFriction, "", "limits::kMaxFriction");
   m.restitution = q.unit("restitution", m.restitution);
   return m;
 }
@@ -178,15 +289,37 @@ int readAxis(const Reader& r) {
 bridge::ShapeDesc readShape(const Reader& parent, const char* key) {
   const Reader r(parent.raw(key), parent.at(key), {"type", "half", "radius", "halfHeight", "axis"});
   const std::string type = r.string("type");
-  if (type == "box") return bridge::ShapeDesc::box(r.positiveVec3("half"));
-  if (type == "sphere") return bridge::ShapeDesc::sphere(r.positive("radius"));
-  if (type == "capsule")
-    return bridge::ShapeDesc::capsule(r.positive("radius"), r.nonNegative("halfHeight"),
-                                      readAxis(r));
-  if (type == "cylinder")
-    return bridge::ShapeDesc::cylinder(r.positive("radius"), r.positive("halfHeight"), readAxis(r));
-  if (type == "cone")
-    return bridge::ShapeDesc::cone(r.positive("radius"), r.positive("halfHeight"), readAxis(r));
+  auto radius = [&] {
+    const float v = r.positive("radius");
+    sizeLimit(r.at("radius"), v);
+    return v;
+  };
+  auto halfHeight = [&](bool zeroAllowed) {
+    const float v = zeroAllowed ? r.nonNegative("halfHeight") : r.positive("halfHeight");
+    if (zeroAllowed)
+      limit(r.at("halfHeight"), v, 0.0, limits::kMaxSize, "m", "limits::kMaxSize");
+    else
+      sizeLimit(r.at("halfHeight"), v);
+    return v;
+  };
+  if (type == "box") {
+    const Vec3 half = r.positiveVec3("half");
+    for (int i = 0; i < 3; ++i) sizeLimit(r.at("half"), half[i]);
+    return bridge::ShapeDesc::box(half);
+  }
+  if (type == "sphere") return bridge::ShapeDesc::sphere(radius());
+  if (type == "capsule") {
+    const float rad = radius(), hh = halfHeight(true);
+    return bridge::ShapeDesc::capsule(rad, hh, readAxis(r));
+  }
+  if (type == "cylinder") {
+    const float rad = radius(), hh = halfHeight(false);
+    return bridge::ShapeDesc::cylinder(rad, hh, readAxis(r));
+  }
+  if (type == "cone") {
+    const float rad = radius(), hh = halfHeight(false);
+    return bridge::ShapeDesc::cone(rad, hh, readAxis(r));
+  }
   fail(r.at("type"),
        "unknown shape \"" + type + "\" (expected one of: box, sphere, capsule, cylinder, cone)");
 }
@@ -198,6 +331,7 @@ bridge::ClusterSettings readCluster(const Reader& parent) {
                  {"radius", "model", "stiffness", "diagonalLinks", "compliance", "breakable",
                   "breakForce", "breakStrain"});
   c.particleRadius = r.positive("radius", c.particleRadius);
+  sizeLimit(r.at("radius"), c.particleRadius);
   c.model =
       r.choice<bridge::ClusterModel>("model", c.model,
                                      {{"shapeMatching", bridge::ClusterModel::ShapeMatching},
@@ -248,11 +382,17 @@ BodyDesc readBody(const json& j, const std::string& path) {
   if (b.name.empty()) fail(r.at("name"), "must not be empty");
   b.def.shape = readShape(r, "shape");
   b.def.mass = r.positive("mass");
+  massLimit(r.at("mass"), b.def.mass);
   b.def.material = readMaterial(r, "material");
   b.def.pose.position = r.vec3("position");
+  extentLimit(r.at("position"), b.def.pose.position);
   b.def.pose.orientation = readRotation(r, "rotation");
   b.def.linearVelocity = r.vec3("velocity", Vec3::Zero());
+  limit(r.at("velocity"), b.def.linearVelocity.norm(), 0.0, limits::kMaxSpeed, "m/s",
+        "limits::kMaxSpeed");
   b.def.angularVelocity = r.vec3("angularVelocity", Vec3::Zero());
+  limit(r.at("angularVelocity"), b.def.angularVelocity.norm(), 0.0, limits::kMaxAngularSpeed,
+        "rad/s", "limits::kMaxAngularSpeed");
   b.def.cluster = readCluster(r);
   b.def.representation = r.choice<Representation>(
       "representation", Representation::Rigid,
@@ -270,6 +410,18 @@ BodyDesc readBody(const json& j, const std::string& path) {
     }
     b.gridSpacing = g.vec3("spacing");
     b.rowOffset = g.number("rowOffset", 0.0f);
+    const double copies = double(b.gridCount[0]) * b.gridCount[1] * b.gridCount[2];
+    limit(g.at("count"), copies, 1.0, double(limits::kMaxBodies), "bodies", "limits::kMaxBodies");
+    // The copies farthest out (the rows with the offset included) stay within the world.
+    for (int y : {0, 1, b.gridCount[1] - 1}) {
+      if (y >= b.gridCount[1]) continue;
+      for (int x : {0, b.gridCount[0] - 1})
+        for (int z : {0, b.gridCount[2] - 1})
+          extentLimit(g.at("spacing"),
+                      b.def.pose.position +
+                          Vec3(b.gridSpacing.x() * float(x) + (y % 2 ? b.rowOffset : 0.0f),
+                               b.gridSpacing.y() * float(y), b.gridSpacing.z() * float(z)));
+    }
   }
   if (r.has("color")) {
     const Vec3 c = r.vec3("color");
@@ -293,9 +445,15 @@ StaticDesc readStatic(const json& j, const std::string& path) {
     if (s.normal.norm() < 1e-6f) fail(r.at("normal"), "must not be zero");
     s.normal.normalize();
     s.offset = r.number("offset", 0.0f);
+    limit(r.at("offset"), s.offset, -limits::kMaxCoordinate, limits::kMaxCoordinate, "m",
+          "limits::kMaxCoordinate, the world extent");
   } else {
     s.halfExtents = r.positiveVec3("half");
+    for (int i = 0; i < 3; ++i)
+      limit(r.at("half"), s.halfExtents[i], limits::kMinSize, limits::kMaxStaticSize, "m",
+            "limits::kMinSize, kMaxStaticSize");
     s.pose.position = r.vec3("position");
+    extentLimit(r.at("position"), s.pose.position);
     s.pose.orientation = readRotation(r, "rotation");
   }
   return s;
@@ -317,19 +475,25 @@ Scene readScene(const json& j) {
   s.name = r.string("name");
   s.description = r.string("description", "");
   s.seconds = r.positive("seconds", s.seconds);
-  if (s.seconds > 3600.0f) fail("seconds", "must be at most 3600");
+  limit("seconds", s.seconds, 0.0, limits::kMaxRunSeconds, "s", "limits::kMaxRunSeconds");
   if (r.has("world")) {
     const Reader w(r.raw("world"), "world",
                    {"dt", "substeps", "solverIterations", "gravity", "particleBudget"});
     s.settings.fixedDt = w.positive("dt", s.settings.fixedDt);
-    if (s.settings.fixedDt > 0.1f) fail("world.dt", "must be at most 0.1 s");
-    s.settings.substeps = w.integer("substeps", s.settings.substeps, 1, 1000);
+    limit("world.dt", s.settings.fixedDt, limits::kMinDt, limits::kMaxDt, "s",
+          "limits::kMinDt, kMaxDt");
+    s.settings.substeps = w.integer("substeps", s.settings.substeps, 1, limits::kMaxSubsteps);
     s.settings.solverIterations =
-        w.integer("solverIterations", s.settings.solverIterations, 1, 1000);
+        w.integer("solverIterations", s.settings.solverIterations, 1, limits::kMaxSolverIterations);
     s.settings.gravity = w.vec3("gravity", s.settings.gravity);
+    limit("world.gravity", s.settings.gravity.norm(), 0.0, limits::kMaxGravity, "m/s^2",
+          "limits::kMaxGravity");
     if (w.has("particleBudget"))
       s.settings.particleBudget = std::uint32_t(w.integer("particleBudget", 0, 1, 100000000));
   }
+  // The run a comparison makes: seconds at dt, a bounded number of steps.
+  limit("seconds", std::ceil(double(s.seconds) / double(s.settings.fixedDt)), 1.0,
+        double(limits::kMaxStepsPerRun), "steps at world.dt", "limits::kMaxStepsPerRun");
   if (r.has("camera")) {
     const Reader c(r.raw("camera"), "camera", {"eye", "target", "fov"});
     s.camera.eye = c.vec3("eye");
@@ -365,11 +529,15 @@ Scene readScene(const json& j) {
                     "startBody", "endBody"});
     RopeDesc d;
     d.from = q.vec3("from");
+    extentLimit(q.at("from"), d.from);
     d.to = q.vec3("to");
+    extentLimit(q.at("to"), d.to);
     if ((d.to - d.from).norm() < 1e-4f) fail(q.at("to"), "must differ from 'from'");
     d.segments = q.integer("segments", d.segments, 1, 10000);
     d.mass = q.positive("mass", d.mass);
+    massLimit(q.at("mass"), d.mass);
     d.radius = q.positive("radius", d.radius);
+    sizeLimit(q.at("radius"), d.radius);
     d.compliance = q.nonNegative("compliance", d.compliance);
     d.material = readMaterial(q, "material");
     d.startBody = q.string("startBody", "");
@@ -382,27 +550,74 @@ Scene readScene(const json& j) {
     const Reader q(r.raw("regionOfInterest"), "regionOfInterest", {"from", "to", "radius"});
     RegionDesc d;
     d.from = q.vec3("from");
+    extentLimit(q.at("from"), d.from);
     d.to = q.vec3("to", d.from);
+    extentLimit(q.at("to"), d.to);
     d.radius = q.positive("radius");
+    // From anywhere in the world, a radius of twice the extent covers all of it.
+    limit(q.at("radius"), d.radius, 0.0, 2.0 * limits::kMaxCoordinate, "m",
+          "2 limits::kMaxCoordinate");
     s.region = d;
   }
   return s;
+}
+
+// Bodies (grids expanded) and particles of the all-particles run, checked against the limits
+// before anything is built: a grid of 1000^3 boxes, or boxes sampled at a tiny radius, is
+// refused instead of exhausting memory. Each cluster is sampled once here (grid copies share
+// it); a body whose sampling fails is left to the build below, which reports why.
+void checkCounts(const Scene& s) {
+  std::size_t bodies = 0;
+  for (const BodyDesc& b : s.bodies)
+    bodies +=
+        std::size_t(b.gridCount[0]) * std::size_t(b.gridCount[1]) * std::size_t(b.gridCount[2]);
+  limit("bodies", double(bodies), 1.0, double(limits::kMaxBodies), "bodies (grids expanded)",
+        "limits::kMaxBodies");
+  double particles = 0.0;
+  for (const RopeDesc& r : s.ropes) particles += double(r.segments + 1);
+  for (std::size_t i = 0; i < s.bodies.size(); ++i) {
+    const BodyDesc& b = s.bodies[i];
+    bridge::ClusterSettings c = b.def.cluster;
+    c.maxParticles = std::uint32_t(std::min<std::size_t>(c.maxParticles, limits::kMaxParticles));
+    std::size_t n = 0;
+    try {
+      // Any valid inertia gives the same lattice: only the particle count is wanted.
+      n = bridge::buildClusterTemplate(b.def.shape, {b.def.mass, Vec3::Constant(b.def.mass)}, c)
+              ->size();
+    } catch (const Error&) {
+      continue;
+    }
+    particles += double(n) * double(b.gridCount[0]) * b.gridCount[1] * b.gridCount[2];
+    if (particles > double(limits::kMaxParticles))
+      fail("bodies[" + std::to_string(i) + "] (" + b.name + ")",
+           "brings the all-particles run to " + show(particles) + " particles, above " +
+               show(double(limits::kMaxParticles)) + " (limits::kMaxParticles)");
+  }
 }
 
 }  // namespace
 
 Scene parseScene(const std::string& text, const std::string& source) {
   json j;
+  JsonPath where;
   try {
-    j = json::parse(text);
-  } catch (const json::parse_error& e) {
-    throw Error(source + ": (json): " + e.what());
+    j = json::parse(text, where.callback());
+  } catch (const json::exception& e) {
+    // parse_error (syntax), out_of_range (a number beyond double range, e.g. 1e400) and the
+    // rest: the path is where the parser stood.
+    const std::string path = where.path();
+    throw Error(source + ": " + (path.empty() ? "(json)" : path) + ": " + jsonReason(e));
   }
   Scene s;
   try {
     s = readScene(j);
+    checkCounts(s);
   } catch (const FieldError& e) {
     throw Error(source + ": " + e.path + ": " + e.reason);
+  } catch (const json::exception& e) {
+    // The Reader checks types before converting, so this is a safety net (type_error,
+    // invalid_iterator, other_error): still the promised error, never std::terminate.
+    throw Error(source + ": (json): " + jsonReason(e));
   }
   s.source = source;
   // Build it once per mode: whatever HybridWorld refuses is refused now, not halfway through a
