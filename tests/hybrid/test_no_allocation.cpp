@@ -1,17 +1,92 @@
 // After warm-up, a HybridWorld step of a steady scene (clusters resting on rigid boxes, which
-// rest on the ground) allocates nothing: counted by replacing the global operator new in this
-// test executable only (its own binary for that reason). Skipped under ASan, whose allocator
-// owns operator new.
+// rest on the ground) allocates nothing: not through malloc, calloc, realloc, the aligned
+// allocators or operator new (tests/common/allocation_counter.h counts every entry point of
+// this executable, its own binary for that reason; under ASan through ASan's allocation hooks,
+// so it runs there too), and not through Bullet's btAlignedAlloc (a counting allocator
+// installed before the world is built). The counter is tested first: it must see each kind.
+#define CHIMERA_COUNT_BULLET_ALLOCATIONS
 #include "../common/allocation_counter.h"
 #include "hybrid_fixtures.h"
+
+#include <btBulletDynamicsCommon.h>
+
+#include <array>
+#include <cstdlib>
+#include <memory>
+#include <vector>
 
 namespace chimera::test {
 namespace {
 
+// Allocations `f` makes (each stores its pointer in a volatile, so none can be elided).
+template <class F>
+long allocationsOf(F&& f) {
+  const long before = allocations.load();
+  f();
+  return allocations.load() - before;
+}
+
+TEST(NoAllocation, TheCounterSeesEveryAllocator) {
+  installCountingBulletAllocator();
+  static void* volatile sink;
+  EXPECT_EQ(allocationsOf([] {
+              sink = std::malloc(24);
+              std::free(sink);
+            }),
+            1)
+      << kCountingMethod;
+  EXPECT_EQ(allocationsOf([] {
+              sink = std::calloc(3, 8);
+              std::free(sink);
+            }),
+            1);
+  EXPECT_GE(allocationsOf([] {
+              sink = std::malloc(8);
+              sink = std::realloc(sink, 4096);
+              std::free(sink);
+            }),
+            2);
+  EXPECT_EQ(allocationsOf([] {
+              void* p = nullptr;
+              if (posix_memalign(&p, 64, 256) == 0) sink = p;
+              std::free(p);
+            }),
+            1);
+  EXPECT_EQ(allocationsOf([] {
+              sink = std::aligned_alloc(64, 256);
+              std::free(sink);
+            }),
+            1);
+  EXPECT_EQ(allocationsOf([] {
+              int* p = new int(3);
+              sink = p;
+              delete p;
+            }),
+            1);
+  EXPECT_GE(allocationsOf([] {
+              std::vector<double> v(100);
+              sink = v.data();
+            }),
+            1);
+  EXPECT_GE(allocationsOf([] {
+              auto p = std::make_unique<std::array<float, 64>>();
+              sink = p.get();
+            }),
+            1);
+  // Bullet: an object array that grows allocates through btAlignedAlloc.
+  const long bullet = bulletAllocations.load();
+  EXPECT_GE(allocationsOf([] {
+              btAlignedObjectArray<btVector3> a;
+              a.resize(100);
+              sink = &a[0];
+            }),
+            1);
+  EXPECT_EQ(bulletAllocations.load() - bullet, 1);
+}
+
 TEST(NoAllocation, SteadyHybridSceneStepsAllocateNothing) {
-#if defined(__SANITIZE_ADDRESS__)
-  GTEST_SKIP() << "operator new belongs to ASan in this build";
-#endif
+  installCountingBulletAllocator();  // before the world: Bullet allocates from its first call
+  const long bulletBefore = bulletAllocations.load();
   HybridWorld w;
   w.addStaticPlane(Vec3::UnitY(), 0.0f);
   for (int k = 0; k < 2; ++k) {
@@ -22,12 +97,19 @@ TEST(NoAllocation, SteadyHybridSceneStepsAllocateNothing) {
   // A rigid box far from every cluster: it has no proxy (or a parked one) and costs nothing.
   w.createBody(boxDef(Vec3::Constant(0.3f), 1.0f, Vec3(5, 0.3f, 0)));
   simulate(w, 120);  // warm-up: buffers reach their size, contacts settle
+  EXPECT_GT(bulletAllocations.load(), bulletBefore) << "Bullet's allocator is not being counted";
   const long before = chimera::test::allocations.load();
+  const long bulletSteady = bulletAllocations.load();
   std::uint32_t proxies = 0;
   for (int s = 0; s < 60; ++s) proxies = std::max(proxies, w.step().proxies);
   const long during = chimera::test::allocations.load() - before;
-  std::printf("hybrid steady state: %ld allocations in 60 steps, %u proxies\n", during, proxies);
+  const long bulletDuring = bulletAllocations.load() - bulletSteady;
+  std::printf(
+      "hybrid steady state: %ld allocations (%ld by Bullet) in 60 steps, %u proxies, "
+      "counted by %s\n",
+      during, bulletDuring, proxies, kCountingMethod);
   EXPECT_EQ(during, 0);
+  EXPECT_EQ(bulletDuring, 0);
   EXPECT_EQ(proxies, 2u);
 }
 

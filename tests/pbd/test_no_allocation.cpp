@@ -1,6 +1,7 @@
-// After warm-up, a step allocates nothing: counted by replacing the global operator new in
-// this test executable only (it is its own binary for that reason). Skipped under ASan, whose
-// allocator owns operator new.
+// After warm-up, a step allocates nothing: every heap allocation of this executable (malloc,
+// calloc, realloc, aligned allocators, operator new) is counted by tests/common/
+// allocation_counter.h, which is why it is a binary of its own. Under ASan it counts through
+// ASan's allocation hooks, so the test runs there too.
 #include <gtest/gtest.h>
 
 #include "../common/allocation_counter.h"
@@ -10,9 +11,6 @@ namespace chimera::pbd {
 namespace {
 
 TEST(NoAllocation, SteadyStateStepsAllocateNothing) {
-#if defined(__SANITIZE_ADDRESS__)
-  GTEST_SKIP() << "operator new belongs to ASan in this build";
-#endif
   ParticleWorld world;
   world.addCollider(Collider::plane(Vec3::UnitY(), 0.0f, Material{0.6f, 0.5f, 0.2f}));
   world.addCollider(
@@ -39,7 +37,8 @@ TEST(NoAllocation, SteadyStateStepsAllocateNothing) {
     world.setRigidProxyState(proxy, body.pose, Vec3::Zero(), Vec3::Zero());
     world.step(1.0f / 60.0f);
   }
-  EXPECT_EQ(chimera::test::allocations.load() - before, 0);
+  EXPECT_EQ(chimera::test::allocations.load() - before, 0)
+      << "counted by " << chimera::test::kCountingMethod;
 }
 
 }  // namespace
