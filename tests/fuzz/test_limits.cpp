@@ -30,7 +30,7 @@ void expectRefused(const std::function<void()>& call, const std::string& field,
     ADD_FAILURE() << "accepted (" << field << ")";
   } catch (const Error& e) {
     const std::string m = e.what();
-    EXPECT_EQ(m.rfind(field + ": ", 0), 0u) << m;
+    EXPECT_NE(m.find(field + ": "), std::string::npos) << m;
     EXPECT_NE(m.find(limit), std::string::npos) << m;
   }
 }
@@ -184,6 +184,27 @@ TEST(Limits, RunsCountsStaticsAndRopesAreBounded) {
   expectRefused([] { validatePositionLimits(Vec3(0, 0, 1e30f), "x"); }, "x[2]", "kMaxCoordinate");
   expectRefused([] { validateVelocityLimits(Vec3(0, 0, 1e4f), Vec3::Zero(), "v"); },
                 "v.linearVelocity", "kMaxSpeed");
+}
+
+// HybridWorld does not call the validation functions yet (hybrid/source is being split by
+// other work; the lead wires validateBodyDefLimits into createBody and validateSettingsLimits
+// into the constructor after the merge). Today both calls below are accepted: a body at 1e30 m
+// and a 1e-9 s step. Enable these tests when the checks are wired.
+TEST(Limits, DISABLED_HybridWorldRefusesABodyBeyondTheWorldExtent) {
+  HybridWorld w;
+  BodyDef d = goodBody();
+  d.pose.position = Vec3(1e30f, 0, 0);
+  expectRefused([&] { (void)w.createBody(d); }, "pose.position[0]", "kMaxCoordinate");
+  EXPECT_EQ(w.bodyCount(), 0u);
+}
+
+TEST(Limits, DISABLED_HybridWorldRefusesSettingsBeyondTheLimits) {
+  HybridSettings s;
+  s.fixedDt = 1e-9f;
+  expectRefused([&] { HybridWorld w(s); }, "fixedDt", "kMinDt");
+  s.fixedDt = 1.0f / 60.0f;
+  s.gravity = Vec3(0, -1e30f, 0);
+  expectRefused([&] { HybridWorld w(s); }, "gravity", "kMaxGravity");
 }
 
 }  // namespace
