@@ -1,6 +1,7 @@
 # chimera::hybrid - HybridWorld: a Bullet world and a particle world in one, coupled both ways,
 # bodies switching representation at step boundaries. One concept per source file (README.md).
 chimera_add_module(hybrid
+  source/limits.cpp
   source/hybrid_world.cpp
   source/bodies.cpp
   source/static_geometry.cpp
