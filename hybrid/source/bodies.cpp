@@ -65,6 +65,8 @@ BodyId HybridWorld::createBody(const BodyDef& def) {
   validatePose(def.pose, "BodyDef.pose");
   if (!finite(def.linearVelocity)) fail("BodyDef.linearVelocity must be finite");
   if (!finite(def.angularVelocity)) fail("BodyDef.angularVelocity must be finite");
+  validateBodyDefLimits(def);  // the ranges single-precision physics can honour (limits.h)
+  validateCountLimits(w.bodies.size() + 1, 0);
   const Policies& p = def.policies;
   if (p.impact.enabled && (!std::isfinite(p.impact.threshold) || !(p.impact.threshold > 0.0f)))
     fail("BodyDef.policies.impact.threshold = ", p.impact.threshold, " must be finite and > 0");

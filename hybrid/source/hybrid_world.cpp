@@ -68,6 +68,7 @@ HybridWorld::Impl::~Impl() {
 
 HybridWorld::HybridWorld(const HybridSettings& settings) {
   validateSettings(settings);
+  validateSettingsLimits(settings);
   impl_ = std::make_unique<Impl>(settings);
 }
 HybridWorld::~HybridWorld() = default;

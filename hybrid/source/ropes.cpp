@@ -15,6 +15,7 @@ RopeId HybridWorld::createRope(const RopeDef& def) {
   if (def.points.size() < 2) fail("RopeDef.points has ", def.points.size(), " points; need >= 2");
   for (std::size_t i = 0; i < def.points.size(); ++i)
     if (!def.points[i].allFinite()) fail("RopeDef.points[", i, "] is not finite");
+  validateRopeDefLimits(def);
   if (!std::isfinite(def.mass) || !(def.mass > 0.0f))
     fail("RopeDef.mass = ", def.mass, " must be finite and > 0");
   if (!std::isfinite(def.radius) || !(def.radius > 0.0f))

@@ -35,6 +35,7 @@ StaticId HybridWorld::addStaticPlane(const Vec3& normal, float offset, const Mat
          ") must be finite and non-zero");
   if (!std::isfinite(offset)) fail("addStaticPlane: offset = ", offset, " must be finite");
   validateMaterial(m, "addStaticPlane: material");
+  validateStaticPlaneLimits(normal, offset);
   const Vec3 unit = normal / n;
   const pbd::Collider c = pbd::Collider::plane(unit, offset, particleMaterial(m));
   impl_->addStatic(std::make_unique<btStaticPlaneShape>(detail::bt(unit), offset), nullptr,
@@ -47,6 +48,7 @@ StaticId HybridWorld::addStaticBox(const Vec3& half, const Pose& pose, const Mat
     fail("addStaticBox: half = (", half.x(), ", ", half.y(), ", ", half.z(),
          ") must be finite and > 0");
   validatePose(pose, "addStaticBox: pose");
+  validateStaticBoxLimits(half, pose);
   validateMaterial(m, "addStaticBox: material");
   const Pose unit{pose.position, pose.orientation.normalized()};
   const pbd::Collider c = pbd::Collider::box(half, unit, particleMaterial(m));

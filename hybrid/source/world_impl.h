@@ -5,6 +5,7 @@
 #include <chimera/bridge/conversion.h>
 #include <chimera/bridge/fragments.h>
 #include <chimera/hybrid/hybrid_world.h>
+#include <chimera/hybrid/limits.h>
 
 #include "body_record.h"
 

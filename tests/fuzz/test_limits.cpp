@@ -186,11 +186,8 @@ TEST(Limits, RunsCountsStaticsAndRopesAreBounded) {
                 "v.linearVelocity", "kMaxSpeed");
 }
 
-// HybridWorld does not call the validation functions yet (hybrid/source is being split by
-// other work; the lead wires validateBodyDefLimits into createBody and validateSettingsLimits
-// into the constructor after the merge). Today both calls below are accepted: a body at 1e30 m
-// and a 1e-9 s step. Enable these tests when the checks are wired.
-TEST(Limits, DISABLED_HybridWorldRefusesABodyBeyondTheWorldExtent) {
+// HybridWorld enforces the same limits: createBody, the constructor, ropes and static boxes.
+TEST(Limits, HybridWorldRefusesABodyBeyondTheWorldExtent) {
   HybridWorld w;
   BodyDef d = goodBody();
   d.pose.position = Vec3(1e30f, 0, 0);
@@ -198,7 +195,7 @@ TEST(Limits, DISABLED_HybridWorldRefusesABodyBeyondTheWorldExtent) {
   EXPECT_EQ(w.bodyCount(), 0u);
 }
 
-TEST(Limits, DISABLED_HybridWorldRefusesSettingsBeyondTheLimits) {
+TEST(Limits, HybridWorldRefusesSettingsBeyondTheLimits) {
   HybridSettings s;
   s.fixedDt = 1e-9f;
   expectRefused([&] { HybridWorld w(s); }, "fixedDt", "kMinDt");
