@@ -165,6 +165,7 @@ struct ProxyRec {
   float invMass = 0.0f, invMassBase = 0.0f;
   Vec3 invInertiaLocal = Vec3::Zero(), invInertiaBase = Vec3::Zero();
   Mat3 invInertiaWorld = Mat3::Zero();
+  Vec3 vStart = Vec3::Zero(), omegaStart = Vec3::Zero();  // at the start of the sub-step
   Material material;
   ProxyImpulse impulse;
   std::uint32_t generation = 0;
@@ -205,12 +206,17 @@ struct RigidBodyState {
   Vec3 momentum = Vec3::Zero();
   Vec3 angularMomentum = Vec3::Zero();  // about c
   Mat3 inertia = Mat3::Zero(), invInertia = Mat3::Zero();
-  float mass = 0.0f, invMass = 0.0f;  // of the particles the body owns
-  bool tracked = false;               // false: take P and L from the particle velocities
+  Mat3 axes = Mat3::Identity();   // principal axes of `inertia` (columns, world frame)
+  Vec3 principal = Vec3::Zero();  // principal moments, kg m^2 (0: no inertia that way)
+  Vec3 vStart = Vec3::Zero(), omegaStart = Vec3::Zero();  // at the start of the sub-step
+  float mass = 0.0f, invMass = 0.0f;                      // of the particles the body owns
+  bool tracked = false;  // false: take P and L from the particle velocities
 };
 
+// Materials combine as in Bullet (btManifoldResult): friction and restitution multiply,
+// friction clamped to 10. The same pair then behaves the same in both representations.
 float combineFriction(float a, float b) {
-  return std::sqrt(a * b);
+  return std::min(a * b, 10.0f);
 }
 
 // The world pose of a shape posed in a body's frame.
@@ -218,18 +224,46 @@ Pose worldPose(const Pose& body, const Pose& local) {
   return {body.position + body.orientation * local.position, body.orientation * local.orientation};
 }
 float combineRestitution(float a, float b) {
-  return std::max(a, b);
+  return a * b;
 }
 
 // Inverse of a symmetric positive semi-definite inertia; directions without inertia (a
 // collinear cluster's axis) get none, instead of infinities.
-Mat3 safeInverseInertia(const Mat3& inertia) {
+Mat3 safeInverseInertia(const Mat3& inertia, Mat3* axes = nullptr, Vec3* principal = nullptr) {
   Eigen::SelfAdjointEigenSolver<Mat3> eig(inertia);
   const Vec3 ev = eig.eigenvalues();
   const float cutoff = std::max(ev.maxCoeff(), 0.0f) * 1e-6f;
   Vec3 inv = Vec3::Zero();
   for (int k = 0; k < 3; ++k) inv[k] = ev[k] > cutoff && ev[k] > 0.0f ? 1.0f / ev[k] : 0.0f;
+  if (axes) *axes = eig.eigenvectors();
+  if (principal)
+    for (int k = 0; k < 3; ++k) (*principal)[k] = inv[k] > 0.0f ? ev[k] : 0.0f;
   return eig.eigenvectors() * inv.asDiagonal() * eig.eigenvectors().transpose();
+}
+
+// The rotation of a free rigid body over h, by the symmetric splitting of its kinetic energy
+// H = sum_k (a_k . L)^2 / (2 I_k) into its three principal terms (Dullweber, Leimkuhler and
+// McLachlan, J. Chem. Phys. 107, 1997): each term's flow is an exact rotation about its own
+// principal axis a_k by h (a_k . L) / I_k, which keeps a_k and L; composed as
+// 1(h/2) 2(h/2) 3(h) 2(h/2) 1(h/2). L is kept exactly and the energy error stays bounded
+// (no drift), where a rotation by I^-1 L h (explicit in the gyroscopic term) drifts toward the
+// axis of least inertia. Axes without inertia (a collinear cluster's) do not turn.
+Mat3 freeRotation(const Mat3& axes, const Vec3& principal, const Vec3& angularMomentum, float h) {
+  Mat3 a = axes, q = Mat3::Identity();
+  auto flow = [&](int k, float tau) {
+    if (principal[k] <= 0.0f) return;
+    const float angle = tau * a.col(k).dot(angularMomentum) / principal[k];
+    if (angle == 0.0f) return;
+    const Mat3 r(Eigen::AngleAxisf(angle, a.col(k).normalized()));
+    a = r * a;
+    q = r * q;
+  };
+  flow(0, 0.5f * h);
+  flow(1, 0.5f * h);
+  flow(2, h);
+  flow(1, 0.5f * h);
+  flow(0, 0.5f * h);
+  return q;
 }
 
 template <class T>
@@ -310,7 +344,40 @@ struct ParticleWorld::Impl {
   std::vector<Vec3> warmFriction;
   std::vector<std::uint32_t> warmStamp;
   std::uint32_t substepCount = 0;
+  std::uint64_t guardedIslands = 0;    // islands whose restitution the guard scaled (diagnostics)
   std::vector<RigidBodyState> bodies;  // parallel to shapes
+  // The velocity pass's energy guard (guardIslandEnergy): contact islands over nodes (free
+  // particles, rigid clusters, proxies), and the state each node entered the pass with.
+  std::vector<Vec3> contactCorr;  // the sub-step's contact corrections per particle, m
+  std::vector<std::uint32_t> islandParent, contactIsland, islandNodes;
+  std::vector<std::uint8_t> islandFlag;  // per root node: 1 = re-solve, 2 = driven (kinematic)
+  std::vector<double> islandRef, islandElastic, islandA, islandB;
+  std::vector<Vec3> nodeV, nodeW, nodeVe, nodeWe;  // entry and elastic velocities per node
+  std::vector<ProxyImpulse> proxyImpulseEntry, proxyImpulseElastic;
+  std::vector<float> contactNormalElastic;
+  std::vector<Vec3> contactFrictionElastic;
+  std::uint32_t nodeCount() const {
+    return static_cast<std::uint32_t>(x.size() + shapes.size() + proxies.size());
+  }
+  std::uint32_t nodeOfParticle(std::uint32_t i) const {
+    const std::uint32_t r = rigidOf[i];
+    if (r != kNone && !groups[owner[i]].quarantined)
+      return static_cast<std::uint32_t>(x.size()) + r;
+    return i;
+  }
+  std::uint32_t nodeOfProxy(std::uint32_t p) const {
+    return static_cast<std::uint32_t>(x.size() + shapes.size()) + p;
+  }
+  std::uint32_t islandRoot(std::uint32_t k) {
+    while (islandParent[k] != k) k = islandParent[k] = islandParent[islandParent[k]];
+    return k;
+  }
+  void islandsOfContacts();
+  void snapshotIslands(float h);
+  double nodeEnergy(std::uint32_t node) const;
+  void restoreNode(std::uint32_t node, const Vec3& v, const Vec3& w);
+  template <class Solve>
+  void guardIslandEnergy(Solve& solve);
   std::vector<BrokenLink> broken;
   std::vector<Vec3> genX, genGrad;
   std::vector<float> genW;
@@ -421,6 +488,12 @@ struct ParticleWorld::Impl {
     x[i] += d;
     xHome[i] += old;
     corr[i] += d - old;
+    contactCorr[i] += d - old;
+  }
+  // A contact's position-level friction correction.
+  void contactMove(std::uint32_t i, const Vec3& d) {
+    move(i, d);
+    contactCorr[i] += d;
   }
   // The user changed the group's state: its rigid clusters re-derive L from velocities.
   void untrack(const GroupRec& g) {
@@ -592,6 +665,7 @@ GroupHandle ParticleWorld::Impl::add(const GroupDef& def) {
     xHome.push_back(p.position);
     v.push_back(p.pinned ? Vec3::Zero() : p.velocity);
     vSub.push_back(Vec3::Zero());
+    contactCorr.push_back(Vec3::Zero());
     xStart.push_back(p.position);
     vStart.push_back(Vec3::Zero());
     mass.push_back(p.mass);
@@ -722,7 +796,7 @@ void ParticleWorld::Impl::remove(GroupHandle g) {
   const GroupRec rec = groups[dense];
   const std::uint32_t pShift = rec.particles.count;
 
-  for (auto* arr : {&x, &xPrev, &xHome, &corr, &v, &vSub, &xStart, &vStart})
+  for (auto* arr : {&x, &xPrev, &xHome, &corr, &v, &vSub, &contactCorr, &xStart, &vStart})
     eraseRange(*arr, rec.particles);
   for (auto* arr : {&mass, &invMass, &w, &radius}) eraseRange(*arr, rec.particles);
   eraseRange(owner, rec.particles);
@@ -956,7 +1030,7 @@ void ParticleWorld::Impl::measureBody(std::uint32_t k) {
     const Vec3 r = x[i] - b.c;
     b.inertia += mass[i] * (r.squaredNorm() * Mat3::Identity() - r * r.transpose());
   }
-  b.invInertia = safeInverseInertia(b.inertia);
+  b.invInertia = safeInverseInertia(b.inertia, &b.axes, &b.principal);
   if (!b.tracked) {
     b.momentum = Vec3::Zero();
     b.angularMomentum = Vec3::Zero();
@@ -981,13 +1055,31 @@ void ParticleWorld::Impl::advanceProxies(float h) {
   for (ProxyRec& pr : proxies) {
     if (!pr.alive) continue;
     pr.posePrev = pr.pose;
+    pr.vStart = pr.v;
+    pr.omegaStart = pr.omega;
     pr.pose.position += h * pr.v;
-    const float angle = pr.omega.norm() * h;
-    if (angle > 0.0f)
-      pr.pose.orientation =
-          (Quat(Eigen::AngleAxisf(angle, pr.omega.normalized())) * pr.pose.orientation)
-              .normalized();
+    if (pr.invInertiaLocal.isZero()) {
+      // Kinematic: it turns at the angular velocity it was given.
+      const float angle = pr.omega.norm() * h;
+      if (angle > 0.0f)
+        pr.pose.orientation =
+            (Quat(Eigen::AngleAxisf(angle, pr.omega.normalized())) * pr.pose.orientation)
+                .normalized();
+      updateProxyInertia(pr);
+      continue;
+    }
+    // A free body turns torque-free: its angular momentum is kept and its energy too (see
+    // freeRotation), so particle + proxy momenta add up however long the contact lasts.
+    const Mat3 axes = pr.pose.orientation.toRotationMatrix();
+    Vec3 principal = Vec3::Zero();
+    for (int k = 0; k < 3; ++k)
+      if (pr.invInertiaLocal[k] > 0.0f) principal[k] = 1.0f / pr.invInertiaLocal[k];
+    const Vec3 angularMomentum = axes * principal.asDiagonal() * axes.transpose() * pr.omega;
+    pr.pose.orientation =
+        (Quat(freeRotation(axes, principal, angularMomentum, h)) * pr.pose.orientation)
+            .normalized();
     updateProxyInertia(pr);
+    pr.omega = pr.invInertiaWorld * angularMomentum;
   }
 }
 
@@ -1002,6 +1094,7 @@ void ParticleWorld::Impl::predict(float h) {
   if (contacts) {
     std::copy(v.begin(), v.end(), vSub.begin());
     std::copy(x.begin(), x.end(), xHome.begin());
+    std::fill(contactCorr.begin(), contactCorr.end(), Vec3::Zero());
   }
   std::copy(x.begin(), x.end(), xPrev.begin());
   Vec3* __restrict px = x.data();
@@ -1015,9 +1108,9 @@ void ParticleWorld::Impl::predict(float h) {
     RigidBodyState& b = bodies[k];
     b.v = b.momentum * b.invMass;
     b.omega = b.invInertia * b.angularMomentum;
-    const float angle = b.omega.norm() * h;
-    const Mat3 rot = angle > 0.0f ? Mat3(Eigen::AngleAxisf(angle, b.omega.normalized()))
-                                  : Mat3(Mat3::Identity());
+    b.vStart = b.v;
+    b.omegaStart = b.omega;
+    const Mat3 rot = freeRotation(b.axes, b.principal, b.angularMomentum, h);
     const Vec3 move = h * b.v + dg;
     const ShapeC& s = shapes[k];
     for (std::uint32_t j = s.members.first; j < s.members.end(); ++j) {
@@ -1334,8 +1427,8 @@ void ParticleWorld::Impl::solveContacts(float h) {
     const float vnBefore = n.dot(vSub[a] - vSub[b]);
     if (std::fabs(vnBefore) <= resting &&
         tangential.norm() < combineFriction(ma.staticFriction, mb.staticFriction) * pen) {
-      move(a, -sa * tangential);
-      move(b, sb * tangential);
+      contactMove(a, -sa * tangential);
+      contactMove(b, sb * tangential);
     }
     active.push_back({a, b, n, n.dot(vSub[a] - vSub[b]),
                       combineRestitution(ma.restitution, mb.restitution),
@@ -1358,7 +1451,7 @@ void ParticleWorld::Impl::solveContacts(float h) {
     const Vec3 tangential = rel - n.dot(rel) * n;
     if (std::fabs(n.dot(vSub[i])) <= resting &&
         tangential.norm() < combineFriction(m.staticFriction, col.material.staticFriction) * pen)
-      move(i, -tangential);
+      contactMove(i, -tangential);
     active.push_back(
         {i, kNone, n, n.dot(vSub[i]), combineRestitution(m.restitution, col.material.restitution),
          combineFriction(m.kineticFriction, col.material.kineticFriction), (pen - old) / (h * w[i]),
@@ -1387,7 +1480,9 @@ void ParticleWorld::Impl::solveContacts(float h) {
         radius[i] - closestSurface(shape, worldPose(pr.posePrev, shape.pose), xHome[i]).distance;
     const float old = std::clamp(oldDepth, 0.0f, pen);
     separate(i, (pen * sa) * n, (old * sa) * n);
-    proxyCorrection(pr, point, (-(pen - old) / ws) * n, h);
+    // Both sides take the positional impulse at the particle's corrected position, where the
+    // velocity pass will see it on a rigid cluster: angular momentum about any point is kept.
+    proxyCorrection(pr, x[i], (-(pen - old) / ws) * n, h);
     const Material& m = groups[owner[i]].material;
     const Vec3 rel = (x[i] - xPrev[i]) - h * proxyVelocity(pr, point);
     const Vec3 tangential = rel - n.dot(rel) * n;
@@ -1396,8 +1491,8 @@ void ParticleWorld::Impl::solveContacts(float h) {
         tangential.norm() < combineFriction(m.staticFriction, pr.material.staticFriction) * pen &&
         tangential.norm() > 0.0f) {
       const float wt = w[i] + proxyInverseMass(pr, point, tangential.normalized());
-      move(i, (-w[i] / wt) * tangential);
-      proxyCorrection(pr, point, tangential / wt, h);
+      contactMove(i, (-w[i] / wt) * tangential);
+      proxyCorrection(pr, x[i], tangential / wt, h);
     }
     active.push_back({i, kNone, n, vnBefore,
                       combineRestitution(m.restitution, pr.material.restitution),
@@ -1418,6 +1513,273 @@ void ParticleWorld::Impl::updateVelocities(float h) {
     else
       v[i] = Vec3::Zero();
   }
+}
+
+// ---- the velocity pass's energy guard ----
+// Contacts never add kinetic energy, whatever e <= 1, friction and the number of contacts.
+// Newton's law v_n' = -e v_n applied contact by contact can raise the energy of a body with
+// several coupled contacts (a known property of the Newton law; Stronge's energetic law does
+// not do it). The guard makes it impossible: per contact island (free particles, rigid
+// clusters and proxies linked by this sub-step's contacts), the kinetic energy after the pass
+// may not exceed the energy the island would have with no contact this sub-step (its entry
+// velocities less what its contact corrections gave it). An island that would is solved again
+// fully inelastically (projected Gauss-Seidel with targets 0 only ever removes energy), and the
+// two solutions are blended, v = v_0 + s (v_e - v_0), with the largest s in [0, 1] that keeps
+// the bound. Blending two feasible impulse sets gives a feasible one (non-negative normal
+// impulses, friction inside its cone), so the result is still a contact solution. Islands
+// touched by a kinematic proxy are driven from outside and not guarded.
+void ParticleWorld::Impl::islandsOfContacts() {
+  const std::uint32_t nodes = nodeCount();
+  islandParent.resize(nodes);
+  std::iota(islandParent.begin(), islandParent.end(), 0u);
+  islandFlag.assign(nodes, 0);
+  contactIsland.resize(active.size());
+  for (const ActiveContact& ct : active) {
+    const std::uint32_t a = islandRoot(nodeOfParticle(ct.a));
+    std::uint32_t b = kNone;
+    if (ct.b != kNone && w[ct.b] > 0.0f) b = islandRoot(nodeOfParticle(ct.b));
+    if (ct.proxy != kNone) b = islandRoot(nodeOfProxy(ct.proxy));
+    if (b != kNone && a != b) islandParent[std::max(a, b)] = std::min(a, b);
+  }
+  islandNodes.clear();
+  auto touch = [&](std::uint32_t node) {
+    if (islandFlag[node] & 4) return;
+    islandFlag[node] |= 4;  // listed
+    islandNodes.push_back(node);
+  };
+  for (std::size_t q = 0; q < active.size(); ++q) {
+    const ActiveContact& ct = active[q];
+    contactIsland[q] = islandRoot(nodeOfParticle(ct.a));
+    touch(nodeOfParticle(ct.a));
+    if (ct.b != kNone && w[ct.b] > 0.0f) touch(nodeOfParticle(ct.b));
+    if (ct.proxy != kNone) {
+      touch(nodeOfProxy(ct.proxy));
+      if (proxies[ct.proxy].invMass <= 0.0f) islandFlag[contactIsland[q]] |= 2;  // driven
+    }
+  }
+}
+
+double ParticleWorld::Impl::nodeEnergy(std::uint32_t node) const {
+  const std::uint32_t n = static_cast<std::uint32_t>(x.size());
+  const std::uint32_t nb = n + static_cast<std::uint32_t>(shapes.size());
+  if (node < n) return w[node] > 0.0f ? 0.5 * double(mass[node]) * v[node].squaredNorm() : 0.0;
+  if (node < nb) {
+    const RigidBodyState& b = bodies[node - n];
+    return 0.5 * double(b.mass) * b.v.squaredNorm() +
+           0.5 * double(b.omega.dot(b.inertia * b.omega));
+  }
+  const ProxyRec& pr = proxies[node - nb];
+  if (pr.invMass <= 0.0f) return 0.0;
+  const Vec3 local = pr.pose.orientation.conjugate() * pr.omega;
+  double e = 0.5 * double(pr.v.squaredNorm()) / pr.invMass;
+  for (int k = 0; k < 3; ++k)
+    if (pr.invInertiaLocal[k] > 0.0f)
+      e += 0.5 * double(local[k] * local[k]) / pr.invInertiaLocal[k];
+  return e;
+}
+
+void ParticleWorld::Impl::restoreNode(std::uint32_t node, const Vec3& lin, const Vec3& ang) {
+  const std::uint32_t n = static_cast<std::uint32_t>(x.size());
+  const std::uint32_t nb = n + static_cast<std::uint32_t>(shapes.size());
+  if (node < n) {
+    v[node] = lin;
+  } else if (node < nb) {
+    bodies[node - n].v = lin;
+    bodies[node - n].omega = ang;
+  } else {
+    proxies[node - nb].v = lin;
+    proxies[node - nb].omega = ang;
+  }
+}
+
+// Entry state of every node in a contact island, and each island's reference energy: the
+// kinetic energy with this sub-step's contact corrections taken out.
+void ParticleWorld::Impl::snapshotIslands(float h) {
+  const std::uint32_t n = static_cast<std::uint32_t>(x.size());
+  const std::uint32_t nb = n + static_cast<std::uint32_t>(shapes.size());
+  const std::uint32_t nodes = nodeCount();
+  nodeV.resize(nodes);
+  nodeW.resize(nodes);
+  islandRef.assign(nodes, 0.0);
+  proxyImpulseEntry.resize(proxies.size());
+  const float invH = 1.0f / h;
+  for (std::uint32_t node : islandNodes) {
+    const std::uint32_t root = islandRoot(node);
+    double ref = 0.0;
+    if (node < n) {
+      nodeV[node] = v[node];
+      ref = 0.5 * double(mass[node]) * (v[node] - invH * contactCorr[node]).squaredNorm();
+    } else if (node < nb) {
+      const std::uint32_t k = node - n;
+      const RigidBodyState& b = bodies[k];
+      nodeV[node] = b.v;
+      nodeW[node] = b.omega;
+      Vec3 p = b.momentum, l = b.angularMomentum;
+      const ShapeC& sc = shapes[k];
+      for (std::uint32_t j = sc.members.first; j < sc.members.end(); ++j) {
+        const std::uint32_t i = shapeIdx[j];
+        if (rigidOf[i] != k) continue;
+        const Vec3 ji = (mass[i] * invH) * contactCorr[i];
+        p -= ji;
+        l -= (x[i] - b.c).cross(ji);
+      }
+      ref = 0.5 * double(p.squaredNorm()) * b.invMass + 0.5 * double(l.dot(b.invInertia * l));
+    } else {
+      const std::uint32_t q = node - nb;
+      const ProxyRec& pr = proxies[q];
+      nodeV[node] = pr.v;
+      nodeW[node] = pr.omega;
+      proxyImpulseEntry[q] = pr.impulse;
+      if (pr.invMass > 0.0f) {
+        const Vec3 local = pr.posePrev.orientation.conjugate() * pr.omegaStart;
+        ref = 0.5 * double(pr.vStart.squaredNorm()) / pr.invMass;
+        for (int k = 0; k < 3; ++k)
+          if (pr.invInertiaLocal[k] > 0.0f)
+            ref += 0.5 * double(local[k] * local[k]) / pr.invInertiaLocal[k];
+      }
+    }
+    islandRef[root] += ref;
+  }
+}
+
+template <class Solve>
+void ParticleWorld::Impl::guardIslandEnergy(Solve& solve) {
+  const std::uint32_t nodes = nodeCount();
+  islandElastic.assign(nodes, 0.0);
+  for (std::uint32_t node : islandNodes) islandElastic[islandRoot(node)] += nodeEnergy(node);
+  bool any = false;
+  for (std::uint32_t node : islandNodes) {
+    const std::uint32_t root = islandRoot(node);
+    if (root != node || (islandFlag[root] & 2)) continue;
+    // Tolerance: the rounding of float velocities in double sums, ~1e-6 relative.
+    if (islandElastic[root] > islandRef[root] * (1.0 + 1e-6) + 1e-12) {
+      islandFlag[root] |= 1;
+      any = true;
+    }
+  }
+  if (!any) return;
+  // Keep the elastic solution, restore the entry state, solve inelastically.
+  nodeVe.resize(nodes);
+  nodeWe.resize(nodes);
+  proxyImpulseElastic.resize(proxies.size());
+  const std::uint32_t n = static_cast<std::uint32_t>(x.size());
+  const std::uint32_t nb = n + static_cast<std::uint32_t>(shapes.size());
+  std::vector<std::uint8_t>& redo = islandFlag;
+  for (std::uint32_t node : islandNodes) {
+    if (!(redo[islandRoot(node)] & 1)) continue;
+    if (node < n) {
+      nodeVe[node] = v[node];
+    } else if (node < nb) {
+      nodeVe[node] = bodies[node - n].v;
+      nodeWe[node] = bodies[node - n].omega;
+    } else {
+      nodeVe[node] = proxies[node - nb].v;
+      nodeWe[node] = proxies[node - nb].omega;
+      proxyImpulseElastic[node - nb] = proxies[node - nb].impulse;
+      proxies[node - nb].impulse = proxyImpulseEntry[node - nb];
+    }
+    restoreNode(node, nodeV[node], nodeW[node]);
+  }
+  contactNormalElastic.resize(active.size());
+  contactFrictionElastic.resize(active.size());
+  for (std::size_t q = 0; q < active.size(); ++q) {
+    if (!(redo[contactIsland[q]] & 1)) continue;
+    contactNormalElastic[q] = active[q].normalImpulse;
+    contactFrictionElastic[q] = active[q].frictionImpulse;
+    active[q].normalImpulse = 0.0f;
+    active[q].frictionImpulse = Vec3::Zero();
+  }
+  // Only flagged islands (bit 0): the solve's filter reads the flag as a boolean, so clear the
+  // other bits of islands that are not re-solved.
+  for (std::uint32_t node : islandNodes) {
+    const std::uint32_t root = islandRoot(node);
+    if (!(islandFlag[root] & 1)) islandFlag[root] = 0;
+  }
+  solve(&islandFlag, false);
+  // E(s) = E0 + s B + s^2 A over the island, with dv = v_e - v_0 per node.
+  islandA.assign(nodes, 0.0);
+  islandB.assign(nodes, 0.0);
+  islandRef.resize(nodes);
+  std::vector<double>& e0 = islandElastic;  // reused: inelastic energies
+  for (std::uint32_t node : islandNodes) {
+    const std::uint32_t root = islandRoot(node);
+    if (islandFlag[root] & 1) e0[root] = 0.0;
+  }
+  for (std::uint32_t node : islandNodes) {
+    const std::uint32_t root = islandRoot(node);
+    if (!(islandFlag[root] & 1)) continue;
+    e0[root] += nodeEnergy(node);
+    double a = 0.0, b = 0.0;
+    if (node < n) {
+      const Vec3 dv = nodeVe[node] - v[node];
+      a = 0.5 * double(mass[node]) * dv.squaredNorm();
+      b = double(mass[node]) * double(v[node].dot(dv));
+    } else if (node < nb) {
+      const RigidBodyState& body = bodies[node - n];
+      const Vec3 dv = nodeVe[node] - body.v, dw = nodeWe[node] - body.omega;
+      a = 0.5 * double(body.mass) * dv.squaredNorm() + 0.5 * double(dw.dot(body.inertia * dw));
+      b = double(body.mass) * double(body.v.dot(dv)) + double(body.omega.dot(body.inertia * dw));
+    } else {
+      const ProxyRec& pr = proxies[node - nb];
+      if (pr.invMass > 0.0f) {
+        const Vec3 dv = nodeVe[node] - pr.v;
+        const Vec3 lw = pr.pose.orientation.conjugate() * pr.omega;
+        const Vec3 ldw = pr.pose.orientation.conjugate() * (nodeWe[node] - pr.omega);
+        a = 0.5 * double(dv.squaredNorm()) / pr.invMass;
+        b = double(pr.v.dot(dv)) / pr.invMass;
+        for (int k = 0; k < 3; ++k) {
+          if (pr.invInertiaLocal[k] <= 0.0f) continue;
+          a += 0.5 * double(ldw[k] * ldw[k]) / pr.invInertiaLocal[k];
+          b += double(lw[k] * ldw[k]) / pr.invInertiaLocal[k];
+        }
+      }
+    }
+    islandA[root] += a;
+    islandB[root] += b;
+  }
+  // The blend factor per island, kept in islandA (no longer needed after this).
+  for (std::uint32_t node : islandNodes) {
+    const std::uint32_t root = islandRoot(node);
+    if (root != node || !(islandFlag[root] & 1)) continue;
+    const double a = islandA[root], b = islandB[root], slack = islandRef[root] - e0[root];
+    double sBlend = 0.0;
+    if (slack > 0.0) {
+      if (a <= 0.0)
+        sBlend = b > 0.0 ? std::min(1.0, slack / b) : 1.0;
+      else
+        sBlend = std::clamp((-b + std::sqrt(b * b + 4.0 * a * slack)) / (2.0 * a), 0.0, 1.0);
+    }
+    islandA[root] = sBlend;
+  }
+  for (std::uint32_t node : islandNodes) {
+    const std::uint32_t root = islandRoot(node);
+    if (!(islandFlag[root] & 1)) continue;
+    const float sb = static_cast<float>(islandA[root]);
+    if (node < n) {
+      v[node] += sb * (nodeVe[node] - v[node]);
+    } else if (node < nb) {
+      RigidBodyState& body = bodies[node - n];
+      body.v += sb * (nodeVe[node] - body.v);
+      body.omega += sb * (nodeWe[node] - body.omega);
+    } else {
+      ProxyRec& pr = proxies[node - nb];
+      pr.v += sb * (nodeVe[node] - pr.v);
+      pr.omega += sb * (nodeWe[node] - pr.omega);
+      ProxyImpulse& im = pr.impulse;
+      const ProxyImpulse& ie = proxyImpulseElastic[node - nb];
+      im.linear += sb * (ie.linear - im.linear);
+      im.angular += sb * (ie.angular - im.angular);
+      im.angularAboutOrigin += sb * (ie.angularAboutOrigin - im.angularAboutOrigin);
+    }
+  }
+  for (std::size_t q = 0; q < active.size(); ++q) {
+    if (!(islandFlag[contactIsland[q]] & 1)) continue;
+    const float sb = static_cast<float>(islandA[contactIsland[q]]);
+    ActiveContact& ct = active[q];
+    ct.normalImpulse += sb * (contactNormalElastic[q] - ct.normalImpulse);
+    ct.frictionImpulse += sb * (contactFrictionElastic[q] - ct.frictionImpulse);
+  }
+  ++guardedIslands;
 }
 
 void ParticleWorld::Impl::velocityPass(float h) {
@@ -1469,13 +1831,31 @@ void ParticleWorld::Impl::velocityPass(float h) {
     b.omega += b.invInertia * (x[i] - b.c).cross(impulse);
   };
 
+  // Approach velocities for restitution: the velocities the bodies had at the start of the
+  // sub-step, evaluated at the contact's current point and normal (Mueller et al. 2020, the
+  // pre-update velocity v~). With the same point and normal as the impulses below, a single
+  // contact with e = 1 then keeps the kinetic energy exactly: the impulse j = -(1 + e) v~_n / w
+  // changes it by (e^2 - 1) v~_n^2 / (2 w) <= 0.
+  auto pointVelocityBefore = [&](std::uint32_t i) -> Vec3 {
+    const std::uint32_t r = rigidOf[i];
+    if (r == kNone || groups[owner[i]].quarantined) return vSub[i];
+    const RigidBodyState& b = bodies[r];
+    return b.vStart + b.omegaStart.cross(x[i] - b.c);
+  };
+  for (ActiveContact& ct : active) {
+    Vec3 rel = pointVelocityBefore(ct.a);
+    if (ct.b != kNone) rel -= pointVelocityBefore(ct.b);
+    if (ct.proxy != kNone) {
+      const ProxyRec& pr = proxies[ct.proxy];
+      rel -= pr.vStart + pr.omegaStart.cross(x[ct.a] - pr.pose.position);
+    }
+    ct.vnBefore = ct.n.dot(rel);
+  }
+
   ++substepCount;
   if (!active.empty()) {
-    // Warm start: contacts that were active in the previous sub-step begin from the impulses
-    // they ended it with (within this sub-step's limits). Sequential impulses on a stack
-    // converge slowly from zero, and the lean an unconverged pass leaves builds up.
-    // Only resting contacts: a bounce's impulse happens once, and a separating contact keeps
-    // its velocity (below), so neither may be replayed.
+    islandsOfContacts();
+    snapshotIslands(h);
     for (ActiveContact& ct : active) {
       if (warmStamp[ct.slot] + 1 != substepCount || std::fabs(ct.vnBefore) > threshold) continue;
       ct.normalImpulse = std::max(warmNormal[ct.slot], -ct.positionImpulse);
@@ -1489,73 +1869,80 @@ void ParticleWorld::Impl::velocityPass(float h) {
       if (ct.b != kNone) applyImpulse(ct.b, -impulse);
       if (ct.proxy != kNone) proxyImpulse(proxies[ct.proxy], x[ct.a], -impulse);
     }
-    for (int it = 0; it < kMaxVelocityIterations; ++it) {
-      float largestChange = 0.0f;
-      // Symmetric Gauss-Seidel: alternate the sweep direction, so that no contact order is
-      // favoured (one-way sweeps lean a stack toward the side solved first).
-      for (std::size_t q = 0; q < active.size(); ++q) {
-        ActiveContact& ct = active[it % 2 == 0 ? q : active.size() - 1 - q];
-        const bool pair = ct.b != kNone;
-        if (it >= kMinVelocityIterations && rigidOf[ct.a] == kNone &&
-            (!pair || rigidOf[ct.b] == kNone) && ct.proxy == kNone)
-          continue;
-        ProxyRec* body = ct.proxy != kNone ? &proxies[ct.proxy] : nullptr;
-        const Vec3 point = x[ct.a];  // see solveContacts
-        auto relative = [&] {
-          Vec3 other = Vec3::Zero();
-          if (pair) other = pointVelocity(ct.b);
-          if (body) other = proxyVelocity(*body, point);
-          return Vec3(pointVelocity(ct.a) - other);
-        };
-        auto inverseMass = [&](const Vec3& dir) {
-          float other = 0.0f;
-          if (pair) other = inverseMassAlong(ct.b, dir);
-          if (body) other = proxyInverseMass(*body, point, dir);
-          return inverseMassAlong(ct.a, dir) + other;
-        };
-        auto push = [&](const Vec3& impulse) {
-          applyImpulse(ct.a, impulse);
-          if (pair) applyImpulse(ct.b, -impulse);
-          if (body) proxyImpulse(*body, point, -impulse);
-        };
-        // Normal: restitution (Mueller et al. 2020). A contact that was clearly separating at
-        // the start of the sub-step keeps its normal velocity; slower ones (resting contacts,
-        // rounding noise) are set to the target, which takes back any separation speed the
-        // position correction gave them.
-        if (ct.vnBefore <= threshold) {
-          const float target = -ct.vnBefore > threshold ? -ct.restitution * ct.vnBefore : 0.0f;
-          const float wn = inverseMass(ct.n);
-          if (wn > 0.0f) {
-            // Accumulated and clamped: the velocity pass may take back the push of the
-            // position correction but never pull (no adhesion).
-            const float total = std::max(ct.normalImpulse + (target - ct.n.dot(relative())) / wn,
-                                         -ct.positionImpulse);
-            push((total - ct.normalImpulse) * ct.n);
-            largestChange = std::max(largestChange, std::fabs(total - ct.normalImpulse) * wn);
-            ct.normalImpulse = total;
+    auto solve = [&](const std::vector<std::uint8_t>* only, bool elastic) {
+      for (int it = 0; it < kMaxVelocityIterations; ++it) {
+        float largestChange = 0.0f;
+        // Symmetric Gauss-Seidel: alternate the sweep direction, so that no contact order is
+        // favoured (one-way sweeps lean a stack toward the side solved first).
+        for (std::size_t q = 0; q < active.size(); ++q) {
+          const std::size_t index = it % 2 == 0 ? q : active.size() - 1 - q;
+          if (only && !(*only)[contactIsland[index]]) continue;
+          ActiveContact& ct = active[index];
+          const bool pair = ct.b != kNone;
+          if (it >= kMinVelocityIterations && rigidOf[ct.a] == kNone &&
+              (!pair || rigidOf[ct.b] == kNone) && ct.proxy == kNone)
+            continue;
+          ProxyRec* body = ct.proxy != kNone ? &proxies[ct.proxy] : nullptr;
+          const Vec3 point = x[ct.a];  // see solveContacts
+          auto relative = [&] {
+            Vec3 other = Vec3::Zero();
+            if (pair) other = pointVelocity(ct.b);
+            if (body) other = proxyVelocity(*body, point);
+            return Vec3(pointVelocity(ct.a) - other);
+          };
+          auto inverseMass = [&](const Vec3& dir) {
+            float other = 0.0f;
+            if (pair) other = inverseMassAlong(ct.b, dir);
+            if (body) other = proxyInverseMass(*body, point, dir);
+            return inverseMassAlong(ct.a, dir) + other;
+          };
+          auto push = [&](const Vec3& impulse) {
+            applyImpulse(ct.a, impulse);
+            if (pair) applyImpulse(ct.b, -impulse);
+            if (body) proxyImpulse(*body, point, -impulse);
+          };
+          // Normal: restitution (Mueller et al. 2020). A contact that was clearly separating at
+          // the start of the sub-step keeps its normal velocity; slower ones (resting contacts,
+          // rounding noise) are set to the target, which takes back any separation speed the
+          // position correction gave them.
+          if (ct.vnBefore <= threshold) {
+            const float target =
+                elastic && -ct.vnBefore > threshold ? -ct.restitution * ct.vnBefore : 0.0f;
+            const float wn = inverseMass(ct.n);
+            if (wn > 0.0f) {
+              // Accumulated and clamped: the velocity pass may take back the push of the
+              // position correction but never pull (no adhesion).
+              const float total = std::max(ct.normalImpulse + (target - ct.n.dot(relative())) / wn,
+                                           -ct.positionImpulse);
+              push((total - ct.normalImpulse) * ct.n);
+              largestChange = std::max(largestChange, std::fabs(total - ct.normalImpulse) * wn);
+              ct.normalImpulse = total;
+            }
+          }
+          // Kinetic friction: remove tangential velocity, at most mu_k times the normal impulse.
+          const Vec3 vr = relative();
+          const Vec3 vt = vr - ct.n.dot(vr) * ct.n;
+          const float speed = vt.norm();
+          if (speed > 0.0f) {
+            const Vec3 t = vt / speed;
+            const float wt = inverseMass(t);
+            if (wt > 0.0f) {
+              const float limit =
+                  ct.kineticFriction * std::max(ct.positionImpulse + ct.normalImpulse, 0.0f);
+              Vec3 total = ct.frictionImpulse - (speed / wt) * t;
+              const float mag = total.norm();
+              if (mag > limit) total *= limit / mag;
+              push(total - ct.frictionImpulse);
+              largestChange = std::max(largestChange, (total - ct.frictionImpulse).norm() * wt);
+              ct.frictionImpulse = total;
+            }
           }
         }
-        // Kinetic friction: remove tangential velocity, at most mu_k times the normal impulse.
-        const Vec3 vr = relative();
-        const Vec3 vt = vr - ct.n.dot(vr) * ct.n;
-        const float speed = vt.norm();
-        if (speed > 0.0f) {
-          const Vec3 t = vt / speed;
-          const float wt = inverseMass(t);
-          if (wt > 0.0f) {
-            const float limit =
-                ct.kineticFriction * std::max(ct.positionImpulse + ct.normalImpulse, 0.0f);
-            Vec3 total = ct.frictionImpulse - (speed / wt) * t;
-            const float mag = total.norm();
-            if (mag > limit) total *= limit / mag;
-            push(total - ct.frictionImpulse);
-            largestChange = std::max(largestChange, (total - ct.frictionImpulse).norm() * wt);
-            ct.frictionImpulse = total;
-          }
-        }
+        if (it + 1 >= kMinVelocityIterations && largestChange < kVelocityTolerance) break;
       }
-      if (it + 1 >= kMinVelocityIterations && largestChange < kVelocityTolerance) break;
-    }
+    };
+    solve(nullptr, true);
+    guardIslandEnergy(solve);
   }
 
   for (const ActiveContact& ct : active) {
@@ -1814,6 +2201,7 @@ const StepReport& ParticleWorld::step(float dt) {
     fail("step(dt): dt must be finite and >= 1e-6 s, got ", dt);
   Impl& m = *impl_;
   m.report.quarantined.clear();
+  const std::uint64_t guardedBefore = m.guardedIslands;
   m.broken.clear();
   for (ProxyRec& pr : m.proxies) {
     pr.impulse = ProxyImpulse{};
@@ -1834,6 +2222,7 @@ const StepReport& ParticleWorld::step(float dt) {
   std::uint32_t colliderContacts = 0;
   for (const ActiveContact& c : m.active) colliderContacts += c.b == kNone ? 1u : 0u;
   m.report.colliderContacts = colliderContacts;
+  m.report.energyGuardedIslands = static_cast<std::uint32_t>(m.guardedIslands - guardedBefore);
   return m.report;
 }
 

@@ -32,9 +32,10 @@ TEST(Friction, SlidingClusterStopsAtTheCoulombDistance) {
   for (float mu : {0.3f, 0.6f}) {
     const float r = 0.05f, v0 = 3.0f;
     ParticleWorld world;
-    world.addCollider(Collider::plane(Vec3::UnitY(), 0.0f, material(mu)));
+    // Materials multiply (Bullet's rule): a ground of friction 1 leaves the body's mu.
+    world.addCollider(Collider::plane(Vec3::UnitY(), 0.0f, material(1.0f)));
     GroupDef def = cube(3, r, Vec3(0, 2 * r + r, 0), 2.0f, 1.0f, Vec3(v0, 0, 0));
-    def.material = material(mu);  // combined by geometric mean: mu
+    def.material = material(mu);
     const GroupHandle g = world.addGroup(def);
     const float x0 = world.centerOfMass(g).x();
     for (int s = 0; s < 300; ++s) world.step(kDt);
@@ -49,7 +50,7 @@ TEST(Friction, StaticFrictionHoldsAClusterOnASlope) {
   const float angle = 20.0f * 3.14159265f / 180.0f;
   const Vec3 n(-std::sin(angle), std::cos(angle), 0);
   ParticleWorld world;
-  world.addCollider(Collider::plane(n, 0.0f, material(0.6f)));
+  world.addCollider(Collider::plane(n, 0.0f, material(1.0f)));  // combined: 0.6
   GroupDef def = cube(3, 0.05f, Vec3::Zero(), 1.0f);
   const Quat tilt(Eigen::AngleAxisf(angle, Vec3::UnitZ()));  // face down on the slope
   for (ParticleDef& p : def.particles) p.position = n * 0.15f + tilt * p.position;
@@ -67,7 +68,8 @@ TEST(Restitution, DroppedClusterReboundsToESquaredH) {
   for (float e : {0.5f, 0.8f}) {
     const float r = 0.05f, drop = 1.0f;
     ParticleWorld world;
-    world.addCollider(Collider::plane(Vec3::UnitY(), 0.0f, material(0.5f, e)));
+    // Restitution multiplies (Bullet's rule): a ground of e = 1 leaves the body's e.
+    world.addCollider(Collider::plane(Vec3::UnitY(), 0.0f, material(0.5f, 1.0f)));
     GroupDef def = cube(3, r, Vec3(0, 3 * r + drop, 0), 1.0f);
     def.material = material(0.5f, e);
     const GroupHandle g = world.addGroup(def);

@@ -178,6 +178,10 @@ struct StepReport {
   std::span<const BrokenLink> brokenLinks;
   std::uint32_t particleContacts = 0;  ///< Particle-particle candidate pairs this step.
   std::uint32_t colliderContacts = 0;  ///< Particle-collider contacts in the last sub-step.
+  /// Contact islands (summed over the sub-steps) whose restitution the velocity pass scaled
+  /// back because the Newton law would have raised their kinetic energy (see src/README.md,
+  /// "Energy"). Zero in most steps; a diagnostic, not an error.
+  std::uint32_t energyGuardedIslands = 0;
 };
 
 /// The particle world. Not thread-safe; no hidden threads; deterministic: the same calls give
