@@ -13,5 +13,6 @@ chimera_add_module(hybrid
   source/coupling.cpp
   source/policies.cpp
   source/quarantine.cpp
-  source/step.cpp)
+  source/step.cpp
+  source/energy_ledger.cpp)
 target_link_libraries(chimera_hybrid PUBLIC chimera_bridge Chimera::Bullet)

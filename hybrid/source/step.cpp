@@ -25,19 +25,44 @@ const HybridStepReport& HybridWorld::step() {
     into = std::chrono::duration<double, std::milli>(now - t).count();
     t = now;
   };
+  // The energy ledger samples the world where a stage can change its state; stages that did
+  // nothing this step (no switch, no particle) reuse the previous sample.
+  const bool ledger = w.settings.energyLedger;
+  EnergyLedger& e = w.report.energy;
+  double at = 0.0;
+  auto account = [&](double& into, const char* stage) {
+    const double now = w.ledgerSample(stage);
+    into = now - at;
+    at = now;
+  };
+  if (ledger) {
+    e = EnergyLedger{};
+    e.start = at = w.ledgerSample(nullptr);
+    e.external = w.ledgerValid ? e.start - w.ledgerEnd : 0.0;
+  }
   w.stageCommands();
+  if (ledger && (!w.switchEvents.empty() || !w.fractureEvents.empty()))
+    account(e.commands, "commands");
   lap(p.commands);
   w.stageRigidStep();
+  if (ledger) account(e.rigidStep, "rigidStep");
   lap(p.rigidStep);
   w.stageGather();
   lap(p.gather);
   w.stageParticleStep();
+  if (ledger && w.particleReport != nullptr) account(e.particleStep, "particleStep");
   lap(p.particleStep);
   w.stageWriteBack();
+  if (ledger && w.particleReport != nullptr && !w.proxied.empty())
+    account(e.writeBack, "writeBack");
   lap(p.writeBack);
   w.stagePolicies();
   lap(p.policies);
   w.stageReport();
+  if (ledger) {
+    e.end = w.ledgerEnd = at;
+    w.ledgerValid = true;
+  }
   lap(p.report);
   p.total = std::chrono::duration<double, std::milli>(t - start).count();
   ++w.steps;

@@ -81,15 +81,14 @@ inline Quat fromBt(const btQuaternion& q) {
   return Quat(q.w(), q.x(), q.y(), q.z());
 }
 
-// A material as the particle world takes it. Bullet combines the friction of two surfaces by
-// product (btManifoldResult::calculateCombinedFriction), the particle world by geometric mean
-// sqrt(a b): handing it the squared coefficient makes its mean sqrt(a^2 b^2) = a b, Bullet's
-// product, for every pair (particle-static, particle-rigid, particle-particle). Restitution
-// cannot be matched that way (Bullet: product; particle world: maximum); see body.h.
+// A material as the particle world takes it. Both worlds combine two surfaces' friction and
+// restitution by product (Bullet's btManifoldResult rules), so the coefficients carry over
+// unchanged and every pair (particle-static, particle-rigid, particle-particle) behaves as the
+// same pair of rigid bodies would.
 inline pbd::Material particleMaterial(const Material& m) {
   pbd::Material p;
-  p.staticFriction = m.friction * m.friction;
-  p.kineticFriction = m.friction * m.friction;
+  p.staticFriction = m.friction;  // both sides multiply, as Bullet's do
+  p.kineticFriction = m.friction;
   p.restitution = m.restitution;
   return p;
 }
@@ -128,6 +127,17 @@ struct HybridWorld::Impl {
   std::vector<detail::Body> bodies;
   std::vector<std::uint32_t> freeSlots;
   std::size_t liveBodies = 0;
+  // Energy ledger (energy_ledger.cpp): per-body energy at the last sample (index = body,
+  // then ropes after the bodies), and the total at the end of the last step.
+  std::vector<double> ledgerBody;
+  double ledgerEnd = 0.0;
+  bool ledgerValid = false;
+  double bodyEnergy(std::uint32_t k) const;
+  double ropeEnergy(std::uint32_t r) const;
+  double groupEnergy(pbd::GroupHandle g) const;
+  // Samples the world's energy; returns the total, and when `stage` is set attributes each
+  // body's rise since the previous sample to it.
+  double ledgerSample(const char* stage);
   std::vector<detail::Rope> ropes;
   // Cluster templates shared by every body with the same shape, mass properties and settings,
   // keyed by their serialised bytes (an ordered map: iteration order is deterministic).

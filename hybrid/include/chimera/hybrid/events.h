@@ -57,6 +57,27 @@ struct StepProfile {
 };
 
 /// Everything the last step reported. Spans stay valid until the next step.
+/// Where a step's energy went, J: the total energy of the world (kinetic + potential -m g.x +
+/// elastic 1/2 C^2 / alpha of compliant links, every body and rope) sampled at the stage
+/// boundaries. The stage entries add up to end - start; `external` is what changed between
+/// the previous step's end and this step's start (user impulses, velocities, creations and
+/// destructions). A stage that should only dissipate (contacts, coupling) shows a positive
+/// entry when it made energy: see hybrid/README.md, "Energy ledger".
+struct EnergyLedger {
+  double start = 0.0;         ///< Before stage 1.
+  double external = 0.0;      ///< Since the previous step's end (user calls between steps).
+  double commands = 0.0;      ///< Stage 1: switches and fractures.
+  double rigidStep = 0.0;     ///< Stage 2: Bullet's step (rigid bodies, user forces on them).
+  double particleStep = 0.0;  ///< Stage 4: particle sub-steps (particle bodies and ropes).
+  double writeBack = 0.0;     ///< Stage 5: the particles' impulses written onto Bullet bodies.
+  double end = 0.0;           ///< After the step.
+  /// The body whose energy rose most in one stage this step, by how much (J), and in which
+  /// stage ("commands", "rigidStep", "particleStep", "writeBack"; empty when none rose).
+  BodyId largestRiseBody;
+  double largestRise = 0.0;
+  const char* largestRiseStage = "";
+};
+
 struct HybridStepReport {
   std::span<const SwitchEvent> switches;
   std::span<const FractureEvent> fractures;
@@ -69,6 +90,7 @@ struct HybridStepReport {
   StepProfile profile;
   std::uint32_t liveParticles = 0;  ///< Particles in the particle world after the step.
   std::uint32_t proxies = 0;        ///< Rigid proxies used by the particle step.
+  EnergyLedger energy;              ///< Energy per stage (HybridSettings::energyLedger).
 };
 
 }  // namespace chimera

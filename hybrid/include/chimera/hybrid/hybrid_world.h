@@ -54,6 +54,9 @@ struct HybridSettings {
   /// it into the ground within the particle step. Impulses stay equal and opposite and reach
   /// Bullet exactly. Free bodies, and bodies touched from the side or below, keep scale 1.
   float supportMassRatio = 100.0f;
+  /// Measure the energy ledger (HybridStepReport::energy) each step: O(bodies + particles)
+  /// per stage that changes state; off, the ledger stays zero.
+  bool energyLedger = true;
 };
 
 /// A rope (chain of particles joined by distance constraints), optionally pinned two-way to

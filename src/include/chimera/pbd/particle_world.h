@@ -294,6 +294,9 @@ class ParticleWorld {
   /// Angular momentum about the group's centre of mass.
   Vec3 angularMomentum(GroupHandle g) const;
   /// sum 1/2 m_i |v_i|^2 over movable particles, J.
+  /// Elastic energy of the group's compliant distance links, sum of 1/2 C^2 / alpha over the
+  /// links with compliance alpha > 0 that are not broken (hard links store none), J.
+  double elasticEnergy(GroupHandle g) const;
   float kineticEnergy(GroupHandle g) const;
   /// Bounds of the particle spheres (positions inflated by radii).
   Aabb bounds(GroupHandle g) const;

@@ -1,0 +1,58 @@
+// The energy ledger: the world's total energy sampled at stage boundaries, per body.
+#include "world_impl.h"
+
+namespace chimera {
+
+using detail::Body;
+
+double HybridWorld::Impl::groupEnergy(pbd::GroupHandle g) const {
+  const auto x = particles.positions(g);
+  const auto v = particles.velocities(g);
+  const auto m = particles.masses(g);
+  const auto w = particles.inverseMasses(g);
+  double e = particles.elasticEnergy(g);
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    if (!(w[i] > 0.0f)) continue;  // pinned particles carry no energy of their own
+    e += 0.5 * double(m[i]) * double(v[i].squaredNorm()) - double(m[i]) * double(settings.gravity.dot(x[i]));
+  }
+  return e;
+}
+
+double HybridWorld::Impl::bodyEnergy(std::uint32_t k) const {
+  const Body& b = bodies[k];
+  if (!b.alive) return 0.0;
+  if (b.rep == Representation::Particles) return groupEnergy(b.particle.group);
+  const btRigidBody* rb = b.rigid.body.get();
+  if (rb->getInvMass() <= 0.0f) return 0.0;
+  const double m = 1.0 / double(rb->getInvMass());
+  const btVector3 v = rb->getLinearVelocity(), w = rb->getAngularVelocity();
+  const btVector3 l = rb->getInvInertiaTensorWorld().inverse() * w;
+  const btVector3 c = rb->getCenterOfMassPosition();
+  return 0.5 * m * double(v.length2()) + 0.5 * double(w.dot(l)) -
+         m * double(settings.gravity.dot(Vec3(c.x(), c.y(), c.z())));
+}
+
+double HybridWorld::Impl::ropeEnergy(std::uint32_t r) const {
+  return ropes[r].group.isSet() && particles.contains(ropes[r].group) ? groupEnergy(ropes[r].group)
+                                                                      : 0.0;
+}
+
+double HybridWorld::Impl::ledgerSample(const char* stage) {
+  const std::size_t nb = bodies.size(), n = nb + ropes.size();
+  if (ledgerBody.size() < n) ledgerBody.resize(n, 0.0);  // grows with the world only
+  double total = 0.0;
+  EnergyLedger& l = report.energy;
+  for (std::size_t k = 0; k < n; ++k) {
+    const double e = k < nb ? bodyEnergy(std::uint32_t(k)) : ropeEnergy(std::uint32_t(k - nb));
+    if (stage != nullptr && k < nb && bodies[k].alive && e - ledgerBody[k] > l.largestRise) {
+      l.largestRise = e - ledgerBody[k];
+      l.largestRiseBody = idOf(std::uint32_t(k));
+      l.largestRiseStage = stage;
+    }
+    ledgerBody[k] = e;
+    total += e;
+  }
+  return total;
+}
+
+}  // namespace chimera

@@ -1,0 +1,297 @@
+// Energy across representations: the ledger balances and attributes, the same material bounces
+// and slides alike rigid and as particles, bodies created touching or switched at rest stay
+// still, and impacts across the coupling make no energy.
+#include <gtest/gtest.h>
+
+#include <deque>
+
+#include "hybrid_fixtures.h"
+
+namespace chimera {
+namespace {
+
+using test::boxDef;
+using test::simulate;
+
+constexpr float kDt = 1.0f / 60.0f;
+
+// Kinetic + potential energy of every body (what the ledger sums, without elastic links), J.
+double worldEnergy(const HybridWorld& w) {
+  double e = 0.0;
+  for (BodyId id : w.bodies())
+    e += w.kineticEnergy(id) - double(w.mass(id)) * w.settings().gravity.dot(w.centerOfMass(id));
+  return e;
+}
+
+// Largest rise of the world's energy over any window of at most `window` steps, J.
+struct RiseTracker {
+  explicit RiseTracker(int window) : window(window) {}
+  void add(double e) {
+    for (double prev : recent) worst = std::max(worst, e - prev);
+    recent.push_back(e);
+    if (int(recent.size()) > window) recent.pop_front();
+  }
+  int window;
+  std::deque<double> recent;
+  double worst = 0.0;
+};
+
+// ---- the ledger ----
+
+// Its stages add up to the step's change, and the start equals the previous step's end plus
+// what the user did between the steps.
+TEST(EnergyLedger, StagesAddUpAndUserWorkIsExternal) {
+  HybridWorld w;
+  w.addStaticPlane(Vec3::UnitY(), 0.0f);
+  BodyDef box = boxDef(Vec3(0.2f, 0.2f, 0.2f), 2.0f, Vec3(0, 1.5f, 0));
+  box.policies.impact.enabled = true;
+  box.policies.impact.threshold = 1.0f;
+  const BodyId a = w.createBody(box);
+  w.createBody(boxDef(Vec3(0.2f, 0.2f, 0.2f), 1.0f, Vec3(1, 0.8f, 0), Representation::Particles));
+  for (int s = 0; s < 120; ++s) {
+    if (s == 60) w.applyImpulse(a, Vec3(3, 0, 0), w.centerOfMass(a));
+    const EnergyLedger& e = w.step().energy;
+    const double sum = e.external + e.commands + e.rigidStep + e.particleStep + e.writeBack;
+    // Doubles summed over a few hundred particles: 1e-9 J.
+    EXPECT_NEAR(e.end - e.start, sum - e.external, 1e-9) << "step " << s;
+    // The ledger's total is the world's energy as the queries give it (float queries: 1e-4).
+    EXPECT_NEAR(e.end, worldEnergy(w), 1e-4 * std::max(1.0, std::fabs(e.end))) << "step " << s;
+    if (s == 60) EXPECT_GT(e.external, 1.0) << "the impulse's work is external";
+    if (s != 60 && s > 0) EXPECT_NEAR(e.external, 0.0, 1e-9) << "step " << s;
+  }
+}
+
+// A rigid body in free fall: Bullet's semi-implicit Euler loses exactly m g^2 dt^2 / 2 per
+// step, and the ledger books it to the rigid step (1 % tolerance: float velocities).
+TEST(EnergyLedger, FreeFallLossIsBookedToTheRigidStep) {
+  HybridWorld w;
+  const float m = 2.0f;
+  w.createBody(boxDef(Vec3(0.2f, 0.2f, 0.2f), m, Vec3(0, 0, 0)));
+  const double g = 9.81;
+  for (int s = 0; s < 20; ++s) {
+    const EnergyLedger& e = w.step().energy;
+    EXPECT_NEAR(e.rigidStep / (-0.5 * m * g * g * kDt * kDt), 1.0, 0.01) << "step " << s;
+    EXPECT_EQ(e.particleStep, 0.0);
+  }
+}
+
+// ---- the same material behaves the same (Bullet's combination rules on both sides) ----
+
+// Apex of the first rebound above the resting height of a 0.4 m box dropped 1 m onto a ground
+// of restitution 1 and friction 1 (the products are the body's own values).
+float reboundApex(Representation rep, float e) {
+  HybridWorld w;
+  w.addStaticPlane(Vec3::UnitY(), 0.0f, Material{1.0f, 1.0f});
+  BodyDef d = boxDef(Vec3(0.2f, 0.2f, 0.2f), 2.0f, Vec3(0, 1.2f, 0), rep);
+  d.material = Material{0.5f, e};
+  const BodyId id = w.createBody(d);
+  bool bounced = false;
+  float apex = 0.0f;
+  for (int s = 0; s < 180; ++s) {
+    w.step();
+    const float vy = w.linearVelocity(id).y();
+    if (!bounced && vy > 0.05f) bounced = true;
+    if (bounced) apex = std::max(apex, w.centerOfMass(id).y() - 0.2f);
+    if (bounced && vy < -0.05f) break;
+  }
+  return apex;
+}
+
+TEST(SameMaterial, ReboundsToTheSameHeightRigidAndAsParticles) {
+  for (float e : {0.0f, 0.3f, 0.6f, 0.9f}) {
+    const float rigid = reboundApex(Representation::Rigid, e);
+    const float particles = reboundApex(Representation::Particles, e);
+    if (e == 0.0f) {
+      // No bounce either way: below 1 cm (1 % of the drop).
+      EXPECT_LT(rigid, 0.01f);
+      EXPECT_LT(particles, 0.01f);
+    } else {
+      // The 5 %.
+      EXPECT_NEAR(particles / rigid, 1.0f, 0.05f) << "e " << e << " rigid " << rigid;
+    }
+  }
+}
+
+// Distance a box launched at 3 m/s slides on a ground of friction 1 before it stops.
+float slideDistance(Representation rep, float mu) {
+  HybridWorld w;
+  w.addStaticPlane(Vec3::UnitY(), 0.0f, Material{1.0f, 0.0f});
+  BodyDef d = boxDef(Vec3(0.2f, 0.2f, 0.2f), 2.0f, Vec3(0, 0.2f, 0), rep);
+  d.material = Material{mu, 0.0f};
+  d.linearVelocity = Vec3(3.0f, 0, 0);
+  const BodyId id = w.createBody(d);
+  simulate(w, 240);
+  return w.centerOfMass(id).x();
+}
+
+TEST(SameMaterial, SlidesTheSameDistanceRigidAndAsParticles) {
+  for (float mu : {0.2f, 0.5f}) {
+    const float rigid = slideDistance(Representation::Rigid, mu);
+    const float particles = slideDistance(Representation::Particles, mu);
+    const float coulomb = 9.0f / (2.0f * mu * 9.81f);
+    EXPECT_NEAR(rigid / coulomb, 1.0f, 0.05f) << "mu " << mu;
+    EXPECT_NEAR(particles / rigid, 1.0f, 0.05f) << "mu " << mu << " rigid " << rigid;
+  }
+}
+
+// ---- touching starts are still ----
+
+// Potential energy above the ground, J.
+double potential(const HybridWorld& w) {
+  double e = 0.0;
+  for (BodyId id : w.bodies())
+    e -= double(w.mass(id)) * w.settings().gravity.dot(w.centerOfMass(id));
+  return e;
+}
+
+// Bodies created as particles, touching each other and the ground: over 1 s the energy never
+// rises by more than 0.1 % of the potential energy, and afterwards no body is faster than
+// 1 cm/s (the bounds).
+void expectStill(HybridWorld& w, const char* what) {
+  const double pe = potential(w);
+  const double e0 = worldEnergy(w);
+  double worst = 0.0;
+  for (int s = 0; s < 60; ++s) {
+    w.step();
+    worst = std::max(worst, worldEnergy(w) - e0);
+  }
+  EXPECT_LE(worst, 1e-3 * pe) << what;
+  float fastest = 0.0f;
+  for (BodyId id : w.bodies()) fastest = std::max(fastest, test::maxParticleSpeed(w, id));
+  EXPECT_LT(fastest, 0.01f) << what;
+}
+
+TEST(TouchingStarts, WallOfBricksCreatedAsParticlesStaysStill) {
+  HybridWorld w;
+  w.addStaticPlane(Vec3::UnitY(), 0.0f);
+  const Vec3 half(0.2f, 0.1f, 0.1f);
+  for (int row = 0; row < 4; ++row)
+    for (int col = 0; col < 4; ++col)
+      w.createBody(boxDef(half, 1.0f, Vec3(0.4f * col + 0.2f * (row % 2), 0.1f + 0.2f * row, 0),
+                          Representation::Particles));
+  expectStill(w, "wall");
+}
+
+TEST(TouchingStarts, ColumnOfBoxesCreatedAsParticlesStaysStill) {
+  HybridWorld w;
+  w.addStaticPlane(Vec3::UnitY(), 0.0f);
+  for (int k = 0; k < 6; ++k)
+    w.createBody(
+        boxDef(Vec3(0.15f, 0.15f, 0.15f), 1.0f, Vec3(0, 0.15f + 0.3f * k, 0), Representation::Particles));
+  expectStill(w, "column");
+}
+
+TEST(TouchingStarts, PyramidOfBoxesCreatedAsParticlesStaysStill) {
+  HybridWorld w;
+  w.addStaticPlane(Vec3::UnitY(), 0.0f);
+  for (int row = 0; row < 4; ++row)
+    for (int k = 0; k < 4 - row; ++k)
+      w.createBody(boxDef(Vec3(0.15f, 0.15f, 0.15f), 1.0f,
+                          Vec3(0.3f * k + 0.15f * row, 0.15f + 0.3f * row, 0),
+                          Representation::Particles));
+  expectStill(w, "pyramid");
+}
+
+// ---- switching at rest does not pop ----
+
+// A 10 x 10 pile of boxes (a grid of 5 x 5 columns of 4) that Bullet has settled, switched to
+// particles (one body in the middle, then all) and back: no body faster than 0.1 m/s in the
+// second after each switch, and the energy never more than 1 J above its value at the switch.
+class SettledPile : public testing::Test {
+ protected:
+  void SetUp() override {
+    w.addStaticPlane(Vec3::UnitY(), 0.0f);
+    for (int i = 0; i < 5; ++i)
+      for (int j = 0; j < 5; ++j)
+        for (int k = 0; k < 4; ++k)
+          ids.push_back(w.createBody(boxDef(Vec3(0.15f, 0.15f, 0.15f), 1.0f,
+                                            Vec3(0.32f * i, 0.16f + 0.31f * k, 0.32f * j))));
+    simulate(w, 180);
+  }
+  void switchAndWatch(const std::vector<BodyId>& which, Representation to, const char* what) {
+    for (BodyId id : which) w.requestSwitch(id, to);
+    const double e0 = worldEnergy(w);
+    double worst = 0.0;
+    float fastest = 0.0f;
+    for (int s = 0; s < 60; ++s) {
+      w.step();
+      worst = std::max(worst, worldEnergy(w) - e0);
+      for (BodyId id : ids)
+        fastest = std::max({fastest, w.linearVelocity(id).norm(), test::maxParticleSpeed(w, id)});
+    }
+    EXPECT_LT(fastest, 0.1f) << what;
+    EXPECT_LT(worst, 1.0) << what;
+  }
+  HybridWorld w;
+  std::vector<BodyId> ids;
+};
+
+TEST_F(SettledPile, OneBodyInTheMiddleSwitchesBothWaysWithoutAPop) {
+  const BodyId middle = ids[(2 * 5 + 2) * 4 + 1];
+  switchAndWatch({middle}, Representation::Particles, "to particles");
+  switchAndWatch({middle}, Representation::Rigid, "back to rigid");
+}
+
+TEST_F(SettledPile, TheWholePileSwitchesBothWaysWithoutAPop) {
+  switchAndWatch(ids, Representation::Particles, "to particles");
+  switchAndWatch(ids, Representation::Rigid, "back to rigid");
+}
+
+// ---- impacts across the coupling ----
+
+// Over any 5 consecutive steps the total energy never rises by more than 1 % of the scene's
+// energy (the bound; scale: the initial kinetic energy plus the potential energy above
+// the ground).
+void expectNoRise(HybridWorld& w, int steps, const char* what, int switchAt = -1,
+                  BodyId switching = {}) {
+  const double scale = worldEnergy(w);
+  RiseTracker rise(5);
+  rise.add(worldEnergy(w));
+  for (int s = 0; s < steps; ++s) {
+    if (s == switchAt) w.requestSwitch(switching, Representation::Particles);
+    w.step();
+    rise.add(worldEnergy(w));
+  }
+  EXPECT_LE(rise.worst, 0.01 * scale) << what << ": scale " << scale << " J";
+}
+
+TEST(CoupledImpacts, RigidBodyHittingParticleBodiesMakesNoEnergy) {
+  HybridWorld w;
+  w.addStaticPlane(Vec3::UnitY(), 0.0f);
+  for (int k = 0; k < 3; ++k)
+    w.createBody(boxDef(Vec3(0.15f, 0.15f, 0.15f), 1.0f, Vec3(0, 0.15f + 0.3f * k, 0),
+                        Representation::Particles));
+  BodyDef ball = boxDef(Vec3(0.1f, 0.1f, 0.1f), 3.0f, Vec3(-1.5f, 0.45f, 0));
+  ball.shape = bridge::ShapeDesc::sphere(0.12f);
+  ball.linearVelocity = Vec3(8.0f, 0, 0);
+  w.createBody(ball);
+  expectNoRise(w, 120, "rigid ball into particle column");
+}
+
+TEST(CoupledImpacts, ParticleBodyHittingRigidBodiesMakesNoEnergy) {
+  HybridWorld w;
+  w.addStaticPlane(Vec3::UnitY(), 0.0f);
+  for (int k = 0; k < 3; ++k)
+    w.createBody(boxDef(Vec3(0.15f, 0.15f, 0.15f), 1.0f, Vec3(0, 0.15f + 0.3f * k, 0)));
+  BodyDef ball = boxDef(Vec3(0.15f, 0.15f, 0.15f), 3.0f, Vec3(-1.5f, 0.45f, 0),
+                        Representation::Particles);
+  ball.linearVelocity = Vec3(8.0f, 0, 0);
+  w.createBody(ball);
+  expectNoRise(w, 120, "particle box into rigid column");
+}
+
+TEST(CoupledImpacts, BodiesSwitchingInTheMiddleOfAnImpactMakeNoEnergy) {
+  HybridWorld w;
+  w.addStaticPlane(Vec3::UnitY(), 0.0f);
+  std::vector<BodyId> column;
+  for (int k = 0; k < 3; ++k)
+    column.push_back(w.createBody(boxDef(Vec3(0.15f, 0.15f, 0.15f), 1.0f, Vec3(0, 0.15f + 0.3f * k, 0))));
+  BodyDef ball = boxDef(Vec3(0.15f, 0.15f, 0.15f), 3.0f, Vec3(-1.0f, 0.45f, 0));
+  ball.linearVelocity = Vec3(8.0f, 0, 0);
+  w.createBody(ball);
+  // The ball reaches the column after ~5 steps: the middle box switches as it is hit.
+  expectNoRise(w, 120, "switch mid-impact", 6, column[1]);
+}
+
+}  // namespace
+}  // namespace chimera
