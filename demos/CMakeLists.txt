@@ -17,7 +17,8 @@ chimera_target_options(chimera_scenes)
 # The renderer (OpenGL 3.3 core) and images (PNG through libpng). It links no OpenGL library:
 # the program using it brings one, OSMesa for the headless runner, libGL for the viewer, as
 # both export the same gl* functions and only one may be loaded.
-add_library(chimera_render STATIC compare/renderer.cpp compare/body_mesh.cpp compare/image.cpp)
+add_library(chimera_render STATIC compare/renderer.cpp compare/draw_list.cpp compare/body_mesh.cpp
+            compare/image.cpp)
 target_include_directories(chimera_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/compare)
 target_link_libraries(chimera_render PUBLIC chimera_scenes PNG::PNG)
 chimera_target_options(chimera_render)

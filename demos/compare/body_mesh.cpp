@@ -145,6 +145,17 @@ TriangleMesh posed(const TriangleMesh& m, const Pose& pose) {
   return out;
 }
 
+std::uint32_t brokenLinkCount(const HybridWorld& w, BodyId id) {
+  const pbd::GroupHandle g = w.particleGroup(id);
+  if (!g.isSet()) return 0;
+  const std::shared_ptr<const bridge::ClusterTemplate> t = w.clusterTemplate(id);
+  // The group's distance constraints are the template's links, in order (rigidToCluster).
+  std::uint32_t n = 0;
+  for (std::uint32_t l = 0; t && l < t->links.size(); ++l)
+    n += w.particleWorld().isBroken(g, l) ? 1 : 0;
+  return n;
+}
+
 const TriangleMesh* ClusterSkins::skin(const HybridWorld& w, BodyId id) {
   if (w.representation(id) != Representation::Particles) return nullptr;
   std::shared_ptr<const bridge::ClusterTemplate> t = w.clusterTemplate(id);
@@ -161,14 +172,43 @@ const TriangleMesh* ClusterSkins::skin(const HybridWorld& w, BodyId id) {
   if (e.rest.empty()) return nullptr;
   const std::span<const Vec3> x = w.particlePositions(id);
   if (x.size() != t->size()) return nullptr;  // particles lost (quarantine): no mesh
-  out_.triangles = e.rest.triangles;
   out_.vertices.resize(e.rest.vertices.size());
-  bridge::skinVertices(e.binding, x, w.transform(id).orientation, out_.vertices);
+
+  // Broken links (the group's distance constraints are the template's links, in order).
+  const pbd::GroupHandle g = w.particleGroup(id);
+  broken_.clear();
+  for (std::uint32_t l = 0; l < t->links.size(); ++l)
+    if (w.particleWorld().isBroken(g, l)) broken_.push_back(l);
+  if (broken_.empty()) {
+    out_.triangles = e.rest.triangles;
+    bridge::skinVertices(e.binding, x, w.transform(id).orientation, out_.vertices);
+    return &out_;
+  }
+  auto c = std::find_if(cut_.begin(), cut_.end(), [&](const Cut& k) { return k.body == id; });
+  if (c == cut_.end()) c = cut_.insert(cut_.end(), Cut{});
+  if (!(c->group == g) || c->broken != broken_ || c->binding.offsets.empty()) {
+    c->body = id;
+    c->group = g;
+    c->broken = broken_;
+    c->components = bridge::linkComponents(*t, broken_);
+    c->binding = bridge::bindSkinCut(*t, e.rest.vertices, broken_);
+    c->triangles = bridge::cutTriangles(*t, c->binding, broken_, e.rest.triangles);
+  }
+  c->used = true;
+  // Single-particle fragments have no rotation of their own: they keep the body's.
+  c->rotations.assign(
+      std::size_t(*std::max_element(c->components.begin(), c->components.end())) + 1,
+      w.transform(id).orientation);
+  bridge::componentRotations(*t, c->components, x, c->rotations);
+  out_.triangles = c->triangles;
+  bridge::skinVerticesCut(*t, c->binding, x, c->rotations, out_.vertices);
   return &out_;
 }
 
 void ClusterSkins::prune() {
   std::erase_if(entries_, [](const auto& kv) { return kv.second.cluster.use_count() == 1; });
+  std::erase_if(cut_, [](const Cut& c) { return !c.used; });
+  for (Cut& c : cut_) c.used = false;
 }
 
 }  // namespace chimera::compare

@@ -30,17 +30,25 @@ TriangleMesh shapeMesh(const bridge::ShapeDesc& s);
 /// `m` with every vertex moved by `pose` (body -> world).
 TriangleMesh posed(const TriangleMesh& m, const Pose& pose);
 
+/// Number of broken links of body `id`'s cluster (0 in Rigid, or without links). Throws on a
+/// stale id.
+std::uint32_t brokenLinkCount(const HybridWorld& w, BodyId id);
+
 /// Skinned meshes of live clusters, one binding per cluster template (kept while the template
-/// is used by a body).
+/// is used by a body), and one per body whose cluster has broken links: that body's mesh is cut
+/// along them (bridge::bindSkinCut, cutTriangles, skinVerticesCut), so each fragment, and each
+/// piece hanging on a few remaining links, has its own skin and no triangle spans a crack. A
+/// cut binding is rebuilt when more links break.
 class ClusterSkins {
  public:
   /// World-space mesh of body `id` now, when it is in Particles and its template's shape has a
   /// mesh; null otherwise. Valid until the next call. Throws on a stale id.
   const TriangleMesh* skin(const HybridWorld& w, BodyId id);
-  /// Drops the bindings of templates no body uses any more.
+  /// Drops the bindings of templates no body uses any more, and the cut bindings not asked for
+  /// since the last prune.
   void prune();
-  /// Bindings held.
-  std::size_t bindings() const { return entries_.size(); }
+  /// Bindings held (per template and per broken body).
+  std::size_t bindings() const { return entries_.size() + cut_.size(); }
 
  private:
   struct Entry {
@@ -48,7 +56,19 @@ class ClusterSkins {
     TriangleMesh rest;
     bridge::SkinBinding binding;
   };
+  struct Cut {
+    BodyId body;
+    pbd::GroupHandle group;
+    std::vector<std::uint32_t> broken;      // link indices, ascending
+    std::vector<std::uint32_t> components;  // per particle
+    bridge::SkinBinding binding;
+    std::vector<std::array<std::uint32_t, 3>> triangles;  // within one component
+    std::vector<Quat> rotations;                          // per component, this frame
+    bool used = true;
+  };
   std::unordered_map<const bridge::ClusterTemplate*, Entry> entries_;
+  std::vector<Cut> cut_;
+  std::vector<std::uint32_t> broken_;  // scratch
   TriangleMesh out_;
 };
 

@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <memory>
 
 namespace chimera::compare {
@@ -60,6 +61,49 @@ double RunResult::maxEnergyGain() const {
   return gain;
 }
 
+Rise maxRise(std::span<const double> e, int window) {
+  if (window < 1) throw Error("maxRise: window must be >= 1, got " + std::to_string(window));
+  Rise best;
+  for (std::size_t j = 1; j < e.size(); ++j) {
+    const std::size_t first = j > std::size_t(window) ? j - std::size_t(window) : 0;
+    for (std::size_t i = first; i < j; ++i)
+      if (e[j] - e[i] > best.rise) best = {e[j] - e[i], i, j};
+  }
+  return best;
+}
+
+double energyScale(const scenes::SceneWorld& sw) {
+  const HybridWorld& w = sw.world();
+  const Vec3 g = w.settings().gravity;
+  const double kinetic = sw.measure().kinetic;
+  if (!(g.norm() > 0.0f)) return std::max(1.0, kinetic);
+  const Vec3 up = -g.normalized();
+  double floor = std::numeric_limits<double>::infinity();
+  for (const scenes::StaticDesc& s : sw.scene().statics)
+    if (s.type == scenes::StaticDesc::Type::Plane && s.normal.dot(up) > 0.5f)
+      floor = std::min(floor, double(s.offset / s.normal.dot(up)));  // where it crosses the up axis
+  for (BodyId id : w.bodies())
+    floor = std::min(floor, double(scenes::lowestAlong(sw.shape(id), w.transform(id), up)));
+  std::vector<std::pair<double, double>> massHeight;  // (kg, m)
+  for (BodyId id : w.bodies()) massHeight.push_back({w.mass(id), up.dot(w.centerOfMass(id))});
+  for (std::size_t r = 0; r < sw.ropes().size(); ++r) {
+    const scenes::RopeDesc& d = sw.scene().ropes[r];
+    for (const Vec3& x : w.ropePositions(sw.ropes()[r])) {
+      massHeight.push_back({d.mass, up.dot(x)});
+      floor = std::min(floor, double(up.dot(x) - d.radius));
+    }
+  }
+  double potential = 0.0;
+  for (const auto& [m, h] : massHeight) potential += m * double(g.norm()) * (h - floor);
+  return std::max(1.0, kinetic + potential);
+}
+
+Rise RunResult::maxRise5() const {
+  std::vector<double> e{initial.energy()};
+  for (const StepSample& s : timeline) e.push_back(s.measures.energy());
+  return maxRise(e, kRiseWindow);
+}
+
 double RunResult::momentumDrift() const {
   return timeline.empty() ? 0.0 : (timeline.back().measures.momentum - initial.momentum).norm();
 }
@@ -88,8 +132,6 @@ Comparison runComparison(const Scene& scene, const CompareOptions& options) {
     try {
       context = std::make_unique<OffscreenContext>(options.tileWidth, options.tileHeight);
       renderer = std::make_unique<Renderer>();
-      renderer->options().clusterMeshes = !options.clusterSpheres;
-      renderer->options().clusterParticles = options.clusterSpheres;
     } catch (const std::exception& e) {
       c.renderNote = e.what();
       renderer.reset();
@@ -99,21 +141,29 @@ Comparison runComparison(const Scene& scene, const CompareOptions& options) {
     c.renderNote = "rendering disabled";
   }
   auto frameStep = [&](std::size_t k) { return int(std::lround(c.frameTimes[k] / dt)); };
+  c.markSteps = std::max(1, frameStep(1) - frameStep(0));
 
   for (std::size_t r = 0; r < scenes::kAllModes.size(); ++r) {
     RunResult run;
     run.mode = scenes::kAllModes[r];
     scenes::SceneWorld world(scene, run.mode);
     run.initial = world.measure();
+    run.energyScale = energyScale(world);
     run.maxParticles = run.initial.particles;
     run.maxPenetration = run.initial.penetration;
     StepProfile sum, mx;
     std::size_t nextFrame = 0;
+    DrawListBuilder drawList;
+    drawList.options.clusterMeshes = !options.clusterSpheres;
+    drawList.options.clusterParticles = options.clusterSpheres;
+    drawList.markSteps = c.markSteps;
     auto render = [&](int step) {
       while (renderer && nextFrame < c.frameTimes.size() &&
              std::min(frameStep(nextFrame), c.steps) == step) {
-        renderer->draw(world, context->pixelWidth(), context->pixelHeight());
+        const DrawList& list = drawList.build(world);
+        renderer->draw(list, context->pixelWidth(), context->pixelHeight());
         run.frames.push_back(context->read());
+        drawMarks(run.frames.back(), list);
         ++nextFrame;
       }
     };
@@ -121,10 +171,14 @@ Comparison runComparison(const Scene& scene, const CompareOptions& options) {
     const auto start = std::chrono::steady_clock::now();
     for (int i = 1; i <= c.steps; ++i) {
       const HybridStepReport& rep = world.step();
+      if (renderer) drawList.observe(world, rep);
       StepSample s;
       s.step = world.world().stepCount();
       s.time = world.time();
-      s.profile = rep.profile;
+      s.report = rep;
+      s.report.switches = {};
+      s.report.fractures = {};
+      s.report.quarantined = {};
       s.switches = int(rep.switches.size());
       s.fractures = int(rep.fractures.size());
       run.switches += s.switches;
@@ -177,22 +231,31 @@ std::string formatTable(const Comparison& c) {
   std::snprintf(line, sizeof line, "scene %s: %d steps of %.4g s (%.3g s simulated)\n",
                 c.scene.name.c_str(), c.steps, double(c.scene.settings.fixedDt), c.seconds);
   out += line;
-  std::snprintf(line, sizeof line, "%-10s %9s %9s %9s %10s %10s %9s %8s %9s %9s %10s\n", "run",
-                "mean ms", "max ms", "wall s", "E drift", "E gain J", "|dp|", "pen mm", "switches",
-                "particles", "conv err");
+  std::snprintf(line, sizeof line,
+                "%-10s %9s %9s %9s %10s %10s %10s %8s %6s %9s %8s %9s %9s %10s\n", "run", "mean ms",
+                "max ms", "wall s", "E drift", "E gain J", "rise5 J", "rise5 %", "@step", "|dp|",
+                "pen mm", "switches", "particles", "conv err");
   out += line;
   for (const RunResult& r : c.runs) {
-    std::snprintf(line, sizeof line,
-                  "%-10s %9.3f %9.3f %9.2f %+9.2f%% %10.4f %9.3f %8.2f %4d/%-4d %9u %10.2g\n",
-                  scenes::toString(r.mode), r.meanProfile.total, r.maxProfile.total, r.wallSeconds,
-                  100.0 * r.energyDrift(), r.maxEnergyGain(), r.momentumDrift(),
-                  1000.0 * r.maxPenetration, r.switches, r.fractures, r.maxParticles,
-                  std::max(r.conversion.maxLinearMomentum, r.conversion.maxAngularMomentum));
+    const Rise rise = r.maxRise5();
+    std::snprintf(
+        line, sizeof line,
+        "%-10s %9.3f %9.3f %9.2f %+9.2f%% %10.4f %10.4f %7.2f%% %6zu %9.3f %8.2f %4d/%-4d %9u "
+        "%10.2g\n",
+        scenes::toString(r.mode), r.meanProfile.total, r.maxProfile.total, r.wallSeconds,
+        100.0 * r.energyDrift(), r.maxEnergyGain(), rise.rise, 100.0 * rise.rise / r.energyScale,
+        rise.to, r.momentumDrift(), 1000.0 * r.maxPenetration, r.switches, r.fractures,
+        r.maxParticles, std::max(r.conversion.maxLinearMomentum, r.conversion.maxAngularMomentum));
     out += line;
   }
-  out +=
-      "(switches/fractures; particles = most alive at once; conv err = worst relative momentum "
-      "error of a conversion)\n";
+  char scale[160];
+  std::snprintf(scale, sizeof scale, "%.4g J", c.runs.empty() ? 0.0 : c.runs[0].energyScale);
+  out += std::string(
+             "(E gain = max E(t) - E(0), hides a rise after a drop; rise5 = largest rise "
+             "within 5 steps, in J and in % of the scene's energy scale ") +
+         scale +
+         " = KE + PE above the floor, ending at @step; switches/fractures; particles = most "
+         "alive at once; conv err = worst relative momentum error of a conversion)\n";
   return out;
 }
 

@@ -8,6 +8,7 @@
 
 #include <filesystem>
 #include <functional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -22,7 +23,9 @@ struct StepSample {
   std::uint64_t step = 0;  ///< 1 for the first step.
   double time = 0.0;       ///< s, after the step.
   Measures measures;
-  StepProfile profile;    ///< ms per stage.
+  /// The step's report with its spans emptied (they die with the step): the per stage ms in
+  /// report.profile, and whatever scalar the report gains later, ready for a timeline column.
+  HybridStepReport report;
   int switches = 0;       ///< This step.
   int fractures = 0;      ///< This step.
   int switchesSoFar = 0;  ///< Including this step.
@@ -40,11 +43,34 @@ struct ConversionErrors {
   double deformationEnergy = 0.0;   ///< J, summed ConversionReport::deformationEnergy.
 };
 
+/// A rise of a series: e[to] - e[from] with from < to (rise 0, from = to = 0 when it never
+/// rises).
+struct Rise {
+  double rise = 0.0;
+  std::size_t from = 0, to = 0;
+};
+
+/// The largest rise over any window of at most `window` consecutive steps: max over
+/// i < j <= i + window of e[j] - e[i] (ties: the earliest). Unlike max over t of e(t) - e(0) it
+/// sees a rise that follows a drop. Throws chimera::Error when window < 1.
+Rise maxRise(std::span<const double> e, int window);
+
+/// The scene's energy scale, J: what it can turn into motion, the kinetic energy plus the
+/// potential energy above the floor, KE + sum m |g| (h - h_floor), with h the height of each
+/// body's centre of mass (and each rope particle) along -g and h_floor the lowest of the
+/// upward-facing static planes and of every body's lowest point; at least 1 J. Unlike E itself
+/// it does not depend on where the origin is, so "1 % of the scene's energy" means something.
+double energyScale(const scenes::SceneWorld& w);
+
+/// Window of RunResult::maxRise5, steps.
+inline constexpr int kRiseWindow = 5;
+
 /// Everything measured in one run.
 struct RunResult {
   Mode mode = Mode::Rigid;
   std::vector<StepSample> timeline;
   Measures initial;                     ///< Before the first step.
+  double energyScale = 0.0;             ///< J, energyScale() before the first step.
   StepProfile meanProfile, maxProfile;  ///< ms per stage over all steps.
   double wallSeconds = 0.0;
   int switches = 0, toParticles = 0, toRigid = 0, fractures = 0, fragments = 0, quarantined = 0;
@@ -54,8 +80,13 @@ struct RunResult {
   /// Rendered tiles at the comparison's instants (empty when rendering is off or failed).
   std::vector<Image> frames;
 
-  double energyDrift() const;           ///< (E_end - E_start) / |E_start| (or J when E_start = 0).
-  double maxEnergyGain() const;         ///< J, max over steps of E(t) - E_start (>= 0).
+  double energyDrift() const;  ///< (E_end - E_start) / |E_start| (or J when E_start = 0).
+  /// J, max over steps of E(t) - E_start (>= 0). Hides a rise that follows a drop: E going
+  /// 707 -> 831 -> 1031 J after having dropped from 1017 J counts 14 J, not 324 J.
+  double maxEnergyGain() const;
+  /// Largest energy rise within kRiseWindow steps (maxRise over E(0), E(1), ...; indices are
+  /// step numbers, 0 = before the first step), J.
+  Rise maxRise5() const;
   double momentumDrift() const;         ///< |p_end - p_start|, kg m/s.
   double angularMomentumDrift() const;  ///< |L_end - L_start|, kg m^2/s (about the origin).
 };
@@ -78,8 +109,11 @@ struct Comparison {
   double seconds = 0.0;
   int steps = 0;
   std::vector<double> frameTimes;  ///< s.
-  std::vector<RunResult> runs;     ///< In scenes::kAllModes order.
-  std::string renderNote;          ///< Why there are no frames (empty when there are).
+  /// Frames tag the bodies that switched or broke within this many steps before them (the
+  /// steps between two frames, so every event is tagged once).
+  int markSteps = 0;
+  std::vector<RunResult> runs;  ///< In scenes::kAllModes order.
+  std::string renderNote;       ///< Why there are no frames (empty when there are).
 };
 
 /// Runs the scene in every mode. Never throws for what the simulation does; throws

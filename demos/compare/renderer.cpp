@@ -4,6 +4,7 @@
 #include "renderer.h"
 
 #include "body_mesh.h"
+#include "draw_list.h"
 
 #include <chimera/pbd/error.h>
 
@@ -30,16 +31,19 @@ layout(location = 3) in vec4 m1;
 layout(location = 4) in vec4 m2;
 layout(location = 5) in vec4 m3;
 layout(location = 6) in vec4 color;
+layout(location = 7) in vec4 style;
 uniform mat4 viewProjection;
 out vec3 worldNormal;
 out vec3 worldPosition;
 out vec4 baseColor;
+flat out float stripes;
 void main() {
   mat4 model = mat4(m0, m1, m2, m3);
   vec4 w = model * vec4(position, 1.0);
   worldPosition = w.xyz;
   worldNormal = normalize(transpose(inverse(mat3(model))) * normal);
   baseColor = color;
+  stripes = style.x;
   gl_Position = viewProjection * w;
 }
 )";
@@ -48,6 +52,7 @@ const char* kFragment = R"(#version 330 core
 in vec3 worldNormal;
 in vec3 worldPosition;
 in vec4 baseColor;
+flat in float stripes;
 uniform int checker;
 out vec4 fragColor;
 void main() {
@@ -58,6 +63,10 @@ void main() {
     float k = mod(floor(worldPosition.x * 2.0) + floor(worldPosition.z * 2.0), 2.0);
     c *= mix(0.85, 1.0, k);
   }
+  // Bodies in the Particles representation: light diagonal stripes in screen space (12 pixels,
+  // 6 after the 2 x 2 downsampling), readable at any size and in grey.
+  if (stripes > 0.5 && mod(floor((gl_FragCoord.x + gl_FragCoord.y) / 6.0), 2.0) > 0.5)
+    c = mix(c, vec3(1.0), 0.45);
   float diffuse = max(dot(n, l), 0.0);
   float hemi = 0.5 + 0.5 * n.y;
   vec3 lit = c * (0.25 + 0.2 * hemi + 0.65 * diffuse);
@@ -77,6 +86,7 @@ struct Mesh {
 struct Instance {
   float model[16];
   float color[4];
+  float style[4];  // x: stripes (Particles)
 };
 
 enum MeshKind { kCube, kSphere, kCylinder, kCone, kQuad, kMeshCount };
@@ -161,29 +171,6 @@ GLuint compile(GLenum type, const char* source) {
   return s;
 }
 
-Mat4 lookAt(const Vec3& eye, const Vec3& target, const Vec3& up) {
-  const Vec3 f = (target - eye).normalized(), s = f.cross(up).normalized(), u = s.cross(f);
-  Mat4 m = Mat4::Identity();
-  m.block<1, 3>(0, 0) = s.transpose();
-  m.block<1, 3>(1, 0) = u.transpose();
-  m.block<1, 3>(2, 0) = -f.transpose();
-  m(0, 3) = -s.dot(eye);
-  m(1, 3) = -u.dot(eye);
-  m(2, 3) = f.dot(eye);
-  return m;
-}
-
-Mat4 perspective(float fovY, float aspect, float n, float f) {
-  const float t = 1.0f / std::tan(0.5f * fovY);
-  Mat4 m = Mat4::Zero();
-  m(0, 0) = t / aspect;
-  m(1, 1) = t;
-  m(2, 2) = (f + n) / (n - f);
-  m(2, 3) = 2 * f * n / (n - f);
-  m(3, 2) = -1;
-  return m;
-}
-
 Mat4 model(const Pose& pose, const Vec3& scale, const Quat& local = Quat::Identity(),
            const Vec3& offset = Vec3::Zero()) {
   Mat4 m = Mat4::Identity();
@@ -208,13 +195,13 @@ struct Renderer::Impl {
   GLint viewProjection = -1, checker = -1;
   Mesh meshes[kMeshCount];
   std::vector<Instance> batches[kMeshCount];
-  RenderOptions options;
-  ClusterSkins skins;
   Mesh dynamic;  // skinned meshes: one upload and one draw per body
   struct Skinned {
     std::vector<Vertex> vertices;
     std::array<float, 3> color;
+    float stripes = 0.0f;
   };
+  float stripes = 0.0f;  // style of what add() and addSkinned() queue next
   std::vector<Skinned> skinned;
   std::size_t skinnedCount = 0;
 
@@ -223,6 +210,7 @@ struct Renderer::Impl {
     if (skinnedCount == skinned.size()) skinned.emplace_back();
     Skinned& s = skinned[skinnedCount++];
     s.color = c;
+    s.stripes = stripes;
     s.vertices.clear();
     for (const auto& t : m.triangles) {
       const Vec3 &a = m.vertices[t[0]], &b = m.vertices[t[1]], &d = m.vertices[t[2]];
@@ -244,6 +232,7 @@ struct Renderer::Impl {
       Instance i;
       Eigen::Map<Mat4>(i.model) = Mat4::Identity();
       i.color[0] = s.color[0], i.color[1] = s.color[1], i.color[2] = s.color[2], i.color[3] = alpha;
+      i.style[0] = s.stripes, i.style[1] = i.style[2] = i.style[3] = 0.0f;
       glBindBuffer(GL_ARRAY_BUFFER, dynamic.instances);
       glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(sizeof(Instance)), &i, GL_STREAM_DRAW);
       glDrawArraysInstanced(GL_TRIANGLES, 0, GLsizei(s.vertices.size()), 1);
@@ -255,6 +244,7 @@ struct Renderer::Impl {
     Instance i;
     Eigen::Map<Mat4>(i.model) = m;
     i.color[0] = c[0], i.color[1] = c[1], i.color[2] = c[2], i.color[3] = alpha;
+    i.style[0] = stripes, i.style[1] = i.style[2] = i.style[3] = 0.0f;
     batches[k].push_back(i);
   }
 
@@ -345,7 +335,7 @@ Renderer::Renderer() : impl_(std::make_unique<Impl>()) {
                           reinterpret_cast<void*>(3 * sizeof(float)));
     glGenBuffers(1, &m.instances);
     glBindBuffer(GL_ARRAY_BUFFER, m.instances);
-    for (int c = 0; c < 5; ++c) {
+    for (int c = 0; c < 6; ++c) {
       glEnableVertexAttribArray(GLuint(2 + c));
       glVertexAttribPointer(GLuint(2 + c), 4, GL_FLOAT, GL_FALSE, sizeof(Instance),
                             reinterpret_cast<void*>(std::size_t(c) * 4 * sizeof(float)));
@@ -366,18 +356,9 @@ Renderer::~Renderer() {
   glDeleteProgram(impl_->program);
 }
 
-RenderOptions& Renderer::options() {
-  return impl_->options;
-}
-const RenderOptions& Renderer::options() const {
-  return impl_->options;
-}
-
-void Renderer::draw(const scenes::SceneWorld& sw, int width, int height,
-                    const scenes::CameraDesc* camera, int x, int y) {
+void Renderer::draw(const DrawList& list, int width, int height, const scenes::CameraDesc* camera,
+                    int x, int y) {
   Impl& r = *impl_;
-  const scenes::Scene& scene = sw.scene();
-  const HybridWorld& w = sw.world();
   glViewport(x, y, width, height);
   glScissor(x, y, width, height);
   glEnable(GL_SCISSOR_TEST);
@@ -387,64 +368,48 @@ void Renderer::draw(const scenes::SceneWorld& sw, int width, int height,
   glEnable(GL_DEPTH_TEST);
   glEnable(GL_CULL_FACE);
   glUseProgram(r.program);
-  const scenes::CameraDesc& cam = camera ? *camera : scene.camera;
-  const Mat4 vp = perspective(cam.fovDegrees * std::numbers::pi_v<float> / 180.0f,
-                              float(width) / float(height), 0.05f, 200.0f) *
-                  lookAt(cam.eye, cam.target, Vec3::UnitY());
+  const Mat4 vp = viewProjection(camera ? *camera : list.camera, float(width) / float(height));
   glUniformMatrix4fv(r.viewProjection, 1, GL_FALSE, vp.data());
 
   // Ground planes, checkered.
   glUniform1i(r.checker, 1);
-  for (const scenes::StaticDesc& s : scene.statics)
-    if (s.type == scenes::StaticDesc::Type::Plane) {
-      Pose p;
-      p.orientation = Quat::FromTwoVectors(Vec3::UnitY(), s.normal);
-      p.position = s.normal * s.offset;
-      r.add(kQuad, model(p, Vec3::Constant(30.0f)), {0.62f, 0.62f, 0.6f});
-    }
+  for (const DrawList::Plane& s : list.planes) {
+    Pose p;
+    p.orientation = Quat::FromTwoVectors(Vec3::UnitY(), s.normal);
+    p.position = s.normal * s.offset;
+    r.add(kQuad, model(p, Vec3::Constant(30.0f)), {0.62f, 0.62f, 0.6f});
+  }
   r.flush(kQuad);
   glUniform1i(r.checker, 0);
-  for (const scenes::StaticDesc& s : scene.statics)
-    if (s.type == scenes::StaticDesc::Type::Box)
-      r.add(kCube, model(s.pose, s.halfExtents), {0.55f, 0.55f, 0.58f});
+  for (const DrawList::Box& s : list.boxes)
+    r.add(kCube, model(s.pose, s.halfExtents), {0.55f, 0.55f, 0.58f});
 
-  const pbd::ParticleWorld& pw = w.particleWorld();
-  std::vector<pbd::GroupHandle> bodyGroups;
-  for (BodyId id : w.bodies()) {
-    const std::array<float, 3> c = sw.color(id);
-    const pbd::GroupHandle g = w.particleGroup(id);
-    if (g.isSet()) {
-      bodyGroups.push_back(g);
+  for (const DrawItem& item : list.bodies) {
+    const std::array<float, 3>& c = item.color;
+    r.stripes = item.representation == Representation::Particles ? 1.0f : 0.0f;
+    if (item.representation == Representation::Particles) {
+      // The mesh lighter than the body's colour (flat faces wash out more than spheres).
+      if (!item.skin.empty())
+        r.addSkinned(item.skin, {0.3f + 0.7f * c[0], 0.3f + 0.7f * c[1], 0.3f + 0.7f * c[2]});
       // Particles a little lighter than the body's colour, so both representations read.
       const std::array<float, 3> lc = {0.5f + 0.5f * c[0], 0.5f + 0.5f * c[1], 0.5f + 0.5f * c[2]};
-      const TriangleMesh* mesh = r.options.clusterMeshes ? r.skins.skin(w, id) : nullptr;
-      // The mesh lighter too, less so (flat faces wash out more than spheres).
-      if (mesh) r.addSkinned(*mesh, {0.3f + 0.7f * c[0], 0.3f + 0.7f * c[1], 0.3f + 0.7f * c[2]});
-      if (mesh && !r.options.clusterParticles) continue;
-      const auto xs = pw.positions(g);
-      const auto rad = pw.radii(g);
-      for (std::size_t i = 0; i < xs.size(); ++i) {
+      for (const DrawSphere& s : item.spheres) {
         Pose p;
-        p.position = xs[i];
-        r.add(kSphere, model(p, Vec3::Constant(rad[i])), lc);
+        p.position = s.centre;
+        r.add(kSphere, model(p, Vec3::Constant(s.radius)), lc);
       }
     } else {
-      r.addShape(sw.shape(id), w.transform(id), c);
+      r.addShape(item.shape, item.pose, c);
     }
   }
-  for (pbd::GroupHandle g : pw.groups()) {
-    if (std::find(bodyGroups.begin(), bodyGroups.end(), g) != bodyGroups.end()) continue;
-    const auto xs = pw.positions(g);
-    const auto rad = pw.radii(g);
-    for (std::size_t i = 0; i < xs.size(); ++i) {
-      Pose p;
-      p.position = xs[i];
-      r.add(kSphere, model(p, Vec3::Constant(rad[i])), {0.25f, 0.25f, 0.25f});
-    }
+  r.stripes = 0.0f;
+  for (const DrawSphere& s : list.freeParticles) {
+    Pose p;
+    p.position = s.centre;
+    r.add(kSphere, model(p, Vec3::Constant(s.radius)), {0.25f, 0.25f, 0.25f});
   }
   for (int k = 0; k < kMeshCount; ++k) r.flush(MeshKind(k));
-  r.skins.prune();
-  if (r.options.clusterParticles) {
+  if (list.translucentSkins) {
     // Over the spheres, translucent, so both read.
     glEnable(GL_BLEND);
     glBlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
@@ -457,13 +422,13 @@ void Renderer::draw(const scenes::SceneWorld& sw, int width, int height,
   }
 
   // The region of interest, translucent, last.
-  if (scene.region && sw.mode() == scenes::Mode::Hybrid) {
+  if (list.region) {
     glEnable(GL_BLEND);
     glBlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
     glDepthMask(GL_FALSE);
     Pose p;
-    p.position = sw.regionCentre();
-    r.add(kSphere, model(p, Vec3::Constant(scene.region->radius)), {0.3f, 0.8f, 0.3f}, 0.18f);
+    p.position = list.region->centre;
+    r.add(kSphere, model(p, Vec3::Constant(list.region->radius)), {0.3f, 0.8f, 0.3f}, 0.18f);
     r.flush(kSphere);
     glDepthMask(GL_TRUE);
     glDisable(GL_BLEND);

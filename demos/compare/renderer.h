@@ -1,26 +1,16 @@
 #pragma once
-/// Draws a SceneWorld with OpenGL 3.3 core into the current framebuffer: rigid bodies as shaded
-/// meshes of their shapes (boxes, spheres, capsules, cylinders, cones; hull fragments as the
-/// spheres of their points), live clusters as their shape's mesh skinned to their particles
-/// and/or as particle spheres (RenderOptions), ropes as spheres, static geometry, and the
-/// region of interest as a translucent sphere. Needs a current 3.3 core context (OSMesa for the
-/// headless runner); the viewer can use the same class with its own window context.
+/// Draws a DrawList (draw_list.h, built once per frame from a SceneWorld) with OpenGL 3.3 core
+/// into the current framebuffer: rigid bodies as shaded meshes of their shapes (boxes, spheres,
+/// capsules, cylinders, cones; hull fragments as the spheres of their points), live clusters as
+/// their skinned meshes and/or particle spheres (RenderOptions), ropes as spheres, static
+/// geometry, and the region of interest as a translucent sphere. Needs a current 3.3 core context
+/// (OSMesa for the headless runner); the viewer can use the same class with its own window context.
 
-#include "scene_world.h"
+#include "draw_list.h"
 
 #include <memory>
 
 namespace chimera::compare {
-
-/// How bodies in the Particles representation are drawn.
-struct RenderOptions {
-  /// As their shape's render mesh deformed by skinning to the particles (body shapes without a
-  /// mesh, convex hulls, fall back to spheres).
-  bool clusterMeshes = true;
-  /// As their particles' spheres; with clusterMeshes too, the mesh is drawn translucent over
-  /// them. Both false: spheres.
-  bool clusterParticles = false;
-};
 
 class Renderer {
  public:
@@ -31,13 +21,10 @@ class Renderer {
   Renderer(const Renderer&) = delete;
   Renderer& operator=(const Renderer&) = delete;
 
-  /// Clears the viewport (x, y, width, height; pixels, origin bottom left) and draws the world
-  /// into it from `camera` (null: the scene's camera).
-  void draw(const scenes::SceneWorld& world, int width, int height,
-            const scenes::CameraDesc* camera = nullptr, int x = 0, int y = 0);
-
-  RenderOptions& options();
-  const RenderOptions& options() const;
+  /// Clears the viewport (x, y, width, height; pixels, origin bottom left) and draws the list
+  /// into it from `camera` (null: the list's camera). Reads nothing but the list.
+  void draw(const DrawList& list, int width, int height, const scenes::CameraDesc* camera = nullptr,
+            int x = 0, int y = 0);
 
  private:
   struct Impl;

@@ -1,7 +1,9 @@
 // The files of a comparison. summary.json holds per run: steps, mean and max ms per stage,
-// energy and momentum drift, max penetration, switches, particles, conversion errors.
+// energy (drift, max gain over E(0), largest rise within 5 steps, scale) and momentum drift,
+// max penetration, switches, particles, conversion errors.
 #include "report_files.h"
 
+#include "draw_list.h"
 #include "plot.h"
 
 #include <nlohmann/json.hpp>
@@ -44,36 +46,51 @@ Series series(const RunResult& r, int index, double (*value)(const StepSample&))
   return s;
 }
 
+// timeline.csv after its "run" column: one line per column (name, printf format of a double,
+// value). A new field of HybridStepReport (StepSample::report keeps the scalars) is one more line.
+struct TimelineColumn {
+  const char* name;
+  const char* format;
+  double (*value)(const StepSample&);
+};
+const TimelineColumn kTimeline[] = {
+    {"step", "%.0f", [](const StepSample& s) { return double(s.step); }},
+    {"time", "%.6f", [](const StepSample& s) { return s.time; }},
+    {"kinetic", "%.9g", [](const StepSample& s) { return s.measures.kinetic; }},
+    {"potential", "%.9g", [](const StepSample& s) { return s.measures.potential; }},
+    {"energy", "%.9g", [](const StepSample& s) { return s.measures.energy(); }},
+    {"px", "%.9g", [](const StepSample& s) { return s.measures.momentum.x(); }},
+    {"py", "%.9g", [](const StepSample& s) { return s.measures.momentum.y(); }},
+    {"pz", "%.9g", [](const StepSample& s) { return s.measures.momentum.z(); }},
+    {"lx", "%.9g", [](const StepSample& s) { return s.measures.angularMomentum.x(); }},
+    {"ly", "%.9g", [](const StepSample& s) { return s.measures.angularMomentum.y(); }},
+    {"lz", "%.9g", [](const StepSample& s) { return s.measures.angularMomentum.z(); }},
+    {"penetration", "%.6g", [](const StepSample& s) { return s.measures.penetration; }},
+    {"particles", "%.0f", [](const StepSample& s) { return double(s.measures.particles); }},
+    {"bodies", "%.0f", [](const StepSample& s) { return double(s.measures.bodies); }},
+    {"rigid_bodies", "%.0f", [](const StepSample& s) { return double(s.measures.rigidBodies); }},
+    {"particle_bodies", "%.0f",
+     [](const StepSample& s) { return double(s.measures.particleBodies); }},
+    {"switches", "%.0f", [](const StepSample& s) { return double(s.switches); }},
+    {"fractures", "%.0f", [](const StepSample& s) { return double(s.fractures); }},
+    {"ms_commands", "%.6f", [](const StepSample& s) { return s.report.profile.commands; }},
+    {"ms_rigid_step", "%.6f", [](const StepSample& s) { return s.report.profile.rigidStep; }},
+    {"ms_gather", "%.6f", [](const StepSample& s) { return s.report.profile.gather; }},
+    {"ms_particle_step", "%.6f", [](const StepSample& s) { return s.report.profile.particleStep; }},
+    {"ms_write_back", "%.6f", [](const StepSample& s) { return s.report.profile.writeBack; }},
+    {"ms_policies", "%.6f", [](const StepSample& s) { return s.report.profile.policies; }},
+    {"ms_report", "%.6f", [](const StepSample& s) { return s.report.profile.report; }},
+    {"ms_total", "%.6f", [](const StepSample& s) { return s.report.profile.total; }},
+};
+
 }  // namespace
 
 const std::vector<std::string>& timelineColumns() {
-  static const std::vector<std::string> columns = {"run",
-                                                   "step",
-                                                   "time",
-                                                   "kinetic",
-                                                   "potential",
-                                                   "energy",
-                                                   "px",
-                                                   "py",
-                                                   "pz",
-                                                   "lx",
-                                                   "ly",
-                                                   "lz",
-                                                   "penetration",
-                                                   "particles",
-                                                   "bodies",
-                                                   "rigid_bodies",
-                                                   "particle_bodies",
-                                                   "switches",
-                                                   "fractures",
-                                                   "ms_commands",
-                                                   "ms_rigid_step",
-                                                   "ms_gather",
-                                                   "ms_particle_step",
-                                                   "ms_write_back",
-                                                   "ms_policies",
-                                                   "ms_report",
-                                                   "ms_total"};
+  static const std::vector<std::string> columns = [] {
+    std::vector<std::string> c = {"run"};
+    for (const TimelineColumn& col : kTimeline) c.push_back(col.name);
+    return c;
+  }();
   return columns;
 }
 
@@ -97,15 +114,17 @@ std::vector<std::filesystem::path> writeReport(const Comparison& c,
   ordered_json runs = ordered_json::object();
   for (const RunResult& r : c.runs) {
     const Measures& last = r.timeline.empty() ? r.initial : r.timeline.back().measures;
+    const Rise rise = r.maxRise5();
     ordered_json j;
     j["steps"] = r.timeline.size();
     j["wallSeconds"] = r.wallSeconds;
     j["stepTimeMeanMs"] = profileJson(r.meanProfile);
     j["stepTimeMaxMs"] = profileJson(r.maxProfile);
-    j["energy"] = {{"initial", r.initial.energy()},
-                   {"final", last.energy()},
-                   {"drift", r.energyDrift()},
-                   {"maxGain", r.maxEnergyGain()}};
+    j["energy"] = {{"initial", r.initial.energy()}, {"final", last.energy()},
+                   {"drift", r.energyDrift()},      {"maxGain", r.maxEnergyGain()},
+                   {"maxRise5", rise.rise},         {"maxRise5Fraction", rise.rise / r.energyScale},
+                   {"maxRiseStep", rise.to},        {"maxRiseFromStep", rise.from},
+                   {"scale", r.energyScale}};
     j["momentum"] = {{"initial", vec(r.initial.momentum)},
                      {"final", vec(last.momentum)},
                      {"drift", r.momentumDrift()},
@@ -141,22 +160,15 @@ std::vector<std::filesystem::path> writeReport(const Comparison& c,
     for (std::size_t i = 0; i < timelineColumns().size(); ++i)
       csv += (i ? "," : "") + timelineColumns()[i];
     csv += "\n";
-    char row[1024];
+    char cell[64];
     for (const RunResult& r : c.runs)
       for (const StepSample& s : r.timeline) {
-        const Measures& m = s.measures;
-        const StepProfile& p = s.profile;
-        std::snprintf(
-            row, sizeof row,
-            "%s,%llu,%.6f,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.6g,%u,%d,%d,%d,%d,%d,"
-            "%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f\n",
-            scenes::toString(r.mode), static_cast<unsigned long long>(s.step), s.time, m.kinetic,
-            m.potential, m.energy(), m.momentum.x(), m.momentum.y(), m.momentum.z(),
-            m.angularMomentum.x(), m.angularMomentum.y(), m.angularMomentum.z(), m.penetration,
-            m.particles, m.bodies, m.rigidBodies, m.particleBodies, s.switches, s.fractures,
-            p.commands, p.rigidStep, p.gather, p.particleStep, p.writeBack, p.policies, p.report,
-            p.total);
-        csv += row;
+        csv += scenes::toString(r.mode);
+        for (const TimelineColumn& col : kTimeline) {
+          std::snprintf(cell, sizeof cell, col.format, col.value(s));
+          (csv += ',') += cell;
+        }
+        csv += '\n';
       }
     files.push_back(dir / "timeline.csv");
     writeText(files.back(), csv);
@@ -175,7 +187,7 @@ std::vector<std::filesystem::path> writeReport(const Comparison& c,
       {"momentum.png", "linear momentum |p|", "kg m/s",
        [](const StepSample& s) { return s.measures.momentum.norm(); }},
       {"step_time.png", "step time (all stages)", "ms",
-       [](const StepSample& s) { return s.profile.total; }},
+       [](const StepSample& s) { return s.report.profile.total; }},
       {"particles.png", "live particles", "count",
        [](const StepSample& s) { return double(s.measures.particles); }},
   };
@@ -196,7 +208,10 @@ std::vector<std::filesystem::path> writeReport(const Comparison& c,
     for (const RunResult& r : c.runs) all = all && k < r.frames.size();
     if (!all) break;
     const int tw = c.runs[0].frames[k].width, th = c.runs[0].frames[k].height, gap = 4;
-    Image frame(int(c.runs.size()) * tw + (int(c.runs.size()) - 1) * gap, th, {40, 40, 40});
+    const int fw = int(c.runs.size()) * tw + (int(c.runs.size()) - 1) * gap;
+    const Image key = legend(fw, double(c.markSteps) * double(c.scene.settings.fixedDt));
+    Image frame(fw, th + key.height, {40, 40, 40});
+    frame.blit(key, 0, th);
     for (std::size_t i = 0; i < c.runs.size(); ++i) {
       const int x = int(i) * (tw + gap);
       frame.blit(c.runs[i].frames[k], x, 0);

@@ -42,6 +42,7 @@ constexpr int kPanel = 340;    // pixels on the left for the panel
 
 struct Run {
   std::unique_ptr<scenes::SceneWorld> world;
+  compare::DrawListBuilder drawList;
   std::vector<float> energy, momentum, stepMs;
   void record(const HybridStepReport& r) {
     const scenes::Measures m = world->measure();
@@ -103,6 +104,7 @@ struct Viewer {
   void stepAll() {
     for (Run& r : runs) {
       const HybridStepReport& rep = r.world->step();
+      r.drawList.observe(*r.world, rep);
       for (const SwitchEvent& e : rep.switches) {
         char buf[512];
         std::snprintf(
@@ -231,6 +233,10 @@ struct Viewer {
     ImGui::Checkbox("cluster meshes", &render.clusterMeshes);
     ImGui::SameLine();
     ImGui::Checkbox("particle spheres", &render.clusterParticles);
+    ImGui::TextWrapped(
+        "Legend: solid = rigid, light stripes = particles; tags for %d steps: P switched to "
+        "particles, R to rigid, X broke",
+        runs[0].drawList.markSteps);
     ImGui::Text("t = %.2f s", runs[0].world->time());
     for (Run& r : runs) {
       const scenes::Measures m = r.world->measure();
@@ -368,14 +374,43 @@ int main(int argc, char** argv) {
       viewer.stepOnce = false;
       last = now;
 
-      renderer.options() = viewer.render;
       const scenes::CameraDesc cam = viewer.camera.desc();
-      for (const auto& [index, vp] : viewer.viewports(fw, fh))
-        renderer.draw(*viewer.runs[std::size_t(index)].world, vp[2], vp[3], &cam, vp[0], vp[1]);
+      for (const auto& [index, vp] : viewer.viewports(fw, fh)) {
+        Run& run = viewer.runs[std::size_t(index)];
+        run.drawList.options = viewer.render;
+        renderer.draw(run.drawList.build(*run.world), vp[2], vp[3], &cam, vp[0], vp[1]);
+      }
       ImGui_ImplOpenGL3_NewFrame();
       ImGui_ImplGlfw_NewFrame();
       ImGui::NewFrame();
       viewer.panel();
+      // Tags of recent switches and fractures, as in the headless frames (drawMarks).
+      for (const auto& [index, vp] : viewer.viewports(fw, fh)) {
+        const compare::DrawList& list = viewer.runs[std::size_t(index)].drawList.list();
+        const float sx = fw > 0 ? float(ww) / float(fw) : 1.0f,
+                    sy = fh > 0 ? float(wh) / float(fh) : 1.0f;
+        for (const compare::DrawItem& item : list.bodies) {
+          if (item.flags == 0) continue;
+          const auto p = compare::projectToPixel(
+              cam, vp[2], vp[3], item.bounds.centre + Vec3(0, item.bounds.radius, 0));
+          if (!p) continue;
+          const bool toParticles = item.representation == Representation::Particles;
+          const char* tag = (item.flags & compare::kDrawSwitched) ? (toParticles ? "P" : "R") : "X";
+          const ImU32 bg =
+              (item.flags & compare::kDrawSwitched)
+                  ? (toParticles ? IM_COL32(250, 205, 40, 255) : IM_COL32(50, 120, 230, 255))
+                  : IM_COL32(215, 40, 40, 255);
+          const ImVec2 at((float(vp[0]) + p->x()) * sx - 6,
+                          (float(fh - vp[1] - vp[3]) + p->y()) * sy - 18);
+          ImDrawList* d = ImGui::GetForegroundDrawList();
+          d->AddRectFilled(at, ImVec2(at.x + 13, at.y + 16), bg);
+          d->AddText(ImVec2(at.x + 3, at.y + 1),
+                     toParticles && (item.flags & compare::kDrawSwitched)
+                         ? IM_COL32(20, 20, 20, 255)
+                         : IM_COL32(255, 255, 255, 255),
+                     tag);
+        }
+      }
       ImGui::Render();
       glViewport(0, 0, fw, fh);
       glClearColor(0.1f, 0.1f, 0.12f, 1.0f);

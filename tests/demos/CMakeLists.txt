@@ -5,6 +5,7 @@ find_package(nlohmann_json 3 REQUIRED)
 add_executable(chimera_demos_tests
   test_scene_loader.cpp
   test_comparison.cpp
+  test_frames.cpp
   test_viewer_interaction.cpp)
 target_link_libraries(chimera_demos_tests PRIVATE chimera_compare chimera_interaction
                       nlohmann_json::nlohmann_json

@@ -1,6 +1,7 @@
 // The comparison runner: a short run of a scene writes every file, with the expected columns
 // and fields, readable PNG plots and non-blank rendered frames; chimera-demo does the same from
 // the command line and refuses bad usage.
+#include "draw_list.h"
 #include "plot.h"
 #include "report_files.h"
 
@@ -45,8 +46,16 @@ void expectSummaryFields(const nlohmann::json& run, int steps) {
     for (const char* stage : {"commands", "rigidStep", "gather", "particleStep", "writeBack",
                               "policies", "report", "total"})
       EXPECT_GE(run.at(profile).at(stage).get<double>(), 0.0) << profile << "." << stage;
-  for (const char* f : {"initial", "final", "drift", "maxGain"})
+  for (const char* f : {"initial", "final", "drift", "maxGain", "maxRise5", "maxRise5Fraction",
+                        "maxRiseStep", "maxRiseFromStep", "scale"})
     EXPECT_TRUE(run.at("energy").contains(f)) << f;
+  const nlohmann::json& e = run.at("energy");
+  EXPECT_GE(e.at("maxRise5").get<double>(), 0.0);
+  EXPECT_GE(e.at("scale").get<double>(), 1.0);
+  EXPECT_DOUBLE_EQ(e.at("maxRise5Fraction").get<double>(),
+                   e.at("maxRise5").get<double>() / e.at("scale").get<double>());
+  EXPECT_LE(e.at("maxRiseStep").get<int>(), steps);
+  EXPECT_LE(e.at("maxRiseStep").get<int>() - e.at("maxRiseFromStep").get<int>(), kRiseWindow);
   for (const char* f : {"initial", "final", "drift", "angularDrift"})
     EXPECT_TRUE(run.at("momentum").contains(f)) << f;
   EXPECT_GE(run.at("maxPenetration").get<double>(), 0.0);
@@ -121,7 +130,7 @@ TEST(Comparison, ShortRunWritesEveryFileWithTheExpectedColumnsAndFields) {
   // nor the blue sky has, below the label strip.
   const Image frame = readPng(dir / "frame_1.png");
   EXPECT_EQ(frame.width, 3 * 160 + 2 * 4);
-  EXPECT_EQ(frame.height, 120);
+  EXPECT_EQ(frame.height, 120 + legend(frame.width, 1.0).height) << "tiles, then the legend";
   for (int tile = 0; tile < 3; ++tile) {
     int warm = 0;
     for (int y = 26; y < 120; ++y)
@@ -131,6 +140,56 @@ TEST(Comparison, ShortRunWritesEveryFileWithTheExpectedColumnsAndFields) {
       }
     EXPECT_GT(warm, 20) << "tile " << tile << " does not show the box";
   }
+}
+
+// The hybrid wall's pattern: E drops, then rises by far more than it ever exceeds E(0).
+TEST(EnergyMetrics, ARiseAfterADipIsReportedWhereMaxGainHidesIt) {
+  RunResult r;
+  r.initial.kinetic = 1017.0;
+  r.energyScale = 1017.0;
+  const double e[] = {1000.0, 900.0, 800.0, 707.0, 831.0, 1031.0, 1020.0, 1010.0};
+  for (std::size_t k = 0; k < std::size(e); ++k) {
+    StepSample s;
+    s.step = k + 1;
+    s.measures.kinetic = e[k];
+    r.timeline.push_back(s);
+  }
+  // Exact: sums of a few doubles of this size are exact to 1e-12 J.
+  EXPECT_NEAR(r.maxEnergyGain(), 1031.0 - 1017.0, 1e-9);
+  const Rise rise = r.maxRise5();
+  EXPECT_NEAR(rise.rise, 1031.0 - 707.0, 1e-9);
+  EXPECT_EQ(rise.from, 4u);  // step 4 (E index 0 is before the first step)
+  EXPECT_EQ(rise.to, 6u);
+}
+
+TEST(EnergyMetrics, TheWindowBoundsTheRiseAndAFallingSeriesHasNone) {
+  // A slow climb of 1 J per step: within 5 steps it rises 5 J, whatever its length.
+  std::vector<double> climb;
+  for (int k = 0; k < 40; ++k) climb.push_back(double(k));
+  EXPECT_NEAR(maxRise(climb, 5).rise, 5.0, 1e-12);
+  EXPECT_NEAR(maxRise(climb, 1).rise, 1.0, 1e-12);
+  EXPECT_EQ(maxRise(climb, 5).from, 0u);  // ties: the earliest
+  EXPECT_EQ(maxRise(climb, 5).to, 5u);
+  // A rise spread over 6 steps is not seen whole by a 5-step window.
+  const std::vector<double> wide = {0, 0, 0, 1, 2, 3, 4, 5, 6, 6};
+  EXPECT_NEAR(maxRise(wide, 5).rise, 5.0, 1e-12);
+  EXPECT_NEAR(maxRise(wide, 6).rise, 6.0, 1e-12);
+  const std::vector<double> falling = {5, 4, 3, 2};
+  EXPECT_EQ(maxRise(falling, 5).rise, 0.0);
+  EXPECT_EQ(maxRise(falling, 5).to, 0u);
+  EXPECT_THROW(maxRise(falling, 0), Error);
+}
+
+TEST(EnergyMetrics, TheScaleIsKineticPlusPotentialAboveTheFloor) {
+  // drop: one body falling onto the ground plane at y = 0, at rest at first.
+  const scenes::Scene scene = scenes::loadBundledScene("drop");
+  const scenes::SceneWorld w(scene, Mode::Rigid);
+  double expected = w.measure().kinetic;
+  const float g = w.world().settings().gravity.norm();
+  for (BodyId id : w.world().bodies())
+    expected += double(w.world().mass(id)) * g * w.world().centerOfMass(id).y();
+  // float positions and masses: relative 1e-5.
+  EXPECT_NEAR(energyScale(w), expected, 1e-5 * expected);
 }
 
 TEST(Comparison, WithoutRenderingTheRunsStillWriteTheirFiles) {
