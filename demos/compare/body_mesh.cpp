@@ -181,6 +181,7 @@ const TriangleMesh* ClusterSkins::skin(const HybridWorld& w, BodyId id) {
     if (w.particleWorld().isBroken(g, l)) broken_.push_back(l);
   if (broken_.empty()) {
     out_.triangles = e.rest.triangles;
+    cutCount_ = out_.triangles.size();
     bridge::skinVertices(e.binding, x, w.transform(id).orientation, out_.vertices);
     return &out_;
   }
@@ -200,8 +201,21 @@ const TriangleMesh* ClusterSkins::skin(const HybridWorld& w, BodyId id) {
       std::size_t(*std::max_element(c->components.begin(), c->components.end())) + 1,
       w.transform(id).orientation);
   bridge::componentRotations(*t, c->components, x, c->rotations);
-  out_.triangles = c->triangles;
   bridge::skinVerticesCut(*t, c->binding, x, c->rotations, out_.vertices);
+  // Pieces hanging on a few unbroken links swing apart, and their skins (each vertex turning
+  // with its own few particles) open there: a triangle stretched past kMaxStretch x its rest
+  // edge is hidden rather than drawn as a sheet across the opening.
+  cutCount_ = c->triangles.size();
+  out_.triangles.clear();
+  for (const auto& tri : c->triangles) {
+    bool keep = true;
+    for (int k = 0; k < 3 && keep; ++k) {
+      const std::uint32_t a = tri[k], b = tri[(k + 1) % 3];
+      const float rest = (e.rest.vertices[a] - e.rest.vertices[b]).norm();
+      keep = (out_.vertices[a] - out_.vertices[b]).norm() <= kMaxStretch * rest;
+    }
+    if (keep) out_.triangles.push_back(tri);
+  }
   return &out_;
 }
 

@@ -38,9 +38,12 @@ std::uint32_t brokenLinkCount(const HybridWorld& w, BodyId id);
 /// is used by a body), and one per body whose cluster has broken links: that body's mesh is cut
 /// along them (bridge::bindSkinCut, cutTriangles, skinVerticesCut), so each fragment, and each
 /// piece hanging on a few remaining links, has its own skin and no triangle spans a crack. A
-/// cut binding is rebuilt when more links break.
+/// cut binding is rebuilt when more links break. Where pieces still hang on a few unbroken
+/// links and swing apart, triangles stretched past kMaxStretch x their rest edges are hidden.
 class ClusterSkins {
  public:
+  /// Longest a triangle edge of a cut skin may be drawn, times its rest length.
+  static constexpr float kMaxStretch = 1.5f;
   /// World-space mesh of body `id` now, when it is in Particles and its template's shape has a
   /// mesh; null otherwise. Valid until the next call. Throws on a stale id.
   const TriangleMesh* skin(const HybridWorld& w, BodyId id);
@@ -49,6 +52,9 @@ class ClusterSkins {
   void prune();
   /// Bindings held (per template and per broken body).
   std::size_t bindings() const { return entries_.size() + cut_.size(); }
+  /// Triangles of the last skin() kept by the cut along broken links (before hiding the
+  /// stretched ones); equal to the mesh's count for an unbroken cluster.
+  std::size_t cutTriangles() const { return cutCount_; }
 
  private:
   struct Entry {
@@ -70,6 +76,7 @@ class ClusterSkins {
   std::vector<Cut> cut_;
   std::vector<std::uint32_t> broken_;  // scratch
   TriangleMesh out_;
+  std::size_t cutCount_ = 0;
 };
 
 }  // namespace chimera::compare

@@ -33,11 +33,15 @@ struct Masked {
 Masked render(const scenes::SceneWorld& w, OffscreenContext& ctx, Renderer& r) {
   DrawListBuilder b;
   DrawList list = b.build(w);
+  // Looking at the box where it starts (2 m up).
+  scenes::CameraDesc cam;
+  cam.eye = Vec3(0.8f, 2.3f, 2.2f);
+  cam.target = Vec3(0.0f, 2.0f, 0.0f);
   Masked m;
-  r.draw(list, ctx.pixelWidth(), ctx.pixelHeight());
+  r.draw(list, ctx.pixelWidth(), ctx.pixelHeight(), &cam);
   m.frame = ctx.read();
   list.bodies.clear();
-  r.draw(list, ctx.pixelWidth(), ctx.pixelHeight());
+  r.draw(list, ctx.pixelWidth(), ctx.pixelHeight(), &cam);
   m.background = ctx.read();
   return m;
 }
@@ -55,10 +59,6 @@ TEST(Frames, ParticleBodiesAreStripedAndLighterAndRigidOnesSolid) {
   for (int k = 0; k < 2; ++k) {
     const scenes::SceneWorld w(scene, k == 0 ? scenes::Mode::Rigid : scenes::Mode::Particles);
     const Masked m = render(w, ctx, renderer);
-    writePng(m.frame,
-             std::filesystem::temp_directory_path() / ("d_mask_" + std::to_string(k) + ".png"));
-    writePng(m.background,
-             std::filesystem::temp_directory_path() / ("d_bg_" + std::to_string(k) + ".png"));
     double sum = 0, lum = 0;
     int n = 0;
     for (int y = 0; y < m.frame.height; ++y)
@@ -132,6 +132,7 @@ TEST(Frames, FracturedClustersAreSkinnedPerFragment) {
   ClusterSkins skins;
   for (int i = 0; i < 30; ++i) w.step();
   int broken = 0, cut = 0;
+  std::size_t kept = 0, hidden = 0;
   float worst = 0.0f;
   for (BodyId id : w.world().bodies()) {
     if (brokenLinkCount(w.world(), id) == 0) continue;
@@ -147,16 +148,28 @@ TEST(Frames, FracturedClustersAreSkinnedPerFragment) {
         bodyWorst = std::max(bodyWorst, (skin->vertices[a] - skin->vertices[b]).norm() /
                                             (rest.vertices[a] - rest.vertices[b]).norm());
       }
-    std::printf("DBG body %u: %u broken, %zu/%zu triangles, worst %.3f\n", id.index,
-                brokenLinkCount(w.world(), id), skin->triangles.size(), rest.triangles.size(),
-                bodyWorst);
+    // The cut along broken links does the work: the stretch rule hides few of what it kept.
+    kept += skins.cutTriangles();
+    hidden += skins.cutTriangles() - skin->triangles.size();
+    // No kept triangle spans two components of the unbroken links.
+    const auto t = w.world().clusterTemplate(id);
+    std::vector<std::uint32_t> br;
+    for (std::uint32_t l = 0; l < t->links.size(); ++l)
+      if (w.world().particleWorld().isBroken(w.world().particleGroup(id), l)) br.push_back(l);
+    const bridge::SkinBinding b = bridge::bindSkinCut(*t, rest.vertices, br);
+    for (const auto& tri : skin->triangles)
+      EXPECT_TRUE(b.components[tri[0]] == b.components[tri[1]] &&
+                  b.components[tri[0]] == b.components[tri[2]]);
     worst = std::max(worst, bodyWorst);
   }
   EXPECT_GT(broken, 0) << "the ball broke links by 0.5 s";
   EXPECT_GT(cut, 0) << "some skins lost the triangles across their cracks";
-  EXPECT_LE(worst, 1.5f);
-  std::printf("bricks with broken links: %d (skins cut: %d), worst skinned edge / rest: %.3f\n",
-              broken, cut, worst);
+  EXPECT_LE(worst, ClusterSkins::kMaxStretch);
+  EXPECT_LT(double(hidden), 0.1 * double(kept)) << hidden << " of " << kept;
+  std::printf(
+      "bricks with broken links: %d (skins cut: %d), triangles kept by the cut %zu, hidden as "
+      "stretched %zu, worst drawn edge / rest: %.3f\n",
+      broken, cut, kept, hidden, worst);
 }
 
 }  // namespace
