@@ -118,7 +118,9 @@ TEST(Skinning, AMeshCutAlongBrokenLinksFollowsEachFragment) {
   EXPECT_GT(kept.size(), mesh.triangles.size() / 2);
   for (std::size_t v = 0; v < mesh.vertices.size(); ++v)
     for (int j = 0; j < 4; ++j)
-      if (cut.weights[v][j] > 0) EXPECT_EQ(comp[cut.particles[v][j]], cut.components[v]);
+      if (cut.weights[v][j] > 0) {
+        EXPECT_EQ(comp[cut.particles[v][j]], cut.components[v]);
+      }
 
   std::vector<Quat> rotations(2, Quat::Identity());
   componentRotations(*t, comp, x, rotations);
