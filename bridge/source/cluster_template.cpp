@@ -60,8 +60,8 @@ class PreparedShape {
   }
 
   // Depth of p below the collision surface, m (> 0 inside): exact for boxes, spheres, capsules,
-  // cylinders, hulls (of the planes found) and meshes, a lower bound for cones (distance to the
-  // lateral line and the base plane) and compounds (the deepest child).
+  // cylinders, cones, hulls (of the planes found) and meshes; for compounds the deepest child's
+  // (exact outside, a lower bound inside).
   double depth(const Vec3d& p) const {
     switch (s_.type) {
       case ShapeType::Box:
@@ -76,9 +76,13 @@ class PreparedShape {
       case ShapeType::Cylinder:
         return std::min(s_.halfHeight - std::fabs(p[s_.axis]), s_.radius - radial(p));
       case ShapeType::Cone: {
-        const double a = p[s_.axis], h = s_.halfHeight, r = s_.radius;
-        const double lateral = (2.0 * h * (r - radial(p)) - r * (a + h)) / std::hypot(r, 2.0 * h);
-        return std::min(a + h, lateral) + s_.margin;
+        // Exact: the distance in the (radial, axial) half-plane to the base edge and the side
+        // of the generating triangle (0,-h), (r,-h), (0,h).
+        const double a = p[s_.axis], h = s_.halfHeight, r = s_.radius, rho = radial(p);
+        const double side = segmentDistance(rho, a, r, -h, 0.0, h);
+        const double base = segmentDistance(rho, a, 0.0, -h, r, -h);
+        const bool inside = a >= -h && rho <= r * (h - a) / (2.0 * h);
+        return (inside ? std::min(side, base) : -std::min(side, base)) + s_.margin;
       }
       case ShapeType::ConvexHull: {
         double d = std::numeric_limits<double>::infinity();
@@ -117,6 +121,13 @@ class PreparedShape {
   double radial(const Vec3d& p) const {
     const int i = (s_.axis + 1) % 3, j = (s_.axis + 2) % 3;
     return std::hypot(p[i], p[j]);
+  }
+
+  // Distance from (x, y) to the segment (ax, ay)-(bx, by) in the plane.
+  static double segmentDistance(double x, double y, double ax, double ay, double bx, double by) {
+    const double ux = bx - ax, uy = by - ay;
+    const double t = std::clamp(((x - ax) * ux + (y - ay) * uy) / (ux * ux + uy * uy), 0.0, 1.0);
+    return std::hypot(x - ax - t * ux, y - ay - t * uy);
   }
 
   // Closest point to p on triangle abc (Ericson, Real-Time Collision Detection, 5.1.5).
@@ -406,7 +417,7 @@ MassSolution solveMasses(const std::vector<Vec3d>& q, const Vec10& target) {
   };
   std::vector<double> trial(n);
   double f = masses(lambda, m);
-  for (int it = 0; it < 100; ++it) {
+  for (int it = 0; it < 200; ++it) {
     Vec10 grad = -target;
     Mat10 h = Mat10::Zero();
     for (std::size_t i = 0; i < n; ++i) {
@@ -414,17 +425,22 @@ MassSolution solveMasses(const std::vector<Vec3d>& q, const Vec10& target) {
       grad += m[i] * fi;
       h.selfadjointView<Eigen::Lower>().rankUpdate(fi, m[i]);
     }
-    if (grad.cwiseAbs().maxCoeff() <= 1e-12) break;
+    const double gnorm = grad.cwiseAbs().maxCoeff();
+    if (gnorm <= 1e-13) break;
     h = h.selfadjointView<Eigen::Lower>();
     const Vec10 step = -solvePsd(h, grad);
     const double slope = grad.dot(step);
     if (!(slope < 0)) break;
-    double s = 1.0, ft = 0;
-    for (int k = 0; k < 60; ++k, s *= 0.5) {
-      ft = masses(lambda + s * step, trial);
-      if (ft <= f + 1e-4 * s * slope) break;
-    }
-    if (!(ft <= f + 1e-4 * s * slope)) break;  // no descent: infeasible (c runs off)
+    // Close to the minimum the decrease (~|grad|^2) drowns in the rounding of F: take the full
+    // Newton step there (quadratic convergence); otherwise backtrack (Armijo).
+    double s = 1.0, ft = masses(lambda + step, trial);
+    if (gnorm > 1e-6)
+      for (int k = 0; k < 60 && !(ft <= f + 1e-4 * s * slope); ++k) {
+        s *= 0.5;
+        ft = masses(lambda + s * step, trial);
+      }
+    if (!(ft <= f + 1e-4 * s * slope) && gnorm > 1e-6) break;  // no descent
+    if (!std::isfinite(ft) || ft < -1e6) break;  // F unbounded below: no positive masses
     lambda += s * step;
     f = ft;
     m.swap(trial);

@@ -1,6 +1,7 @@
 # Tests of chimera::bridge: conversions on neutral types, and the Bullet translation.
 add_executable(chimera_bridge_tests
   test_sampling.cpp
+  test_sampling_surface.cpp
   test_conversion.cpp
   test_bullet_translation.cpp
   test_fragments.cpp

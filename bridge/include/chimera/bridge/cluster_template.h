@@ -83,8 +83,8 @@ struct ClusterTemplate {
   SamplingPath samplingPath = SamplingPath::MomentMatchedMasses;  ///< How the moments were met.
   float mapBlend = 0.0f;  ///< b of BlendedMap, in (0, 1]; 0 on the mass paths.
   /// max_i (particleRadius - depth of r_i below the collision surface), clamped at 0, m: how far
-  /// the deepest-protruding particle sphere crosses the surface (0: every sphere inside). A
-  /// conservative estimate (the depth used is a lower bound for cones, compounds).
+  /// the deepest-protruding particle sphere crosses the surface (0: every sphere inside). Inside a
+  /// compound the depth used is the deepest child's (a lower bound: conservative).
   float surfaceOvershoot = 0.0f;
 
   /// Number of particles.
