@@ -97,3 +97,73 @@ TEST(Fragments, SingleParticleFragmentsAreSpheres) {
 
 }  // namespace
 }  // namespace chimera::bridge::test
+
+namespace chimera::bridge::test {
+namespace {
+
+// 40 seeded random fractures: a box or a compound of lattice links, spinning, deformed (random
+// displacements up to 30% of the spacing) with a random velocity field on top of the rigid
+// motion, split by 1-3 random planes. A fragment's rigid motion uses its particles' own inertia
+// about their centre of mass, so it is the mass-weighted projection of the velocity field onto
+// rigid motions: KE_rigid <= KE_particles (Pythagoras). Bound: KE_after <= KE_before (1 + 1e-6),
+// the rounding of a state stored in floats (velocities, inertia, orientation: ~1e-7 relative).
+// The report's figures agree with the state's and the particles' own (1e-6 relative).
+TEST(Fragments, RandomFracturesNeverGainKineticEnergy) {
+  Rng rng(4242u);
+  double worstGain = -1e30, worstReport = 0;
+  int fragments = 0;
+  for (int c = 0; c < 40; ++c) {
+    SCOPED_TRACE(c);
+    ShapeDesc shape =
+        ShapeDesc::box(Vec3(float(rng.uniform(0.2, 0.6)), float(rng.uniform(0.15, 0.4)),
+                            float(rng.uniform(0.15, 0.4))));
+    if (c % 4 == 3) shape = threePartCompound();
+    auto st = settingsFor(0.05f, ClusterModel::DistanceNetwork);
+    st.breakable = true;
+    st.breakForce = 100.0f;
+    const float mass = float(rng.uniform(1.0, 30.0));
+    const auto t = buildClusterTemplate(shape, {mass, bulletLocalInertia(shape, mass)}, st);
+    RigidState s = movingBody(shape, mass);
+    s.orientation = rng.rotation();
+    s.linearVelocity = rng.vec(-5, 5);
+    s.angularVelocity = rng.vec(-8, 8);
+    Particles p = particlesOf(rigidToCluster(*t, s));
+    for (std::size_t i = 0; i < p.x.size(); ++i) {
+      p.x[i] += rng.vec(-0.03, 0.03);
+      p.v[i] += rng.vec(-1.5, 1.5);
+    }
+    std::vector<std::uint32_t> broken;
+    const int planes = 1 + int(rng.below(3));
+    for (int k = 0; k < planes; ++k) {
+      const Vec3 n = rng.vec(-1, 1).normalized();
+      const float off = float(rng.uniform(-0.15, 0.15));
+      for (std::uint32_t l = 0; l < t->links.size(); ++l)
+        if ((n.dot(t->restOffsets[t->links[l].a]) < off) !=
+            (n.dot(t->restOffsets[t->links[l].b]) < off))
+          broken.push_back(l);
+    }
+    for (const Fragment& f : splitFragments(*t, p.x, p.v, broken)) {
+      ++fragments;
+      double ke = 0;
+      for (std::uint32_t i : f.particles)
+        ke += 0.5 * double(t->masses[i]) * p.v[i].cast<double>().squaredNorm();
+      const double after = f.state.kineticEnergy();
+      EXPECT_LE(after, ke * (1 + 1e-6));
+      EXPECT_FALSE(f.report.energyGained);
+      worstGain = std::max(worstGain, (after - ke) / ke);
+      worstReport = std::max({worstReport, relErr(f.report.kineticEnergyBefore, ke),
+                              relErr(f.report.kineticEnergyAfter, after)});
+      EXPECT_LE(relErr(f.report.kineticEnergyBefore, ke), 1e-6);
+      EXPECT_LE(relErr(f.report.kineticEnergyAfter, after), 1e-6);
+      EXPECT_NEAR(f.report.deformationEnergy,
+                  f.report.kineticEnergyBefore - f.report.kineticEnergyAfter, 1e-9 * ke);
+    }
+  }
+  std::printf(
+      "[ fragments ] %d fragments: max KE gain %.2e (relative, negative = loss), "
+      "report vs recomputed %.2e\n",
+      fragments, worstGain, worstReport);
+}
+
+}  // namespace
+}  // namespace chimera::bridge::test

@@ -250,9 +250,10 @@ TEST(SamplingSurface, BulletInertiaIsExactAndInsideOnTheMassPaths) {
     std::printf("[ bullet  ] %-13s %-19s overshoot %+.2e m  min m/mean %.3f\n", name.c_str(),
                 c.path.c_str(), c.overshoot, c.minMassRatio);
   }
-  // Box, sphere and cylinders: Bullet's inertia is the solid's. Capsule, cone, hull, compound
-  // and mesh get bounding-box inertias larger than any inset sample can reach (BlendedMap).
-  EXPECT_GE(paths["MomentMatchedMasses"] + paths["PositiveMasses"], 5);
+  // Box, sphere and the two cylinders: Bullet's inertia is the solid's. Capsule, cone, hull,
+  // compound and mesh get bounding-box inertias larger than any inset sample can reach
+  // (BlendedMap).
+  EXPECT_GE(paths["MomentMatchedMasses"] + paths["PositiveMasses"], 4);
 }
 
 // The brick: half extent 0.3 m, r = 0.05 m. Before, the inertia map moved the outer
