@@ -158,8 +158,8 @@ class Reader {
   Reader(const json& j, std::string path, std::initializer_list<const char*> allowed)
       : j_(j), path_(std::move(path)) {
     if (!j_.is_object()) fail(path_.empty() ? "(top level)" : path_, "must be an object");
-    for (const auto& [key, value] : j_.items()) {
-      (void)value;
+    for (const auto& item : j_.items()) {
+      const std::string& key = item.key();  // not a structured binding: clang 14 cannot capture one
       if (std::none_of(allowed.begin(), allowed.end(), [&](const char* a) { return key == a; })) {
         std::string list;
         for (const char* a : allowed) list += std::string(list.empty() ? "" : ", ") + a;
