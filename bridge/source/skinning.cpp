@@ -86,7 +86,6 @@ std::vector<std::uint32_t> linkComponents(const ClusterTemplate& t,
                                           std::span<const std::uint32_t> brokenLinks) {
   const auto n = std::uint32_t(t.size());
   std::vector<std::uint32_t> label(n, 0);
-  if (t.links.empty()) return label;
   std::vector<char> broken(t.links.size(), 0);
   for (std::size_t k = 0; k < brokenLinks.size(); ++k) {
     if (brokenLinks[k] >= t.links.size())
@@ -94,6 +93,7 @@ std::vector<std::uint32_t> linkComponents(const ClusterTemplate& t,
            " links");
     broken[brokenLinks[k]] = 1;
   }
+  if (t.links.empty()) return label;
   std::vector<std::uint32_t> parent(n);
   std::iota(parent.begin(), parent.end(), 0u);
   for (std::size_t l = 0; l < t.links.size(); ++l) {
