@@ -13,7 +13,8 @@ double HybridWorld::Impl::groupEnergy(pbd::GroupHandle g) const {
   double e = particles.elasticEnergy(g);
   for (std::size_t i = 0; i < x.size(); ++i) {
     if (!(w[i] > 0.0f)) continue;  // pinned particles carry no energy of their own
-    e += 0.5 * double(m[i]) * double(v[i].squaredNorm()) - double(m[i]) * double(settings.gravity.dot(x[i]));
+    e += 0.5 * double(m[i]) * double(v[i].squaredNorm()) -
+         double(m[i]) * double(settings.gravity.dot(x[i]));
   }
   return e;
 }

@@ -2366,7 +2366,8 @@ double ParticleWorld::elasticEnergy(GroupHandle g) const {
     const DistanceC& d = impl_->distances[k];
     if (d.broken || !(d.compliance > 0.0f)) continue;
     const float c = (impl_->x[d.a] - impl_->x[d.b]).norm() - d.rest;
-    if ((d.kind == DistanceKind::AtMost && c <= 0.0f) || (d.kind == DistanceKind::AtLeast && c >= 0.0f))
+    if ((d.kind == DistanceKind::AtMost && c <= 0.0f) ||
+        (d.kind == DistanceKind::AtLeast && c >= 0.0f))
       continue;
     e += 0.5 * double(c) * double(c) / double(d.compliance);
   }

@@ -25,7 +25,7 @@ double worldEnergy(const HybridWorld& w) {
 
 // Largest rise of the world's energy over any window of at most `window` steps, J.
 struct RiseTracker {
-  explicit RiseTracker(int window) : window(window) {}
+  explicit RiseTracker(int steps) : window(steps) {}
   void add(double e) {
     for (double prev : recent) worst = std::max(worst, e - prev);
     recent.push_back(e);
@@ -56,8 +56,11 @@ TEST(EnergyLedger, StagesAddUpAndUserWorkIsExternal) {
     EXPECT_NEAR(e.end - e.start, sum - e.external, 1e-9) << "step " << s;
     // The ledger's total is the world's energy as the queries give it (float queries: 1e-4).
     EXPECT_NEAR(e.end, worldEnergy(w), 1e-4 * std::max(1.0, std::fabs(e.end))) << "step " << s;
-    if (s == 60) EXPECT_GT(e.external, 1.0) << "the impulse's work is external";
-    if (s != 60 && s > 0) EXPECT_NEAR(e.external, 0.0, 1e-9) << "step " << s;
+    if (s == 60) {
+      EXPECT_GT(e.external, 1.0) << "the impulse's work is external";
+    } else if (s > 0) {
+      EXPECT_NEAR(e.external, 0.0, 1e-9) << "step " << s;
+    }
   }
 }
 
@@ -176,8 +179,8 @@ TEST(TouchingStarts, ColumnOfBoxesCreatedAsParticlesStaysStill) {
   HybridWorld w;
   w.addStaticPlane(Vec3::UnitY(), 0.0f);
   for (int k = 0; k < 6; ++k)
-    w.createBody(
-        boxDef(Vec3(0.15f, 0.15f, 0.15f), 1.0f, Vec3(0, 0.15f + 0.3f * k, 0), Representation::Particles));
+    w.createBody(boxDef(Vec3(0.15f, 0.15f, 0.15f), 1.0f, Vec3(0, 0.15f + 0.3f * k, 0),
+                        Representation::Particles));
   expectStill(w, "column");
 }
 
@@ -273,8 +276,8 @@ TEST(CoupledImpacts, ParticleBodyHittingRigidBodiesMakesNoEnergy) {
   w.addStaticPlane(Vec3::UnitY(), 0.0f);
   for (int k = 0; k < 3; ++k)
     w.createBody(boxDef(Vec3(0.15f, 0.15f, 0.15f), 1.0f, Vec3(0, 0.15f + 0.3f * k, 0)));
-  BodyDef ball = boxDef(Vec3(0.15f, 0.15f, 0.15f), 3.0f, Vec3(-1.5f, 0.45f, 0),
-                        Representation::Particles);
+  BodyDef ball =
+      boxDef(Vec3(0.15f, 0.15f, 0.15f), 3.0f, Vec3(-1.5f, 0.45f, 0), Representation::Particles);
   ball.linearVelocity = Vec3(8.0f, 0, 0);
   w.createBody(ball);
   expectNoRise(w, 120, "particle box into rigid column");
@@ -285,7 +288,8 @@ TEST(CoupledImpacts, BodiesSwitchingInTheMiddleOfAnImpactMakeNoEnergy) {
   w.addStaticPlane(Vec3::UnitY(), 0.0f);
   std::vector<BodyId> column;
   for (int k = 0; k < 3; ++k)
-    column.push_back(w.createBody(boxDef(Vec3(0.15f, 0.15f, 0.15f), 1.0f, Vec3(0, 0.15f + 0.3f * k, 0))));
+    column.push_back(
+        w.createBody(boxDef(Vec3(0.15f, 0.15f, 0.15f), 1.0f, Vec3(0, 0.15f + 0.3f * k, 0))));
   BodyDef ball = boxDef(Vec3(0.15f, 0.15f, 0.15f), 3.0f, Vec3(-1.0f, 0.45f, 0));
   ball.linearVelocity = Vec3(8.0f, 0, 0);
   w.createBody(ball);
