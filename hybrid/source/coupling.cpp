@@ -315,6 +315,13 @@ bool HybridWorld::Impl::supportedBody(std::uint32_t index) {
 // ---- 5. write back --------------------------------------------------------------------------
 
 void HybridWorld::Impl::stageWriteBack() {
+  // The particle world's resting-speed rule, restitutionThresholdFactor |g| (hybrid/README.md,
+  // Coupling), over the interval the impulses were summed on: the whole step. A resting
+  // contact gives its body about |g| dt per step (its support cancels a step of gravity); the
+  // rule over one sub-step, h = dt / substeps, would let a box resting on a cluster take the
+  // proxy's end pose every step and sink (measured: 2 cm after 3 s, twice the contact slop).
+  const pbd::WorldSettings& ps = particles.settings();
+  const float resting = ps.restitutionThresholdFactor * ps.gravity.norm() * settings.fixedDt;
   for (std::uint32_t i : proxied) {
     Body& b = bodies[i];
     b.proxy.used = false;
@@ -334,10 +341,9 @@ void HybridWorld::Impl::stageWriteBack() {
     // that the particle world resolves without momentum (moving the cluster by dx changes its
     // angular momentum about the origin by dx x p). A supported body keeps Bullet's pose: its
     // support holds it, and the impulse alone reaches Bullet's solver.
-    // Resting contacts (a velocity change below 2 |g| dt, the particle world's resting speed)
+    // Resting contacts (a velocity change below `resting`, the particle world's resting speed)
     // keep Bullet's pose too: a box resting on a cluster would take the proxy's end pose with
     // the overlap the cluster's shape matching reopens, and sink step after step.
-    const float resting = 2.0f * settings.gravity.norm() * settings.fixedDt;
     if (imp.linear.norm() * b.rigid.body->getInvMass() > resting && !supportedBody(i)) {
       const Pose end = particles.rigidProxyPose(b.proxy.handle);
       if (end.position.allFinite() && end.orientation.coeffs().allFinite()) {

@@ -9,10 +9,10 @@ using detail::Body;
 using detail::fromBt;
 
 // Bullet bodies whose state turned non-finite during the step (hybrid/README.md, Quarantine):
-// the body goes back to its last finite pose (the end of the previous
-// step) with zero velocities and leaves the Bullet world, so it cannot poison the bodies it
-// touches; it stays Rigid, answers queries, and returns to the world when the user sets its
-// velocity (HybridWorld::setVelocity). Its proxy is parked.
+// the body goes back to its last finite pose (the end of the previous step) with zero
+// velocities and leaves the Bullet world, so it cannot poison the bodies it touches; it stays
+// Rigid, answers queries, and returns to the world when the user sets its velocity
+// (HybridWorld::setVelocity). Its proxy is parked.
 void HybridWorld::Impl::quarantineRigid() {
   for (std::uint32_t i = 0; i < bodies.size(); ++i) {
     Body& b = bodies[i];

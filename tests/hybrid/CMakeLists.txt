@@ -6,7 +6,8 @@ add_executable(chimera_hybrid_tests
   test_coupling.cpp
   test_policies.cpp
   test_determinism.cpp
-  test_bad_input.cpp)
+  test_bad_input.cpp
+  test_write_back.cpp)
 target_link_libraries(chimera_hybrid_tests PRIVATE chimera::hybrid GTest::gtest_main)
 chimera_target_options(chimera_hybrid_tests)
 gtest_discover_tests(chimera_hybrid_tests DISCOVERY_TIMEOUT 60)
