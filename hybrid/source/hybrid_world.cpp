@@ -24,6 +24,18 @@ void validateSettings(const HybridSettings& s) {
     fail("HybridSettings.contactSlop = ", s.contactSlop, " must be finite and >= 0");
   if (!std::isfinite(s.supportMassRatio) || s.supportMassRatio < 0.0f)
     fail("HybridSettings.supportMassRatio = ", s.supportMassRatio, " must be finite and >= 0");
+  // The particle world's gravity and sub-steps are HybridSettings::gravity and ::substeps: a
+  // different value (other than the particle world's default) is refused, not dropped.
+  const pbd::WorldSettings defaults;
+  const Vec3& pg = s.particles.gravity;
+  if (pg != defaults.gravity && pg != s.gravity)
+    fail("HybridSettings.particles.gravity = (", pg.x(), ", ", pg.y(), ", ", pg.z(),
+         ") differs from HybridSettings.gravity = (", s.gravity.x(), ", ", s.gravity.y(), ", ",
+         s.gravity.z(), "); leave it at its default or set it equal");
+  if (s.particles.substeps != defaults.substeps && s.particles.substeps != s.substeps)
+    fail("HybridSettings.particles.substeps = ", s.particles.substeps,
+         " differs from HybridSettings.substeps = ", s.substeps,
+         "; leave it at its default or set it equal");
 }
 
 pbd::WorldSettings particleSettings(const HybridSettings& s) {

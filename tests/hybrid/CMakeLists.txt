@@ -7,6 +7,7 @@ add_executable(chimera_hybrid_tests
   test_policies.cpp
   test_determinism.cpp
   test_bad_input.cpp
+  test_settings.cpp
   test_write_back.cpp)
 target_link_libraries(chimera_hybrid_tests PRIVATE chimera::hybrid GTest::gtest_main)
 chimera_target_options(chimera_hybrid_tests)

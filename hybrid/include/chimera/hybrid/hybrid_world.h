@@ -33,7 +33,9 @@ struct HybridSettings {
   float fixedDt = 1.0f / 60.0f;             ///< s, > 0: the step step() takes.
   int substeps = 10;                        ///< Particle sub-steps per step, >= 1.
   int solverIterations = 10;                ///< Bullet sequential impulse iterations, >= 1.
-  /// Particle world settings; its gravity and substeps are overwritten by the fields above.
+  /// Particle world settings. Its gravity and substeps are `gravity` and `substeps` above:
+  /// leave them at pbd::WorldSettings' defaults or set them equal; any other value is refused
+  /// (chimera::Error naming HybridSettings.particles.gravity or .substeps).
   pbd::WorldSettings particles;
   /// Cap on live particles (Policies::budget bodies): when exceeded after a step, the particle
   /// bodies with the lowest kinetic energy (ties: lowest index) turn rigid until it is met, and
