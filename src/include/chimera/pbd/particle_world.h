@@ -227,10 +227,10 @@ class ParticleWorld {
                           const Vec3& angularVelocity);
   /// Attaches particle `particle` of group `g` to the point `localPoint` (body frame) of proxy
   /// `p`: C = |x - (c + R localPoint)| = 0, with `compliance` (m/N), acting both ways (the
-  /// proxy feels the pull). Removed with the group or the proxy. Returns the attachment's index
-  /// within the group's proxy attachments. Throws on stale handles or bad values.
-  std::uint32_t attachToProxy(GroupHandle g, std::uint32_t particle, ProxyHandle p,
-                              const Vec3& localPoint, float compliance = 0.0f);
+  /// proxy feels the pull). Removed with the group or the proxy (it has no handle of its own).
+  /// Throws on stale handles or bad values.
+  void attachToProxy(GroupHandle g, std::uint32_t particle, ProxyHandle p, const Vec3& localPoint,
+                     float compliance = 0.0f);
   /// Scales the proxy's mass and inertia as the particles see them (>= 1; 1 by default), for
   /// a body its own world holds up (resting on the ground): inside the particle step it has no
   /// support, and a heavy cluster would push a light body away instead of resting on it
