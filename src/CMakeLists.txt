@@ -1,8 +1,12 @@
 # chimera::pbd - the XPBD particle solver. Eigen only: no Bullet, no bodies.
 chimera_add_module(pbd
+  source/broad_phase.cpp
   source/collider.cpp
+  source/constraint_graph.cpp
+  source/group_storage.cpp
   source/kernels.cpp
   source/particle_world.cpp
   source/spatial_hash.cpp
-  source/triangle_mesh.cpp)
+  source/triangle_mesh.cpp
+  source/validation.cpp)
 target_link_libraries(chimera_pbd PUBLIC Eigen3::Eigen)

@@ -1,0 +1,103 @@
+// Broad phase: contact candidates once per step (particle pairs, colliders, rigid proxies).
+#include <algorithm>
+
+#include "world_state.h"
+
+namespace chimera::pbd {
+
+void ParticleWorld::Impl::findCandidates(float dt) {
+  const std::size_t n = x.size();
+  float vmax = 0.0f, rmax = 0.0f;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (w[i] > 0.0f) vmax = std::max(vmax, v[i].norm());
+    rmax = std::max(rmax, radius[i]);
+  }
+  // Anything a particle can travel within the step, both partners moving.
+  const float travel = (vmax + settings.gravity.norm() * dt) * dt;
+  const float margin = settings.contactMargin + 2.0f * travel;
+
+  pairs.clear();
+  // Pairs need two groups that collide with groups.
+  std::uint32_t colliding = 0;
+  for (const GroupRec& g : groups) colliding += g.collideGroups ? 1u : 0u;
+  if (colliding > 1) {
+    hash.build(x, hashActive, 2.0f * rmax + margin);
+    hash.findPairs(
+        x, radius, margin,
+        [this](std::uint32_t a, std::uint32_t b) {
+          return owner[a] != owner[b] && (w[a] > 0.0f || w[b] > 0.0f);
+        },
+        pairs);
+  }
+
+  // A bounding sphere per group: a shape whose distance from its centre exceeds its radius
+  // plus the reach cannot touch any of its particles (distances are 1-Lipschitz), so far
+  // shapes cost one distance per group instead of one per particle.
+  groupCentre.resize(groups.size());
+  groupRadius.resize(groups.size());
+  for (std::size_t k = 0; k < groups.size(); ++k) {
+    Aabb box;
+    float rg = 0.0f;
+    for (std::uint32_t i = groups[k].particles.first; i < groups[k].particles.end(); ++i) {
+      box.min = box.min.cwiseMin(x[i]);
+      box.max = box.max.cwiseMax(x[i]);
+      rg = std::max(rg, radius[i]);
+    }
+    groupCentre[k] = 0.5f * (box.min + box.max);
+    groupRadius[k] = 0.5f * (box.max - box.min).norm() + rg + settings.contactMargin + travel;
+  }
+
+  statics.clear();
+  for (std::uint32_t c = 0; c < colliders.size(); ++c) {
+    if (!colliders[c].alive) continue;
+    const Collider& col = colliders[c].collider;
+    for (std::size_t k = 0; k < groups.size(); ++k) {
+      const GroupRec& g = groups[k];
+      if (!g.collideColliders) continue;
+      if (closestSurface(col, col.pose, groupCentre[k], groupRadius[k]).distance >= groupRadius[k])
+        continue;
+      for (std::uint32_t i = g.particles.first; i < g.particles.end(); ++i) {
+        if (w[i] <= 0.0f) continue;
+        const float reach = radius[i] + settings.contactMargin + travel;
+        if (closestSurface(col, col.pose, x[i], reach).distance < reach) statics.push_back({i, c});
+      }
+    }
+  }
+  proxyCands.clear();
+  for (std::uint32_t k = 0; k < proxies.size(); ++k) {
+    const ProxyRec& pr = proxies[k];
+    if (!pr.alive) continue;
+    const float spin = pr.omega.norm();
+    for (std::uint32_t sh = 0; sh < pr.shapes.size(); ++sh) {
+      const Pose world = worldPose(pr.pose, pr.shapes[sh].pose);
+      for (std::size_t gk = 0; gk < groups.size(); ++gk) {
+        const GroupRec& g = groups[gk];
+        if (!g.collideColliders) continue;
+        // Both move: the particle up to `travel`, the body's point there up to
+        // (|v| + |omega| |x - c|) dt.
+        const float groupReach =
+            groupRadius[gk] +
+            (pr.v.norm() + spin * ((groupCentre[gk] - pr.pose.position).norm() + groupRadius[gk])) *
+                dt;
+        if (closestSurface(pr.shapes[sh], world, groupCentre[gk], groupReach).distance >=
+            groupReach)
+          continue;
+        for (std::uint32_t i = g.particles.first; i < g.particles.end(); ++i) {
+          if (w[i] <= 0.0f) continue;
+          const float bodyTravel = (pr.v.norm() + spin * (x[i] - pr.pose.position).norm()) * dt;
+          const float reach = radius[i] + settings.contactMargin + travel + bodyTravel;
+          if (closestSurface(pr.shapes[sh], world, x[i]).distance < reach)
+            proxyCands.push_back({i, k, sh});
+        }
+      }
+    }
+  }
+  // Candidates are new each step: no warm start carries over from the last one.
+  const std::size_t candidates = pairs.size() + statics.size() + proxyCands.size();
+  warmNormal.resize(candidates);
+  warmFriction.resize(candidates);
+  warmStamp.assign(candidates, 0u);
+  ++substepCount;  // makes every stamp stale
+}
+
+}  // namespace chimera::pbd

@@ -1,0 +1,358 @@
+// Private state of the particle world: record types and ParticleWorld::Impl with its members.
+#pragma once
+// Shared by the solver's source files (one per concept, see src/README.md "Files"); nothing
+// outside src/source includes it. Record types live in chimera::pbd::detail.
+
+#include <chimera/pbd/particle_world.h>
+
+#include <cstdint>
+#include <functional>
+#include <utility>
+#include <vector>
+
+#include "spatial_hash.h"
+#include "validate.h"
+
+namespace chimera::pbd {
+
+namespace detail {
+
+inline constexpr std::uint32_t kNone = ~0u;
+
+struct Range {
+  std::uint32_t first = 0, count = 0;
+  std::uint32_t end() const { return first + count; }
+};
+
+struct DistanceC {
+  std::uint32_t a, b;
+  float rest, compliance, lambda;
+  float breakForce, breakStrain;
+  std::uint32_t defIndex;  // index in the group's GroupDef::distances
+  DistanceKind kind;
+  bool broken;
+  bool simple;  // Equal and unbreakable: the fast path applies
+  std::uint8_t colour;
+};
+
+// Greedy colouring of a group's distance constraints; returns the sweep order (colour by colour,
+// definition order within a colour) and each constraint's colour (constraint_graph.cpp).
+std::vector<std::uint32_t> colourOrder(const std::vector<DistanceDef>& defs, std::size_t n,
+                                       std::vector<std::uint8_t>& colour);
+
+struct VolumeC {
+  std::uint32_t p[4];
+  float rest, compliance, lambda;
+};
+
+struct AttachC {
+  std::uint32_t particle;
+  Vec3 target;
+  float compliance, lambda;
+};
+
+struct ShapeC {
+  Range members;  // into shapeIdx_ / shapeRest_
+  float stiffness;
+  float mass;
+  Quat q;
+  bool rigid;  // stiffness 1 and no pinned member: takes part in the velocity pass as a body
+};
+
+struct GeneralC {
+  Range members;  // into generalIdx_
+  std::function<float(std::span<const Vec3>, std::span<Vec3>)> evaluate;
+  bool inequality;
+  float compliance, lambda;
+};
+
+struct GroupRec {
+  std::uint32_t slot;
+  Range particles, distances, volumes, attachments, shapes, generals;
+  Material material;
+  bool collideGroups, collideColliders, quarantined;
+};
+
+struct Slot {
+  std::uint32_t generation = 0;
+  std::uint32_t dense = kNone;
+};
+
+struct ColliderRec {
+  Collider collider;
+  std::uint32_t generation = 0;
+  bool alive = false;
+};
+
+struct StaticCandidate {
+  std::uint32_t particle, collider;
+};
+
+struct ProxyRec {
+  std::vector<Collider> shapes;  // body frame
+  Pose pose, posePrev;
+  Vec3 v = Vec3::Zero(), omega = Vec3::Zero();
+  float invMass = 0.0f, invMassBase = 0.0f;
+  Vec3 invInertiaLocal = Vec3::Zero(), invInertiaBase = Vec3::Zero();
+  Mat3 invInertiaWorld = Mat3::Zero();
+  Material material;
+  ProxyImpulse impulse;
+  std::uint32_t generation = 0;
+  bool alive = false;
+};
+
+struct ProxyCandidate {
+  std::uint32_t particle, proxy, shape;
+};
+
+struct ProxyAttachC {
+  std::uint32_t particle, proxy, owner;  // owner: dense group index
+  Vec3 local;
+  float compliance, lambda;
+};
+
+struct ActiveContact {
+  std::uint32_t a, b;  // b == kNone: a collider or a proxy
+  Vec3 n;              // unit, pointing from b (or the collider) to a
+  float vnBefore;      // relative normal velocity at the start of the sub-step
+  float restitution;
+  float kineticFriction;
+  float positionImpulse;  // normal impulse of the position-level correction, pen / (h w), N s
+  float normalImpulse;    // accumulated by the velocity pass, N s
+  Vec3 frictionImpulse;   // accumulated by the velocity pass, N s
+  std::uint32_t slot;     // candidate index: pairs, statics, proxies (for warm starting)
+  std::uint32_t proxy;    // kNone, or the proxy on side b
+};
+
+// Velocity state of a rigid cluster during the velocity pass.
+// The momenta P and L are the authority, carried from sub-step to sub-step and changed only by
+// impulses (gravity, and m_i (x_i - x~_i) / h for every position correction). Deriving them
+// from the particles' chord velocities (x - x*) / h instead would feed the rounding of the
+// positions back into the velocities (a random walk: ~1 mm of drift in 2 s of free flight)
+// and lose a fraction (omega h)^2 / 6 of the spin per sub-step.
+struct RigidBodyState {
+  Vec3 c = Vec3::Zero(), v = Vec3::Zero(), omega = Vec3::Zero();
+  Vec3 momentum = Vec3::Zero();
+  Vec3 angularMomentum = Vec3::Zero();  // about c
+  Mat3 inertia = Mat3::Zero(), invInertia = Mat3::Zero();
+  float mass = 0.0f, invMass = 0.0f;  // of the particles the body owns
+  bool tracked = false;               // false: take P and L from the particle velocities
+};
+
+// The world pose of a shape posed in a body's frame.
+inline Pose worldPose(const Pose& body, const Pose& local) {
+  return {body.position + body.orientation * local.position, body.orientation * local.orientation};
+}
+
+}  // namespace detail
+
+using detail::ActiveContact;
+using detail::AttachC;
+using detail::ColliderRec;
+using detail::colourOrder;
+using detail::DistanceC;
+using detail::fail;
+using detail::GeneralC;
+using detail::GroupRec;
+using detail::kNone;
+using detail::ProxyAttachC;
+using detail::ProxyCandidate;
+using detail::ProxyRec;
+using detail::Range;
+using detail::RigidBodyState;
+using detail::ShapeC;
+using detail::Slot;
+using detail::StaticCandidate;
+using detail::VolumeC;
+using detail::worldPose;
+
+struct ParticleWorld::Impl {
+  WorldSettings settings;
+
+  // Particles (one array per attribute).
+  // corr: the sub-step's position corrections as intended (not as rounded into x); velocities
+  // come from it, so rounding of the positions never turns into momentum.
+  // xHome: where the particle would be without this sub-step's motion (x*, moved by the
+  // velocity-free parts of contact corrections); overlaps there are old overlaps.
+  std::vector<Vec3> x, xPrev, xHome, corr, v, vSub, xStart, vStart;
+  std::vector<float> mass, invMass, w, radius;
+  std::vector<std::uint32_t> owner;      // dense group index
+  std::vector<std::uint32_t> rigidOf;    // shape constraint index of a rigid cluster, or kNone
+  std::vector<std::uint8_t> hashActive;  // enters the spatial hash
+
+  // Constraints by type.
+  std::vector<DistanceC> distances;         // each group's in its colour order
+  std::vector<std::uint32_t> distanceSlot;  // group's first + definition index -> position
+  // The fast path's per-constraint factors for the current sub-step length and inverse masses:
+  // corrections w_a / (w_a + w_b + alpha~) and the same for b, and 1 / (w_a + w_b + alpha~).
+  // Rebuilt when h or any inverse mass changes (hotDirty), not per sub-step.
+  // One cache-friendly 32-byte record per constraint, all the sweep reads. `lambda` is copied
+  // back to the constraint at the end of the step.
+  struct DistanceHot {
+    std::uint32_t a, b;
+    float rest, ka, kb, invDenom, lambda;
+    std::uint32_t fast;  // bit 0: simple and not broken; bit 1: first of its colour run
+  };
+  static_assert(sizeof(DistanceHot) == 32);
+  std::vector<DistanceHot> distanceHot;
+  struct SweepParticle {
+    Eigen::Vector4f x, corr;
+  };
+  std::vector<SweepParticle, Eigen::aligned_allocator<SweepParticle>> sweep;
+#if defined(__SSE2__)
+  [[gnu::always_inline]] static inline void projectFour(SweepParticle* ps, DistanceHot* hk);
+#endif
+  float hotH = -1.0f;
+  bool hotDirty = true;
+  void rebuildDistanceHot(float h);
+  std::vector<VolumeC> volumes;
+  std::vector<AttachC> attachments;
+  std::vector<ShapeC> shapes;
+  std::vector<std::uint32_t> shapeIdx;
+  std::vector<Vec3> shapeRest;
+  std::vector<GeneralC> generals;
+  std::vector<std::uint32_t> generalIdx;
+
+  // Groups and handles.
+  std::vector<GroupRec> groups;
+  std::vector<Slot> slots;
+  std::vector<std::uint32_t> freeSlots;
+  std::vector<ColliderRec> colliders;
+  std::vector<std::uint32_t> freeColliders;
+  std::vector<ProxyRec> proxies;
+  std::vector<std::uint32_t> freeProxies;
+  std::vector<ProxyAttachC> proxyAttachments;
+  std::vector<ProxyCandidate> proxyCands;
+  std::vector<Vec3> groupCentre;  // candidate search: a bounding sphere per group
+  std::vector<float> groupRadius;
+
+  // Step scratch, reused: no allocation once sizes have been seen.
+  detail::SpatialHash hash;
+  std::vector<detail::CandidatePair> pairs;
+  std::vector<StaticCandidate> statics;
+  std::vector<ActiveContact> active;
+  // Warm starting of the velocity pass: the impulses each candidate contact ended the last
+  // sub-step with, valid when its stamp is the previous sub-step's number.
+  std::vector<float> warmNormal;
+  std::vector<Vec3> warmFriction;
+  std::vector<std::uint32_t> warmStamp;
+  std::uint32_t substepCount = 0;
+  std::vector<RigidBodyState> bodies;  // parallel to shapes
+  std::vector<BrokenLink> broken;
+  std::vector<Vec3> genX, genGrad;
+  std::vector<float> genW;
+  StepReport report;
+  float lastH = 1.0f / 600.0f;  // sub-step length of the last step (force estimates)
+
+  // ---- helpers ----
+  GroupRec& group(GroupHandle g) {
+    return groups[denseOf(g)];
+  }
+  const GroupRec& group(GroupHandle g) const {
+    return groups[denseOf(g)];
+  }
+  std::uint32_t denseOf(GroupHandle g) const {
+    if (g.index >= slots.size() || slots[g.index].dense == kNone ||
+        slots[g.index].generation != g.generation)
+      fail("group handle (index ", g.index, ", generation ", g.generation, ") is unknown or stale");
+    return slots[g.index].dense;
+  }
+  GroupHandle handleOf(std::uint32_t dense) const {
+    const std::uint32_t s = groups[dense].slot;
+    return {s, slots[s].generation};
+  }
+  ProxyRec& proxyRec(ProxyHandle p) {
+    return const_cast<ProxyRec&>(std::as_const(*this).proxyRec(p));
+  }
+  const ProxyRec& proxyRec(ProxyHandle p) const {
+    if (p.index >= proxies.size() || !proxies[p.index].alive ||
+        proxies[p.index].generation != p.generation)
+      fail("proxy handle (index ", p.index, ", generation ", p.generation, ") is unknown or stale");
+    return proxies[p.index];
+  }
+  // Proxy velocity, generalised inverse mass and impulse at a world point.
+  Vec3 proxyVelocity(const ProxyRec& pr, const Vec3& point) const {
+    return pr.v + pr.omega.cross(point - pr.pose.position);
+  }
+  float proxyInverseMass(const ProxyRec& pr, const Vec3& point, const Vec3& n) const {
+    const Vec3 rn = (point - pr.pose.position).cross(n);
+    return pr.invMass + rn.dot(pr.invInertiaWorld * rn);
+  }
+  void proxyImpulse(ProxyRec& pr, const Vec3& point, const Vec3& j) {
+    const Vec3 r = point - pr.pose.position;
+    pr.v += pr.invMass * j;
+    pr.omega += pr.invInertiaWorld * r.cross(j);
+    pr.impulse.linear += j;
+    pr.impulse.angular += r.cross(j);
+    pr.impulse.angularAboutOrigin += point.cross(j);
+  }
+  // A position-level correction of a proxy by the positional impulse `p` (N s times h) at a
+  // point: its pose moves by w p (XPBD rigid bodies, Mueller et al. 2020), and its velocities
+  // by p / h, which proxyImpulse accumulates for the owner.
+  void proxyCorrection(ProxyRec& pr, const Vec3& point, const Vec3& p, float h) {
+    const Vec3 r = point - pr.pose.position;
+    pr.pose.position += pr.invMass * p;
+    const Vec3 spin = pr.invInertiaWorld * r.cross(p);
+    const Quat dq(0.0f, 0.5f * spin.x(), 0.5f * spin.y(), 0.5f * spin.z());
+    pr.pose.orientation.coeffs() += (dq * pr.pose.orientation).coeffs();
+    pr.pose.orientation.normalize();
+    proxyImpulse(pr, point, p / h);
+  }
+  void updateProxyInertia(ProxyRec& pr) {
+    const Mat3 r = pr.pose.orientation.toRotationMatrix();
+    pr.invInertiaWorld = r * pr.invInertiaLocal.asDiagonal() * r.transpose();
+  }
+  void solveProxyAttachments(float h);
+  // Normal speeds below this count as resting (Mueller et al. 2020: 2 |g| h); the 1 mm/s floor
+  // keeps rounding noise from counting as motion when there is no gravity.
+  float restingSpeed(float h) const {
+    return std::max(settings.restitutionThresholdFactor * settings.gravity.norm() * h, 1e-3f);
+  }
+  void advanceProxies(float h);
+  ColliderRec& colliderRec(ColliderHandle c) {
+    if (c.index >= colliders.size() || !colliders[c.index].alive ||
+        colliders[c.index].generation != c.generation)
+      fail("collider handle (index ", c.index, ", generation ", c.generation,
+           ") is unknown or stale");
+    return colliders[c.index];
+  }
+
+  void validateCollider(const Collider& c) const;
+  void validateGroup(const GroupDef& def) const;
+  GroupHandle add(const GroupDef& def);
+  void remove(GroupHandle g);
+
+  void findCandidates(float dt);
+  void preStabilize();
+  void substep(float h);
+  void predict(float h);
+  void solveDistances(float h);
+  void solveVolumes(float h);
+  void solveAttachments(float h);
+  void solveGenerals(float h);
+  void solveShapes();
+  void solveContacts(float h);
+  void updateVelocities(float h);
+  void velocityPass(float h);
+  void quarantineNonFinite();
+  void measureBody(std::uint32_t k);
+  bool isLiveBody(std::uint32_t k) const;
+  void move(std::uint32_t i, const Vec3& d) {
+    x[i] += d;
+    corr[i] += d;
+  }
+  // A contact correction `d` of which the part `old` resolves an overlap that was already there
+  // when the sub-step began: that part moves the particle without giving it velocity
+  // (pre-stabilisation, Macklin et al. 2014), so overlapping starts cannot gain energy.
+  void separate(std::uint32_t i, const Vec3& d, const Vec3& old) {
+    x[i] += d;
+    xHome[i] += old;
+    corr[i] += d - old;
+  }
+  // The user changed the group's state: its rigid clusters re-derive L from velocities.
+  void untrack(const GroupRec& g) {
+    for (std::uint32_t k = g.shapes.first; k < g.shapes.end(); ++k) bodies[k].tracked = false;
+  }
+};
+
+}  // namespace chimera::pbd
