@@ -3,9 +3,15 @@ chimera_add_module(pbd
   source/broad_phase.cpp
   source/collider.cpp
   source/constraint_graph.cpp
+  source/constraint_solvers.cpp
+  source/contact_solver.cpp
+  source/distance_solver.cpp
   source/group_storage.cpp
   source/kernels.cpp
   source/particle_world.cpp
+  source/rigid_proxies.cpp
+  source/shape_matching.cpp
+  source/solver_step.cpp
   source/spatial_hash.cpp
   source/triangle_mesh.cpp
   source/validation.cpp)

@@ -1,0 +1,334 @@
+// Contact solver: pre-stabilisation, position contacts with friction, the velocity pass.
+#include <algorithm>
+#include <cmath>
+
+#include "world_state.h"
+
+namespace chimera::pbd {
+
+namespace {
+
+// Sweeps of the velocity pass (alternating direction, warm-started), until no contact's
+// velocity changes by more than kVelocityTolerance in a sweep. Resting contacts, warm-started,
+// settle in a few; an impact of a rigid cluster on many coplanar contacts takes ~30 (each
+// impulse at a corner mostly spins the body, which the next contact undoes). Contacts between
+// free particles have no such coupling: they take part in the first kMinVelocityIterations
+// sweeps only, so a granular pile does not pay for the rigid bodies' convergence.
+constexpr int kMinVelocityIterations = 2;
+constexpr int kMaxVelocityIterations = 32;
+constexpr float kVelocityTolerance = 1e-3f;  // m/s
+
+float combineFriction(float a, float b) {
+  return std::sqrt(a * b);
+}
+float combineRestitution(float a, float b) {
+  return std::max(a, b);
+}
+
+}  // namespace
+
+// Moves positions only: velocities come from the sub-steps' corrections, so nothing done
+// here can add energy. Shape matching between the sweeps lets a rigid cluster leave an overlap
+// as a whole instead of being squashed against it.
+void ParticleWorld::Impl::preStabilize() {
+  for (int it = 0; it < settings.preStabilizationIterations; ++it) {
+    if (it > 0) solveShapes();
+    float deepest = 0.0f;
+    for (const detail::CandidatePair& p : pairs) {
+      const float ws = w[p.a] + w[p.b];
+      const Vec3 d = x[p.a] - x[p.b];
+      const float len = d.norm();
+      const float pen = radius[p.a] + radius[p.b] - len;
+      if (pen <= 0.0f || ws <= 0.0f) continue;
+      deepest = std::max(deepest, pen);
+      const Vec3 n = len > 1e-12f ? Vec3(d / len) : Vec3::UnitY();
+      x[p.a] += (pen * w[p.a] / ws) * n;
+      x[p.b] -= (pen * w[p.b] / ws) * n;
+    }
+    for (const StaticCandidate& s : statics) {
+      const Collider& col = colliders[s.collider].collider;
+      const SurfacePoint sp = closestSurface(col, col.pose, x[s.particle], radius[s.particle]);
+      const float pen = radius[s.particle] - sp.distance;
+      if (pen <= 0.0f) continue;
+      deepest = std::max(deepest, pen);
+      x[s.particle] += pen * sp.normal;
+    }
+    // Bodies simulated elsewhere are not moved here: the particles leave them.
+    for (const ProxyCandidate& c : proxyCands) {
+      const ProxyRec& pr = proxies[c.proxy];
+      const SurfacePoint sp = closestSurface(
+          pr.shapes[c.shape], worldPose(pr.pose, pr.shapes[c.shape].pose), x[c.particle]);
+      const float pen = radius[c.particle] - sp.distance;
+      if (pen <= 0.0f) continue;
+      deepest = std::max(deepest, pen);
+      x[c.particle] += pen * sp.normal;
+    }
+    if (deepest <= settings.preStabilizationTolerance) break;
+  }
+}
+
+// Contacts: C = |xa - xb| - (ra + rb) >= 0 between particles of different groups, and
+// C = distance(x) - r >= 0 against colliders. Overlap present at the start of the sub-step is
+// resolved without velocity (see separate()). Static friction acts at position level
+// (Macklin et al. 2014, section 6.1: a contact whose tangential displacement is below
+// mu_s * depth sticks); kinetic friction acts in the velocity pass, bounded by mu_k times the
+// contact's whole normal impulse (position correction plus velocity pass), as in Mueller et
+// al. 2020. Doing the kinetic part at position level alone would see only the positional share
+// of the normal impulse and brake too little.
+void ParticleWorld::Impl::solveContacts(float h) {
+  active.clear();
+  // Static friction acts at position level on resting contacts only. In an impact the
+  // position correction of a tangential displacement would change angular momentum by
+  // dx x (v_a - v_b) (first order in h); the velocity pass's friction handles impacts.
+  const float resting = restingSpeed(h);
+  for (std::uint32_t slot = 0; slot < pairs.size(); ++slot) {
+    const std::uint32_t a = pairs[slot].a, b = pairs[slot].b;
+    const float ws = w[a] + w[b];
+    if (ws <= 0.0f) continue;
+    const Vec3 d = x[a] - x[b];
+    const float len = d.norm();
+    const float pen = radius[a] + radius[b] - len;
+    if (pen <= 0.0f) continue;
+    // Coincident particles of two groups: separate them along +Y, deterministically.
+    const Vec3 n = len > 1e-12f ? Vec3(d / len) : Vec3::UnitY();
+    const float sa = w[a] / ws, sb = w[b] / ws;
+    const float old = std::clamp(radius[a] + radius[b] - (xHome[a] - xHome[b]).norm(), 0.0f, pen);
+    separate(a, (pen * sa) * n, (old * sa) * n);
+    separate(b, (-pen * sb) * n, (-old * sb) * n);
+    const Material& ma = groups[owner[a]].material;
+    const Material& mb = groups[owner[b]].material;
+    const Vec3 rel = (x[a] - xPrev[a]) - (x[b] - xPrev[b]);
+    const Vec3 tangential = rel - n.dot(rel) * n;
+    const float vnBefore = n.dot(vSub[a] - vSub[b]);
+    if (std::fabs(vnBefore) <= resting &&
+        tangential.norm() < combineFriction(ma.staticFriction, mb.staticFriction) * pen) {
+      move(a, -sa * tangential);
+      move(b, sb * tangential);
+    }
+    active.push_back({a, b, n, n.dot(vSub[a] - vSub[b]),
+                      combineRestitution(ma.restitution, mb.restitution),
+                      combineFriction(ma.kineticFriction, mb.kineticFriction),
+                      (pen - old) / (h * ws), 0.0f, Vec3::Zero(), slot, kNone});
+  }
+  for (std::uint32_t k = 0; k < statics.size(); ++k) {
+    const StaticCandidate& s = statics[k];
+    const std::uint32_t i = s.particle;
+    const Collider& col = colliders[s.collider].collider;
+    const SurfacePoint sp = closestSurface(col, col.pose, x[i], radius[i]);
+    const float pen = radius[i] - sp.distance;
+    if (pen <= 0.0f) continue;
+    const Vec3& n = sp.normal;
+    const float old = std::clamp(
+        radius[i] - closestSurface(col, col.pose, xHome[i], radius[i]).distance, 0.0f, pen);
+    separate(i, pen * n, old * n);
+    const Material& m = groups[owner[i]].material;
+    const Vec3 rel = x[i] - xPrev[i];
+    const Vec3 tangential = rel - n.dot(rel) * n;
+    if (std::fabs(n.dot(vSub[i])) <= resting &&
+        tangential.norm() < combineFriction(m.staticFriction, col.material.staticFriction) * pen)
+      move(i, -tangential);
+    active.push_back(
+        {i, kNone, n, n.dot(vSub[i]), combineRestitution(m.restitution, col.material.restitution),
+         combineFriction(m.kineticFriction, col.material.kineticFriction), (pen - old) / (h * w[i]),
+         0.0f, Vec3::Zero(), static_cast<std::uint32_t>(pairs.size()) + k, kNone});
+  }
+  // Particles against rigid proxies: a two-body contact. The particle moves by its share
+  // w_p / (w_p + w_body) of the depth; the body's share becomes an impulse on it, so it
+  // answers in the following sub-steps and the owner gets it back (Mueller et al. 2020).
+  const std::uint32_t proxyBase = static_cast<std::uint32_t>(pairs.size() + statics.size());
+  for (std::uint32_t k = 0; k < proxyCands.size(); ++k) {
+    const ProxyCandidate& c = proxyCands[k];
+    const std::uint32_t i = c.particle;
+    ProxyRec& pr = proxies[c.proxy];
+    const Collider& shape = pr.shapes[c.shape];
+    const SurfacePoint sp = closestSurface(shape, worldPose(pr.pose, shape.pose), x[i]);
+    const float pen = radius[i] - sp.distance;
+    if (pen <= 0.0f) continue;
+    const Vec3& n = sp.normal;
+    // Impulses act at the particle's centre on both sides, so that they exert no net torque
+    // (a particle has no rotation of its own).
+    const Vec3 point = x[i];
+    const float wb = proxyInverseMass(pr, point, n);
+    const float ws = w[i] + wb;
+    const float sa = w[i] / ws;
+    const float oldDepth =
+        radius[i] - closestSurface(shape, worldPose(pr.posePrev, shape.pose), xHome[i]).distance;
+    const float old = std::clamp(oldDepth, 0.0f, pen);
+    separate(i, (pen * sa) * n, (old * sa) * n);
+    proxyCorrection(pr, point, (-(pen - old) / ws) * n, h);
+    const Material& m = groups[owner[i]].material;
+    const Vec3 rel = (x[i] - xPrev[i]) - h * proxyVelocity(pr, point);
+    const Vec3 tangential = rel - n.dot(rel) * n;
+    const float vnBefore = n.dot(vSub[i] - proxyVelocity(pr, point));
+    if (std::fabs(vnBefore) <= resting &&
+        tangential.norm() < combineFriction(m.staticFriction, pr.material.staticFriction) * pen &&
+        tangential.norm() > 0.0f) {
+      const float wt = w[i] + proxyInverseMass(pr, point, tangential.normalized());
+      move(i, (-w[i] / wt) * tangential);
+      proxyCorrection(pr, point, tangential / wt, h);
+    }
+    active.push_back({i, kNone, n, vnBefore,
+                      combineRestitution(m.restitution, pr.material.restitution),
+                      combineFriction(m.kineticFriction, pr.material.kineticFriction),
+                      (pen - old) / (h * ws), 0.0f, Vec3::Zero(), proxyBase + k, c.proxy});
+  }
+}
+
+void ParticleWorld::Impl::velocityPass(float h) {
+  // Rigid clusters as bodies: momenta plus this sub-step's impulses.
+  const float invH = 1.0f / h;
+  for (std::uint32_t k = 0; k < shapes.size(); ++k) {
+    if (!isLiveBody(k)) continue;
+    RigidBodyState& b = bodies[k];
+    measureBody(k);
+    Vec3 impulse = Vec3::Zero(), angularImpulse = Vec3::Zero();
+    const ShapeC& s = shapes[k];
+    for (std::uint32_t j = s.members.first; j < s.members.end(); ++j) {
+      const std::uint32_t i = shapeIdx[j];
+      if (rigidOf[i] != k) continue;
+      const Vec3 j_i = (mass[i] * invH) * corr[i];
+      impulse += j_i;
+      angularImpulse += (x[i] - b.c).cross(j_i);
+    }
+    const float keep = std::max(0.0f, 1.0f - settings.linearDamping * h);
+    b.momentum = (b.momentum + b.mass * h * settings.gravity + impulse) * keep;
+    b.angularMomentum = (b.angularMomentum + angularImpulse) * keep;
+    b.v = b.momentum * b.invMass;
+    b.omega = b.invInertia * b.angularMomentum;
+  }
+
+  const float threshold = restingSpeed(h);
+  auto pointVelocity = [&](std::uint32_t i) -> Vec3 {
+    const std::uint32_t r = rigidOf[i];
+    if (r == kNone || groups[owner[i]].quarantined) return v[i];
+    const RigidBodyState& b = bodies[r];
+    return b.v + b.omega.cross(x[i] - b.c);
+  };
+  auto inverseMassAlong = [&](std::uint32_t i, const Vec3& n) -> float {
+    const std::uint32_t r = rigidOf[i];
+    if (r == kNone || w[i] <= 0.0f) return w[i];
+    const RigidBodyState& b = bodies[r];
+    const Vec3 rn = (x[i] - b.c).cross(n);
+    return b.invMass + rn.dot(b.invInertia * rn);
+  };
+  auto applyImpulse = [&](std::uint32_t i, const Vec3& impulse) {
+    if (w[i] <= 0.0f) return;
+    const std::uint32_t r = rigidOf[i];
+    if (r == kNone) {
+      v[i] += w[i] * impulse;
+      return;
+    }
+    RigidBodyState& b = bodies[r];
+    b.v += b.invMass * impulse;
+    b.omega += b.invInertia * (x[i] - b.c).cross(impulse);
+  };
+
+  ++substepCount;
+  if (!active.empty()) {
+    // Warm start: contacts that were active in the previous sub-step begin from the impulses
+    // they ended it with (within this sub-step's limits). Sequential impulses on a stack
+    // converge slowly from zero, and the lean an unconverged pass leaves builds up.
+    // Only resting contacts: a bounce's impulse happens once, and a separating contact keeps
+    // its velocity (below), so neither may be replayed.
+    for (ActiveContact& ct : active) {
+      if (warmStamp[ct.slot] + 1 != substepCount || std::fabs(ct.vnBefore) > threshold) continue;
+      ct.normalImpulse = std::max(warmNormal[ct.slot], -ct.positionImpulse);
+      const float limit =
+          ct.kineticFriction * std::max(ct.positionImpulse + ct.normalImpulse, 0.0f);
+      Vec3 f = warmFriction[ct.slot] - ct.n.dot(warmFriction[ct.slot]) * ct.n;
+      if (f.norm() > limit) f *= limit / f.norm();
+      ct.frictionImpulse = f;
+      const Vec3 impulse = ct.normalImpulse * ct.n + f;
+      applyImpulse(ct.a, impulse);
+      if (ct.b != kNone) applyImpulse(ct.b, -impulse);
+      if (ct.proxy != kNone) proxyImpulse(proxies[ct.proxy], x[ct.a], -impulse);
+    }
+    for (int it = 0; it < kMaxVelocityIterations; ++it) {
+      float largestChange = 0.0f;
+      // Symmetric Gauss-Seidel: alternate the sweep direction, so that no contact order is
+      // favoured (one-way sweeps lean a stack toward the side solved first).
+      for (std::size_t q = 0; q < active.size(); ++q) {
+        ActiveContact& ct = active[it % 2 == 0 ? q : active.size() - 1 - q];
+        const bool pair = ct.b != kNone;
+        if (it >= kMinVelocityIterations && rigidOf[ct.a] == kNone &&
+            (!pair || rigidOf[ct.b] == kNone) && ct.proxy == kNone)
+          continue;
+        ProxyRec* body = ct.proxy != kNone ? &proxies[ct.proxy] : nullptr;
+        const Vec3 point = x[ct.a];  // see solveContacts
+        auto relative = [&] {
+          Vec3 other = Vec3::Zero();
+          if (pair) other = pointVelocity(ct.b);
+          if (body) other = proxyVelocity(*body, point);
+          return Vec3(pointVelocity(ct.a) - other);
+        };
+        auto inverseMass = [&](const Vec3& dir) {
+          float other = 0.0f;
+          if (pair) other = inverseMassAlong(ct.b, dir);
+          if (body) other = proxyInverseMass(*body, point, dir);
+          return inverseMassAlong(ct.a, dir) + other;
+        };
+        auto push = [&](const Vec3& impulse) {
+          applyImpulse(ct.a, impulse);
+          if (pair) applyImpulse(ct.b, -impulse);
+          if (body) proxyImpulse(*body, point, -impulse);
+        };
+        // Normal: restitution (Mueller et al. 2020). A contact that was clearly separating at
+        // the start of the sub-step keeps its normal velocity; slower ones (resting contacts,
+        // rounding noise) are set to the target, which takes back any separation speed the
+        // position correction gave them.
+        if (ct.vnBefore <= threshold) {
+          const float target = -ct.vnBefore > threshold ? -ct.restitution * ct.vnBefore : 0.0f;
+          const float wn = inverseMass(ct.n);
+          if (wn > 0.0f) {
+            // Accumulated and clamped: the velocity pass may take back the push of the
+            // position correction but never pull (no adhesion).
+            const float total = std::max(ct.normalImpulse + (target - ct.n.dot(relative())) / wn,
+                                         -ct.positionImpulse);
+            push((total - ct.normalImpulse) * ct.n);
+            largestChange = std::max(largestChange, std::fabs(total - ct.normalImpulse) * wn);
+            ct.normalImpulse = total;
+          }
+        }
+        // Kinetic friction: remove tangential velocity, at most mu_k times the normal impulse.
+        const Vec3 vr = relative();
+        const Vec3 vt = vr - ct.n.dot(vr) * ct.n;
+        const float speed = vt.norm();
+        if (speed > 0.0f) {
+          const Vec3 t = vt / speed;
+          const float wt = inverseMass(t);
+          if (wt > 0.0f) {
+            const float limit =
+                ct.kineticFriction * std::max(ct.positionImpulse + ct.normalImpulse, 0.0f);
+            Vec3 total = ct.frictionImpulse - (speed / wt) * t;
+            const float mag = total.norm();
+            if (mag > limit) total *= limit / mag;
+            push(total - ct.frictionImpulse);
+            largestChange = std::max(largestChange, (total - ct.frictionImpulse).norm() * wt);
+            ct.frictionImpulse = total;
+          }
+        }
+      }
+      if (it + 1 >= kMinVelocityIterations && largestChange < kVelocityTolerance) break;
+    }
+  }
+
+  for (const ActiveContact& ct : active) {
+    warmNormal[ct.slot] = ct.normalImpulse;
+    warmFriction[ct.slot] = ct.frictionImpulse;
+    warmStamp[ct.slot] = substepCount;
+  }
+
+  for (std::uint32_t k = 0; k < shapes.size(); ++k) {
+    if (!isLiveBody(k)) continue;
+    RigidBodyState& b = bodies[k];
+    const ShapeC& s = shapes[k];
+    for (std::uint32_t j = s.members.first; j < s.members.end(); ++j) {
+      const std::uint32_t i = shapeIdx[j];
+      if (rigidOf[i] == k) v[i] = b.v + b.omega.cross(x[i] - b.c);
+    }
+    b.momentum = b.mass * b.v;
+    b.angularMomentum = b.inertia * b.omega;
+  }
+}
+
+}  // namespace chimera::pbd

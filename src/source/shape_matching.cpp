@@ -1,0 +1,105 @@
+// Shape matching, and the body state of rigid clusters (centre, inertia, momenta).
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+
+#include "world_state.h"
+
+namespace chimera::pbd {
+
+namespace {
+
+// Inverse of a symmetric positive semi-definite inertia; directions without inertia (a
+// collinear cluster's axis) get none, instead of infinities.
+Mat3 safeInverseInertia(const Mat3& inertia) {
+  Eigen::SelfAdjointEigenSolver<Mat3> eig(inertia);
+  const Vec3 ev = eig.eigenvalues();
+  const float cutoff = std::max(ev.maxCoeff(), 0.0f) * 1e-6f;
+  Vec3 inv = Vec3::Zero();
+  for (int k = 0; k < 3; ++k) inv[k] = ev[k] > cutoff && ev[k] > 0.0f ? 1.0f / ev[k] : 0.0f;
+  return eig.eigenvectors() * inv.asDiagonal() * eig.eigenvectors().transpose();
+}
+
+}  // namespace
+
+void ParticleWorld::Impl::measureBody(std::uint32_t k) {
+  const ShapeC& s = shapes[k];
+  RigidBodyState& b = bodies[k];
+  const Vec3 origin = x[shapeIdx[s.members.first]];  // small offsets: less rounding
+  Vec3 c = Vec3::Zero();
+  for (std::uint32_t j = s.members.first; j < s.members.end(); ++j) {
+    const std::uint32_t i = shapeIdx[j];
+    if (rigidOf[i] == k) c += mass[i] * (x[i] - origin);
+  }
+  b.c = origin + c / b.mass;
+  b.inertia = Mat3::Zero();
+  for (std::uint32_t j = s.members.first; j < s.members.end(); ++j) {
+    const std::uint32_t i = shapeIdx[j];
+    if (rigidOf[i] != k) continue;
+    const Vec3 r = x[i] - b.c;
+    b.inertia += mass[i] * (r.squaredNorm() * Mat3::Identity() - r * r.transpose());
+  }
+  b.invInertia = safeInverseInertia(b.inertia);
+  if (!b.tracked) {
+    b.momentum = Vec3::Zero();
+    b.angularMomentum = Vec3::Zero();
+    for (std::uint32_t j = s.members.first; j < s.members.end(); ++j) {
+      const std::uint32_t i = shapeIdx[j];
+      if (rigidOf[i] != k) continue;
+      b.momentum += mass[i] * v[i];
+      b.angularMomentum += mass[i] * (x[i] - b.c).cross(v[i]);
+    }
+    b.tracked = true;
+  }
+}
+
+bool ParticleWorld::Impl::isLiveBody(std::uint32_t k) const {
+  return shapes[k].rigid && !groups[owner[shapeIdx[shapes[k].members.first]]].quarantined;
+}
+
+// Shape matching (Mueller et al. 2005): goal g_i = c + R q_i, R the rotation part of
+// A = sum m_i p_i q_i^T by warm-started robust extraction. In exact arithmetic the move
+// d_i = k (g_i - x_i) changes neither the centroid nor the angular momentum. In single
+// precision the centroid's rounding would shift every particle alike, a systematic drift of
+// momentum (about 1e-4 relative per step), so the residual net translation and rotation of the
+// d_i are removed explicitly: both are then conserved to rounding of the small d_i themselves.
+void ParticleWorld::Impl::solveShapes() {
+  for (ShapeC& s : shapes) {
+    const std::uint32_t b = s.members.first, e = s.members.end();
+    const Vec3 origin = x[shapeIdx[b]];  // offsets from a member keep the sums small
+    Vec3 c = Vec3::Zero();
+    for (std::uint32_t k = b; k < e; ++k) c += mass[shapeIdx[k]] * (x[shapeIdx[k]] - origin);
+    c /= s.mass;
+    Mat3 a = Mat3::Zero();
+    for (std::uint32_t k = b; k < e; ++k)
+      a += (mass[shapeIdx[k]] * (x[shapeIdx[k]] - origin - c)) * shapeRest[k].transpose();
+    extractRotation(a, s.q, 20);
+    const Mat3 r = s.q.toRotationMatrix();
+    Vec3 meanMove = Vec3::Zero(), torque = Vec3::Zero();
+    Mat3 inertia = Mat3::Zero();
+    for (std::uint32_t k = b; k < e; ++k) {
+      const std::uint32_t i = shapeIdx[k];
+      const Vec3 p = x[i] - origin - c;
+      const Vec3 d = s.stiffness * (r * shapeRest[k] - p);
+      meanMove += mass[i] * d;
+      torque += mass[i] * p.cross(d);
+      inertia += mass[i] * (p.squaredNorm() * Mat3::Identity() - p * p.transpose());
+    }
+    meanMove /= s.mass;
+    const Vec3 spin = safeInverseInertia(inertia) * torque;
+    const std::uint32_t self = static_cast<std::uint32_t>(&s - shapes.data());
+    for (std::uint32_t k = b; k < e; ++k) {
+      const std::uint32_t i = shapeIdx[k];
+      if (w[i] <= 0.0f) continue;
+      const Vec3 p = x[i] - origin - c;
+      const Vec3 d = s.stiffness * (r * shapeRest[k] - p);
+      // A rigid body's own shape matching exerts no net impulse on it: its (rounding-level)
+      // displacement stays out of the corrections the velocity pass turns into impulses.
+      if (rigidOf[i] == self)
+        x[i] += d - meanMove - spin.cross(p);
+      else
+        move(i, d - meanMove - spin.cross(p));
+    }
+  }
+}
+
+}  // namespace chimera::pbd

@@ -1,0 +1,128 @@
+// The step: candidate search, pre-stabilisation, sub-steps (predict ... velocity pass), quarantine.
+#include <algorithm>
+#include <cmath>
+
+#include "world_state.h"
+
+namespace chimera::pbd {
+
+// The stages in order; src/README.md "The step" describes each.
+const StepReport& ParticleWorld::step(float dt) {
+  // Below a microsecond, h^-2 in the XPBD terms overflows single precision's useful range.
+  if (!(std::isfinite(dt) && dt >= 1e-6f))
+    fail("step(dt): dt must be finite and >= 1e-6 s, got ", dt);
+  Impl& m = *impl_;
+  m.report.quarantined.clear();
+  m.broken.clear();
+  for (ProxyRec& pr : m.proxies) {
+    pr.impulse = ProxyImpulse{};
+    m.updateProxyInertia(pr);
+  }
+  std::copy(m.x.begin(), m.x.end(), m.xStart.begin());
+  std::copy(m.v.begin(), m.v.end(), m.vStart.begin());
+  const float h = dt / static_cast<float>(m.settings.substeps);
+  m.lastH = h;
+  m.findCandidates(dt);
+  m.preStabilize();
+  for (int s = 0; s < m.settings.substeps; ++s) m.substep(h);
+  for (std::size_t k = 0; k < m.distanceHot.size(); ++k)
+    m.distances[k].lambda = m.distanceHot[k].lambda;
+  m.quarantineNonFinite();
+  m.report.brokenLinks = std::span<const BrokenLink>(m.broken.data(), m.broken.size());
+  m.report.particleContacts = static_cast<std::uint32_t>(m.pairs.size());
+  std::uint32_t colliderContacts = 0;
+  for (const ActiveContact& c : m.active) colliderContacts += c.b == kNone ? 1u : 0u;
+  m.report.colliderContacts = colliderContacts;
+  return m.report;
+}
+
+void ParticleWorld::Impl::substep(float h) {
+  predict(h);
+  solveDistances(h);
+  solveVolumes(h);
+  solveAttachments(h);
+  solveProxyAttachments(h);
+  solveGenerals(h);
+  solveShapes();
+  solveContacts(h);
+  updateVelocities(h);
+  velocityPass(h);
+}
+
+// Free particles: x += h v + h^2 g / 2. Particles of rigid clusters move as their body would:
+// c += h V + h^2 g / 2 and a rotation by omega h about c, so free flight needs no correction.
+void ParticleWorld::Impl::predict(float h) {
+  advanceProxies(h);
+  const Vec3 dg = (0.5f * h * h) * settings.gravity;
+  for (std::uint32_t k = 0; k < shapes.size(); ++k)
+    if (isLiveBody(k)) measureBody(k);  // at the positions before the move
+  // vSub and xHome serve contacts only: a step without contact candidates skips them.
+  const bool contacts = !pairs.empty() || !statics.empty() || !proxyCands.empty();
+  const std::size_t n = x.size();
+  if (contacts) {
+    std::copy(v.begin(), v.end(), vSub.begin());
+    std::copy(x.begin(), x.end(), xHome.begin());
+  }
+  std::copy(x.begin(), x.end(), xPrev.begin());
+  Vec3* __restrict px = x.data();
+  const Vec3* __restrict pv = v.data();
+  const float* __restrict pw = w.data();
+  for (std::size_t i = 0; i < n; ++i)
+    if (pw[i] > 0.0f) px[i] += h * pv[i] + dg;
+  std::fill(corr.begin(), corr.end(), Vec3::Zero());
+  for (std::uint32_t k = 0; k < shapes.size(); ++k) {
+    if (!isLiveBody(k)) continue;
+    RigidBodyState& b = bodies[k];
+    b.v = b.momentum * b.invMass;
+    b.omega = b.invInertia * b.angularMomentum;
+    const float angle = b.omega.norm() * h;
+    const Mat3 rot = angle > 0.0f ? Mat3(Eigen::AngleAxisf(angle, b.omega.normalized()))
+                                  : Mat3(Mat3::Identity());
+    const Vec3 move = h * b.v + dg;
+    const ShapeC& s = shapes[k];
+    for (std::uint32_t j = s.members.first; j < s.members.end(); ++j) {
+      const std::uint32_t i = shapeIdx[j];
+      if (rigidOf[i] != k) continue;
+      x[i] = b.c + move + rot * (xPrev[i] - b.c);
+    }
+  }
+}
+
+void ParticleWorld::Impl::updateVelocities(float h) {
+  // v = (x - x*) / h + h g / 2 with x - x* = h v + h^2 g / 2 + corrections, written so that
+  // the rounding of x does not enter.
+  const float invH = 1.0f / h;
+  const Vec3 dv = h * settings.gravity;
+  const float keep = std::max(0.0f, 1.0f - settings.linearDamping * h);
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    if (w[i] > 0.0f)
+      v[i] = (v[i] + dv + corr[i] * invH) * keep;
+    else
+      v[i] = Vec3::Zero();
+  }
+}
+
+void ParticleWorld::Impl::quarantineNonFinite() {
+  for (std::uint32_t gi = 0; gi < groups.size(); ++gi) {
+    GroupRec& g = groups[gi];
+    bool ok = true;
+    for (std::uint32_t i = g.particles.first; i < g.particles.end() && ok; ++i)
+      ok = x[i].allFinite() && v[i].allFinite();
+    if (ok) continue;
+    for (std::uint32_t i = g.particles.first; i < g.particles.end(); ++i) {
+      x[i] = xStart[i];
+      xPrev[i] = xStart[i];
+      v[i] = Vec3::Zero();
+      w[i] = 0.0f;
+      hotDirty = true;
+    }
+    g.quarantined = true;
+    untrack(g);
+    report.quarantined.push_back(handleOf(gi));
+  }
+  // A quarantined group is frozen: make sure its lambdas are finite too.
+  for (DistanceC& d : distances)
+    if (!std::isfinite(d.lambda)) d.lambda = 0.0f;
+}
+
+}  // namespace chimera::pbd
