@@ -97,7 +97,7 @@ void ParticleWorld::Impl::findCandidates(float dt) {
   warmNormal.resize(candidates);
   warmFriction.resize(candidates);
   warmStamp.assign(candidates, 0u);
-  ++substepCount;  // makes every stamp stale
+  ++warmEpoch;  // makes every stamp stale
 }
 
 }  // namespace chimera::pbd

@@ -223,7 +223,7 @@ void ParticleWorld::Impl::velocityPass(float h) {
     b.omega += b.invInertia * (x[i] - b.c).cross(impulse);
   };
 
-  ++substepCount;
+  ++warmEpoch;
   if (!active.empty()) {
     // Warm start: contacts that were active in the previous sub-step begin from the impulses
     // they ended it with (within this sub-step's limits). Sequential impulses on a stack
@@ -231,7 +231,7 @@ void ParticleWorld::Impl::velocityPass(float h) {
     // Only resting contacts: a bounce's impulse happens once, and a separating contact keeps
     // its velocity (below), so neither may be replayed.
     for (ActiveContact& ct : active) {
-      if (warmStamp[ct.slot] + 1 != substepCount || std::fabs(ct.vnBefore) > threshold) continue;
+      if (warmStamp[ct.slot] + 1 != warmEpoch || std::fabs(ct.vnBefore) > threshold) continue;
       ct.normalImpulse = std::max(warmNormal[ct.slot], -ct.positionImpulse);
       const float limit =
           ct.kineticFriction * std::max(ct.positionImpulse + ct.normalImpulse, 0.0f);
@@ -315,7 +315,7 @@ void ParticleWorld::Impl::velocityPass(float h) {
   for (const ActiveContact& ct : active) {
     warmNormal[ct.slot] = ct.normalImpulse;
     warmFriction[ct.slot] = ct.frictionImpulse;
-    warmStamp[ct.slot] = substepCount;
+    warmStamp[ct.slot] = warmEpoch;
   }
 
   for (std::uint32_t k = 0; k < shapes.size(); ++k) {

@@ -40,8 +40,8 @@ GroupHandle ParticleWorld::Impl::add(const GroupDef& def) {
     xStart.push_back(p.position);
     vStart.push_back(Vec3::Zero());
     mass.push_back(p.mass);
-    invMass.push_back(p.pinned ? 0.0f : 1.0f / p.mass);
-    w.push_back(invMass.back());
+    invMassBase.push_back(p.pinned ? 0.0f : 1.0f / p.mass);
+    w.push_back(invMassBase.back());
     hotDirty = true;
     radius.push_back(p.radius);
     owner.push_back(dense);
@@ -169,7 +169,7 @@ void ParticleWorld::Impl::remove(GroupHandle g) {
 
   for (auto* arr : {&x, &xPrev, &xHome, &corr, &v, &vSub, &xStart, &vStart})
     eraseRange(*arr, rec.particles);
-  for (auto* arr : {&mass, &invMass, &w, &radius}) eraseRange(*arr, rec.particles);
+  for (auto* arr : {&mass, &invMassBase, &w, &radius}) eraseRange(*arr, rec.particles);
   eraseRange(owner, rec.particles);
   eraseRange(rigidOf, rec.particles);
   eraseRange(hashActive, rec.particles);

@@ -132,7 +132,7 @@ void ParticleWorld::setPositions(GroupHandle g, std::span<const Vec3> x) {
     const std::uint32_t i = rec.particles.first + k;
     impl_->x[i] = x[k];
     impl_->xPrev[i] = x[k];
-    impl_->w[i] = impl_->invMass[i];
+    impl_->w[i] = impl_->invMassBase[i];
     impl_->hotDirty = true;
   }
   rec.quarantined = false;
@@ -148,7 +148,7 @@ void ParticleWorld::setVelocities(GroupHandle g, std::span<const Vec3> v) {
       fail("setVelocities: v[", i, "] must be finite, got ", detail::str(v[i]));
   for (std::uint32_t k = 0; k < rec.particles.count; ++k) {
     const std::uint32_t i = rec.particles.first + k;
-    impl_->w[i] = impl_->invMass[i];
+    impl_->w[i] = impl_->invMassBase[i];
     impl_->hotDirty = true;
     impl_->v[i] = impl_->w[i] > 0.0f ? v[k] : Vec3::Zero();
   }

@@ -175,7 +175,10 @@ struct ParticleWorld::Impl {
   // xHome: where the particle would be without this sub-step's motion (x*, moved by the
   // velocity-free parts of contact corrections); overlaps there are old overlaps.
   std::vector<Vec3> x, xPrev, xHome, corr, v, vSub, xStart, vStart;
-  std::vector<float> mass, invMass, w, radius;
+  // invMassBase: the inverse mass as defined (0 when pinned). w: the one the solver uses, equal
+  // to invMassBase except 0 while the group is quarantined (setPositions / setVelocities
+  // restore it).
+  std::vector<float> mass, invMassBase, w, radius;
   std::vector<std::uint32_t> owner;      // dense group index
   std::vector<std::uint32_t> rigidOf;    // shape constraint index of a rigid cluster, or kNone
   std::vector<std::uint8_t> hashActive;  // enters the spatial hash
@@ -232,11 +235,12 @@ struct ParticleWorld::Impl {
   std::vector<StaticCandidate> statics;
   std::vector<ActiveContact> active;
   // Warm starting of the velocity pass: the impulses each candidate contact ended the last
-  // sub-step with, valid when its stamp is the previous sub-step's number.
+  // sub-step with, valid when its stamp is the previous epoch. The epoch advances once per
+  // sub-step's velocity pass and once per candidate search (which makes every stamp stale).
   std::vector<float> warmNormal;
   std::vector<Vec3> warmFriction;
   std::vector<std::uint32_t> warmStamp;
-  std::uint32_t substepCount = 0;
+  std::uint32_t warmEpoch = 0;
   std::vector<RigidBodyState> bodies;  // parallel to shapes
   std::vector<BrokenLink> broken;
   std::vector<Vec3> genX, genGrad;
