@@ -7,8 +7,8 @@ chimera_add_module(pbd
   source/contact_solver.cpp
   source/distance_solver.cpp
   source/group_storage.cpp
-  source/kernels.cpp
   source/particle_world.cpp
+  source/projections.cpp
   source/rigid_proxies.cpp
   source/shape_matching.cpp
   source/solver_step.cpp

@@ -3,7 +3,7 @@ include(GoogleTest)
 
 # One test executable per module; each test file is one concept.
 add_executable(chimera_pbd_tests
-  pbd/test_kernels.cpp
+  pbd/test_projections.cpp
   pbd/test_world.cpp
   pbd/test_constraints.cpp
   pbd/test_contacts.cpp

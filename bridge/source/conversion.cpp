@@ -3,7 +3,7 @@
 
 #include "moments.h"
 
-#include <chimera/pbd/kernels.h>
+#include <chimera/pbd/projections.h>
 
 namespace chimera::bridge {
 

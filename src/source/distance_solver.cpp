@@ -140,7 +140,7 @@ void ParticleWorld::Impl::solveDistances(float h) {
     }
   }
   if (!general) return;
-  // The rest (inequalities, breakable links) by the general kernel, after the fast sweep.
+  // The rest (inequalities, breakable links) by the general projection, after the fast sweep.
   for (std::size_t k = 0; k < count; ++k) {
     DistanceC& d = distances[k];
     if ((hot[k].fast & 1u) || d.broken) continue;

@@ -33,7 +33,7 @@ float relErr(const Vec3& a, const Vec3& b) {
 // corrections rather than from differences of rounded positions, so the bound is rounding of
 // the corrections themselves: 1e-5 relative after 10 steps (measured: ~2e-7).
 // Angular momentum: each projection is central at the positions it sees (checked exactly in
-// test_kernels.cpp), but position-based integration itself loses angular momentum at first
+// test_projections.cpp), but position-based integration itself loses angular momentum at first
 // order in h when hard constraints turn velocities (L changes by -sum m_i v_i x corr_i per
 // sub-step). That loss is bounded here at 1%/10 steps for a violently moving random cluster
 // (measured: 0.35%); rigid clusters carry L exactly (next test).

@@ -10,7 +10,7 @@
 
 #include <chimera/pbd/collider.h>
 #include <chimera/pbd/error.h>
-#include <chimera/pbd/kernels.h>
+#include <chimera/pbd/projections.h>
 #include <chimera/pbd/types.h>
 
 #include <functional>
@@ -118,7 +118,7 @@ struct AttachmentDef {
 };
 
 /// A user-defined constraint: `evaluate` returns C(x) and writes grad_i C into `grad` (same
-/// length as `particles`). Solved by the general mass-weighted rule (kernels.h).
+/// length as `particles`). Solved by the general mass-weighted rule (projections.h).
 struct GeneralDef {
   std::vector<std::uint32_t> particles;
   std::function<float(std::span<const Vec3> x, std::span<Vec3> grad)> evaluate;

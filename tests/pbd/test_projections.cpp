@@ -1,6 +1,6 @@
-// Constraint kernels against their definitions: the mass-weighted minimal displacement, XPBD,
+// Constraint projections against their definitions: the mass-weighted minimal displacement, XPBD,
 // the volume constraint and the robust rotation extraction.
-#include <chimera/pbd/kernels.h>
+#include <chimera/pbd/projections.h>
 #include <gtest/gtest.h>
 
 #include <random>
@@ -8,7 +8,7 @@
 namespace chimera::pbd {
 namespace {
 
-// The in-place form of the XPBD distance kernel, for the tests.
+// The in-place form of the XPBD distance projection, for the tests.
 float distanceStep(Vec3& a, float wa, Vec3& b, float wb, float rest, DistanceKind kind,
                    float alphaTilde, float& lambda) {
   Vec3 da, db;

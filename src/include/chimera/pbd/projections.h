@@ -1,9 +1,10 @@
 #pragma once
-/// Stateless constraint kernels of the XPBD solver. Each is a pure function of positions,
+/// Stateless constraint projections of the XPBD solver. Each is a pure function of positions,
 /// inverse masses and the constraint's parameters, unit-testable without a world.
 ///
-/// General rule (PHYSICS.md section 1, XPBD: Macklin, Mueller, Chentanez 2016): for a
-/// constraint C(x) = 0 (or >= 0) with gradients grad_i C, compliance alpha and sub-step h,
+/// General rule (src/README.md "Constraint projections"; XPBD: Macklin, Mueller, Chentanez
+/// 2016): for a constraint C(x) = 0 (or >= 0) with gradients grad_i C, compliance alpha and
+/// sub-step h,
 ///   alpha~ = alpha / h^2,  dlambda = (-C - alpha~ lambda) / (sum_j w_j |grad_j C|^2 + alpha~),
 ///   x_i += w_i grad_i C dlambda.
 /// With alpha = 0 this is the mass-weighted minimal displacement (argmin sum m_i |d_i|^2
@@ -33,7 +34,7 @@ void projectDistanceExact(Vec3& xa, float wa, Vec3& xb, float wb, float restLeng
 /// `lambda` is the constraint's accumulated multiplier this sub-step (updated).
 /// Writes the position corrections to `da`, `db` (zero when inactive) and returns the
 /// constraint value C before the correction. Inequality kinds project only when violated.
-/// Coincident particles: no correction. Kernels return corrections instead of moving the
+/// Coincident particles: no correction. Projections return corrections instead of moving the
 /// particles so that the solver can add them to both the positions and the sub-step's
 /// displacement: velocities then come from the intended displacements, not from differences of
 /// rounded positions (which would let single-precision rounding drift the momentum).

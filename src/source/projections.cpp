@@ -1,5 +1,5 @@
-// Constraint kernels: pure functions, one per constraint type. Each states its C(x) and source.
-#include <chimera/pbd/kernels.h>
+// Constraint projections: pure functions, one per constraint type, each with its C(x) and source.
+#include <chimera/pbd/projections.h>
 
 #include <cmath>
 
@@ -7,12 +7,13 @@ namespace chimera::pbd {
 
 namespace {
 // Below this length two particles count as coincident: no direction can be derived, so the
-// kernels leave them alone rather than divide by (almost) zero.
+// projections leave them alone rather than divide by (almost) zero.
 constexpr float kCoincident = 1e-12f;
 }  // namespace
 
-// C = |xa - xb| - L (PHYSICS.md section 1). The exact minimiser of m_a|da|^2 + m_b|db|^2 that
-// restores the distance moves each particle along n in proportion to its inverse mass.
+// C = |xa - xb| - L (src/README.md "Constraint projections"). The exact minimiser of m_a|da|^2 +
+// m_b|db|^2 that restores the distance moves each particle along n in proportion to its inverse
+// mass.
 void projectDistanceExact(Vec3& xa, float wa, Vec3& xb, float wb, float restLength) {
   const float wsum = wa + wb;
   if (wsum <= 0.0f) return;
@@ -45,7 +46,8 @@ float solveDistance(const Vec3& xa, float wa, const Vec3& xb, float wb, float re
   return c;
 }
 
-// The general rule of PHYSICS.md section 1 / XPBD section 2 for any C with known gradients.
+// The general rule (src/README.md "Constraint projections"; XPBD section 2) for any C with
+// known gradients.
 float solveGeneral(std::span<const float> w, float c, std::span<const Vec3> grad, bool inequality,
                    float alphaTilde, float& lambda) {
   if (inequality && c >= 0.0f) return 0.0f;
