@@ -6,6 +6,7 @@ chimera_add_module(pbd
   source/constraint_solvers.cpp
   source/contact_solver.cpp
   source/distance_solver.cpp
+  source/energy_guard.cpp
   source/group_storage.cpp
   source/particle_world.cpp
   source/projections.cpp

@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "energy_guard.h"
 #include "world_state.h"
 
 namespace chimera::pbd {
@@ -18,11 +19,13 @@ constexpr int kMinVelocityIterations = 2;
 constexpr int kMaxVelocityIterations = 32;
 constexpr float kVelocityTolerance = 1e-3f;  // m/s
 
+// Materials combine as in Bullet (btManifoldResult): friction and restitution multiply,
+// friction clamped to 10. The same pair then behaves the same in both representations.
 float combineFriction(float a, float b) {
-  return std::sqrt(a * b);
+  return std::min(a * b, 10.0f);
 }
 float combineRestitution(float a, float b) {
-  return std::max(a, b);
+  return a * b;
 }
 
 }  // namespace
@@ -102,8 +105,8 @@ void ParticleWorld::Impl::solveContacts(float h) {
     const float vnBefore = n.dot(vSub[a] - vSub[b]);
     if (std::fabs(vnBefore) <= resting &&
         tangential.norm() < combineFriction(ma.staticFriction, mb.staticFriction) * pen) {
-      move(a, -sa * tangential);
-      move(b, sb * tangential);
+      contactMove(a, -sa * tangential);
+      contactMove(b, sb * tangential);
     }
     active.push_back({a, b, n, n.dot(vSub[a] - vSub[b]),
                       combineRestitution(ma.restitution, mb.restitution),
@@ -126,7 +129,7 @@ void ParticleWorld::Impl::solveContacts(float h) {
     const Vec3 tangential = rel - n.dot(rel) * n;
     if (std::fabs(n.dot(vSub[i])) <= resting &&
         tangential.norm() < combineFriction(m.staticFriction, col.material.staticFriction) * pen)
-      move(i, -tangential);
+      contactMove(i, -tangential);
     active.push_back(
         {i, kNone, n, n.dot(vSub[i]), combineRestitution(m.restitution, col.material.restitution),
          combineFriction(m.kineticFriction, col.material.kineticFriction), (pen - old) / (h * w[i]),
@@ -155,7 +158,9 @@ void ParticleWorld::Impl::solveContacts(float h) {
         radius[i] - closestSurface(shape, worldPose(pr.posePrev, shape.pose), xHome[i]).distance;
     const float old = std::clamp(oldDepth, 0.0f, pen);
     separate(i, (pen * sa) * n, (old * sa) * n);
-    proxyCorrection(pr, point, (-(pen - old) / ws) * n, h);
+    // Both sides take the positional impulse at the particle's corrected position, where the
+    // velocity pass will see it on a rigid cluster.
+    proxyCorrection(pr, x[i], (-(pen - old) / ws) * n, h);
     const Material& m = groups[owner[i]].material;
     const Vec3 rel = (x[i] - xPrev[i]) - h * proxyVelocity(pr, point);
     const Vec3 tangential = rel - n.dot(rel) * n;
@@ -164,8 +169,8 @@ void ParticleWorld::Impl::solveContacts(float h) {
         tangential.norm() < combineFriction(m.staticFriction, pr.material.staticFriction) * pen &&
         tangential.norm() > 0.0f) {
       const float wt = w[i] + proxyInverseMass(pr, point, tangential.normalized());
-      move(i, (-w[i] / wt) * tangential);
-      proxyCorrection(pr, point, tangential / wt, h);
+      contactMove(i, (-w[i] / wt) * tangential);
+      proxyCorrection(pr, x[i], tangential / wt, h);
     }
     active.push_back({i, kNone, n, vnBefore,
                       combineRestitution(m.restitution, pr.material.restitution),
@@ -223,13 +228,31 @@ void ParticleWorld::Impl::velocityPass(float h) {
     b.omega += b.invInertia * (x[i] - b.c).cross(impulse);
   };
 
+  // Approach velocities for restitution: the velocities the bodies had at the start of the
+  // sub-step, evaluated at the contact's current point and normal (Mueller et al. 2020, the
+  // pre-update velocity v~). With the same point and normal as the impulses below, a single
+  // contact with e = 1 then keeps the kinetic energy exactly: the impulse j = -(1 + e) v~_n / w
+  // changes it by (e^2 - 1) v~_n^2 / (2 w) <= 0.
+  auto pointVelocityBefore = [&](std::uint32_t i) -> Vec3 {
+    const std::uint32_t r = rigidOf[i];
+    if (r == kNone || groups[owner[i]].quarantined) return vSub[i];
+    const RigidBodyState& b = bodies[r];
+    return b.vStart + b.omegaStart.cross(x[i] - b.c);
+  };
+  for (ActiveContact& ct : active) {
+    Vec3 rel = pointVelocityBefore(ct.a);
+    if (ct.b != kNone) rel -= pointVelocityBefore(ct.b);
+    if (ct.proxy != kNone) {
+      const ProxyRec& pr = proxies[ct.proxy];
+      rel -= pr.vStart + pr.omegaStart.cross(x[ct.a] - pr.pose.position);
+    }
+    ct.vnBefore = ct.n.dot(rel);
+  }
+
   ++warmEpoch;
   if (!active.empty()) {
-    // Warm start: contacts that were active in the previous sub-step begin from the impulses
-    // they ended it with (within this sub-step's limits). Sequential impulses on a stack
-    // converge slowly from zero, and the lean an unconverged pass leaves builds up.
-    // Only resting contacts: a bounce's impulse happens once, and a separating contact keeps
-    // its velocity (below), so neither may be replayed.
+    islandsOfContacts();
+    snapshotIslands(h);
     for (ActiveContact& ct : active) {
       if (warmStamp[ct.slot] + 1 != warmEpoch || std::fabs(ct.vnBefore) > threshold) continue;
       ct.normalImpulse = std::max(warmNormal[ct.slot], -ct.positionImpulse);
@@ -243,73 +266,80 @@ void ParticleWorld::Impl::velocityPass(float h) {
       if (ct.b != kNone) applyImpulse(ct.b, -impulse);
       if (ct.proxy != kNone) proxyImpulse(proxies[ct.proxy], x[ct.a], -impulse);
     }
-    for (int it = 0; it < kMaxVelocityIterations; ++it) {
-      float largestChange = 0.0f;
-      // Symmetric Gauss-Seidel: alternate the sweep direction, so that no contact order is
-      // favoured (one-way sweeps lean a stack toward the side solved first).
-      for (std::size_t q = 0; q < active.size(); ++q) {
-        ActiveContact& ct = active[it % 2 == 0 ? q : active.size() - 1 - q];
-        const bool pair = ct.b != kNone;
-        if (it >= kMinVelocityIterations && rigidOf[ct.a] == kNone &&
-            (!pair || rigidOf[ct.b] == kNone) && ct.proxy == kNone)
-          continue;
-        ProxyRec* body = ct.proxy != kNone ? &proxies[ct.proxy] : nullptr;
-        const Vec3 point = x[ct.a];  // see solveContacts
-        auto relative = [&] {
-          Vec3 other = Vec3::Zero();
-          if (pair) other = pointVelocity(ct.b);
-          if (body) other = proxyVelocity(*body, point);
-          return Vec3(pointVelocity(ct.a) - other);
-        };
-        auto inverseMass = [&](const Vec3& dir) {
-          float other = 0.0f;
-          if (pair) other = inverseMassAlong(ct.b, dir);
-          if (body) other = proxyInverseMass(*body, point, dir);
-          return inverseMassAlong(ct.a, dir) + other;
-        };
-        auto push = [&](const Vec3& impulse) {
-          applyImpulse(ct.a, impulse);
-          if (pair) applyImpulse(ct.b, -impulse);
-          if (body) proxyImpulse(*body, point, -impulse);
-        };
-        // Normal: restitution (Mueller et al. 2020). A contact that was clearly separating at
-        // the start of the sub-step keeps its normal velocity; slower ones (resting contacts,
-        // rounding noise) are set to the target, which takes back any separation speed the
-        // position correction gave them.
-        if (ct.vnBefore <= threshold) {
-          const float target = -ct.vnBefore > threshold ? -ct.restitution * ct.vnBefore : 0.0f;
-          const float wn = inverseMass(ct.n);
-          if (wn > 0.0f) {
-            // Accumulated and clamped: the velocity pass may take back the push of the
-            // position correction but never pull (no adhesion).
-            const float total = std::max(ct.normalImpulse + (target - ct.n.dot(relative())) / wn,
-                                         -ct.positionImpulse);
-            push((total - ct.normalImpulse) * ct.n);
-            largestChange = std::max(largestChange, std::fabs(total - ct.normalImpulse) * wn);
-            ct.normalImpulse = total;
+    auto solve = [&](const std::vector<std::uint8_t>* only, bool elastic) {
+      for (int it = 0; it < kMaxVelocityIterations; ++it) {
+        float largestChange = 0.0f;
+        // Symmetric Gauss-Seidel: alternate the sweep direction, so that no contact order is
+        // favoured (one-way sweeps lean a stack toward the side solved first).
+        for (std::size_t q = 0; q < active.size(); ++q) {
+          const std::size_t index = it % 2 == 0 ? q : active.size() - 1 - q;
+          if (only && !(*only)[contactIsland[index]]) continue;
+          ActiveContact& ct = active[index];
+          const bool pair = ct.b != kNone;
+          if (it >= kMinVelocityIterations && rigidOf[ct.a] == kNone &&
+              (!pair || rigidOf[ct.b] == kNone) && ct.proxy == kNone)
+            continue;
+          ProxyRec* body = ct.proxy != kNone ? &proxies[ct.proxy] : nullptr;
+          const Vec3 point = x[ct.a];  // see solveContacts
+          auto relative = [&] {
+            Vec3 other = Vec3::Zero();
+            if (pair) other = pointVelocity(ct.b);
+            if (body) other = proxyVelocity(*body, point);
+            return Vec3(pointVelocity(ct.a) - other);
+          };
+          auto inverseMass = [&](const Vec3& dir) {
+            float other = 0.0f;
+            if (pair) other = inverseMassAlong(ct.b, dir);
+            if (body) other = proxyInverseMass(*body, point, dir);
+            return inverseMassAlong(ct.a, dir) + other;
+          };
+          auto push = [&](const Vec3& impulse) {
+            applyImpulse(ct.a, impulse);
+            if (pair) applyImpulse(ct.b, -impulse);
+            if (body) proxyImpulse(*body, point, -impulse);
+          };
+          // Normal: restitution (Mueller et al. 2020). A contact that was clearly separating at
+          // the start of the sub-step keeps its normal velocity; slower ones (resting contacts,
+          // rounding noise) are set to the target, which takes back any separation speed the
+          // position correction gave them.
+          if (ct.vnBefore <= threshold) {
+            const float target =
+                elastic && -ct.vnBefore > threshold ? -ct.restitution * ct.vnBefore : 0.0f;
+            const float wn = inverseMass(ct.n);
+            if (wn > 0.0f) {
+              // Accumulated and clamped: the velocity pass may take back the push of the
+              // position correction but never pull (no adhesion).
+              const float total = std::max(ct.normalImpulse + (target - ct.n.dot(relative())) / wn,
+                                           -ct.positionImpulse);
+              push((total - ct.normalImpulse) * ct.n);
+              largestChange = std::max(largestChange, std::fabs(total - ct.normalImpulse) * wn);
+              ct.normalImpulse = total;
+            }
+          }
+          // Kinetic friction: remove tangential velocity, at most mu_k times the normal impulse.
+          const Vec3 vr = relative();
+          const Vec3 vt = vr - ct.n.dot(vr) * ct.n;
+          const float speed = vt.norm();
+          if (speed > 0.0f) {
+            const Vec3 t = vt / speed;
+            const float wt = inverseMass(t);
+            if (wt > 0.0f) {
+              const float limit =
+                  ct.kineticFriction * std::max(ct.positionImpulse + ct.normalImpulse, 0.0f);
+              Vec3 total = ct.frictionImpulse - (speed / wt) * t;
+              const float mag = total.norm();
+              if (mag > limit) total *= limit / mag;
+              push(total - ct.frictionImpulse);
+              largestChange = std::max(largestChange, (total - ct.frictionImpulse).norm() * wt);
+              ct.frictionImpulse = total;
+            }
           }
         }
-        // Kinetic friction: remove tangential velocity, at most mu_k times the normal impulse.
-        const Vec3 vr = relative();
-        const Vec3 vt = vr - ct.n.dot(vr) * ct.n;
-        const float speed = vt.norm();
-        if (speed > 0.0f) {
-          const Vec3 t = vt / speed;
-          const float wt = inverseMass(t);
-          if (wt > 0.0f) {
-            const float limit =
-                ct.kineticFriction * std::max(ct.positionImpulse + ct.normalImpulse, 0.0f);
-            Vec3 total = ct.frictionImpulse - (speed / wt) * t;
-            const float mag = total.norm();
-            if (mag > limit) total *= limit / mag;
-            push(total - ct.frictionImpulse);
-            largestChange = std::max(largestChange, (total - ct.frictionImpulse).norm() * wt);
-            ct.frictionImpulse = total;
-          }
-        }
+        if (it + 1 >= kMinVelocityIterations && largestChange < kVelocityTolerance) break;
       }
-      if (it + 1 >= kMinVelocityIterations && largestChange < kVelocityTolerance) break;
-    }
+    };
+    solve(nullptr, true);
+    guardIslandEnergy(solve);
   }
 
   for (const ActiveContact& ct : active) {

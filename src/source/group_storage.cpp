@@ -37,6 +37,7 @@ GroupHandle ParticleWorld::Impl::add(const GroupDef& def) {
     xHome.push_back(p.position);
     v.push_back(p.pinned ? Vec3::Zero() : p.velocity);
     vSub.push_back(Vec3::Zero());
+    contactCorr.push_back(Vec3::Zero());
     xStart.push_back(p.position);
     vStart.push_back(Vec3::Zero());
     mass.push_back(p.mass);
@@ -167,7 +168,7 @@ void ParticleWorld::Impl::remove(GroupHandle g) {
   const GroupRec rec = groups[dense];
   const std::uint32_t pShift = rec.particles.count;
 
-  for (auto* arr : {&x, &xPrev, &xHome, &corr, &v, &vSub, &xStart, &vStart})
+  for (auto* arr : {&x, &xPrev, &xHome, &corr, &v, &vSub, &contactCorr, &xStart, &vStart})
     eraseRange(*arr, rec.particles);
   for (auto* arr : {&mass, &invMassBase, &w, &radius}) eraseRange(*arr, rec.particles);
   eraseRange(owner, rec.particles);

@@ -227,6 +227,21 @@ float ParticleWorld::kineticEnergy(GroupHandle g) const {
   return e;
 }
 
+double ParticleWorld::elasticEnergy(GroupHandle g) const {
+  const GroupRec& rec = impl_->group(g);
+  double e = 0.0;
+  for (std::uint32_t k = rec.distances.first; k < rec.distances.end(); ++k) {
+    const DistanceC& d = impl_->distances[k];
+    if (d.broken || !(d.compliance > 0.0f)) continue;
+    const float c = (impl_->x[d.a] - impl_->x[d.b]).norm() - d.rest;
+    if ((d.kind == DistanceKind::AtMost && c <= 0.0f) ||
+        (d.kind == DistanceKind::AtLeast && c >= 0.0f))
+      continue;
+    e += 0.5 * double(c) * double(c) / double(d.compliance);
+  }
+  return e;
+}
+
 Aabb ParticleWorld::bounds(GroupHandle g) const {
   const Range r = impl_->group(g).particles;
   Aabb box;

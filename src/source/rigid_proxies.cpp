@@ -14,13 +14,31 @@ void ParticleWorld::Impl::advanceProxies(float h) {
   for (ProxyRec& pr : proxies) {
     if (!pr.alive) continue;
     pr.posePrev = pr.pose;
+    pr.vStart = pr.v;
+    pr.omegaStart = pr.omega;
     pr.pose.position += h * pr.v;
-    const float angle = pr.omega.norm() * h;
-    if (angle > 0.0f)
-      pr.pose.orientation =
-          (Quat(Eigen::AngleAxisf(angle, pr.omega.normalized())) * pr.pose.orientation)
-              .normalized();
+    if (pr.invInertiaLocal.isZero()) {
+      // Kinematic: it turns at the angular velocity it was given.
+      const float angle = pr.omega.norm() * h;
+      if (angle > 0.0f)
+        pr.pose.orientation =
+            (Quat(Eigen::AngleAxisf(angle, pr.omega.normalized())) * pr.pose.orientation)
+                .normalized();
+      updateProxyInertia(pr);
+      continue;
+    }
+    // A free body turns torque-free: its angular momentum is kept and its energy too (see
+    // detail::freeRotation), so particle + proxy momenta add up however long the contact lasts.
+    const Mat3 axes = pr.pose.orientation.toRotationMatrix();
+    Vec3 principal = Vec3::Zero();
+    for (int k = 0; k < 3; ++k)
+      if (pr.invInertiaLocal[k] > 0.0f) principal[k] = 1.0f / pr.invInertiaLocal[k];
+    const Vec3 angularMomentum = axes * principal.asDiagonal() * axes.transpose() * pr.omega;
+    pr.pose.orientation =
+        (Quat(detail::freeRotation(axes, principal, angularMomentum, h)) * pr.pose.orientation)
+            .normalized();
     updateProxyInertia(pr);
+    pr.omega = pr.invInertiaWorld * angularMomentum;
   }
 }
 

@@ -6,20 +6,48 @@
 
 namespace chimera::pbd {
 
-namespace {
+namespace detail {
 
-// Inverse of a symmetric positive semi-definite inertia; directions without inertia (a
-// collinear cluster's axis) get none, instead of infinities.
-Mat3 safeInverseInertia(const Mat3& inertia) {
+Mat3 safeInverseInertia(const Mat3& inertia, Mat3* axes, Vec3* principal) {
   Eigen::SelfAdjointEigenSolver<Mat3> eig(inertia);
   const Vec3 ev = eig.eigenvalues();
   const float cutoff = std::max(ev.maxCoeff(), 0.0f) * 1e-6f;
   Vec3 inv = Vec3::Zero();
   for (int k = 0; k < 3; ++k) inv[k] = ev[k] > cutoff && ev[k] > 0.0f ? 1.0f / ev[k] : 0.0f;
+  if (axes) *axes = eig.eigenvectors();
+  if (principal)
+    for (int k = 0; k < 3; ++k) (*principal)[k] = inv[k] > 0.0f ? ev[k] : 0.0f;
   return eig.eigenvectors() * inv.asDiagonal() * eig.eigenvectors().transpose();
 }
 
-}  // namespace
+// The rotation of a free rigid body over h, by the symmetric splitting of its kinetic energy
+// H = sum_k (a_k . L)^2 / (2 I_k) into its three principal terms (Dullweber, Leimkuhler and
+// McLachlan, J. Chem. Phys. 107, 1997): each term's flow is an exact rotation about its own
+// principal axis a_k by h (a_k . L) / I_k, which keeps a_k and L; composed as
+// 1(h/2) 2(h/2) 3(h) 2(h/2) 1(h/2). L is kept exactly and the energy error stays bounded
+// (no drift), where a rotation by I^-1 L h (explicit in the gyroscopic term) drifts toward the
+// axis of least inertia. Axes without inertia (a collinear cluster's) do not turn.
+Mat3 freeRotation(const Mat3& axes, const Vec3& principal, const Vec3& angularMomentum, float h) {
+  Mat3 a = axes, q = Mat3::Identity();
+  auto flow = [&](int k, float tau) {
+    if (principal[k] <= 0.0f) return;
+    const float angle = tau * a.col(k).dot(angularMomentum) / principal[k];
+    if (angle == 0.0f) return;
+    const Mat3 r(Eigen::AngleAxisf(angle, a.col(k).normalized()));
+    a = r * a;
+    q = r * q;
+  };
+  flow(0, 0.5f * h);
+  flow(1, 0.5f * h);
+  flow(2, h);
+  flow(1, 0.5f * h);
+  flow(0, 0.5f * h);
+  return q;
+}
+
+}  // namespace detail
+
+using detail::safeInverseInertia;
 
 void ParticleWorld::Impl::measureBody(std::uint32_t k) {
   const ShapeC& s = shapes[k];
@@ -38,7 +66,7 @@ void ParticleWorld::Impl::measureBody(std::uint32_t k) {
     const Vec3 r = x[i] - b.c;
     b.inertia += mass[i] * (r.squaredNorm() * Mat3::Identity() - r * r.transpose());
   }
-  b.invInertia = safeInverseInertia(b.inertia);
+  b.invInertia = safeInverseInertia(b.inertia, &b.axes, &b.principal);
   if (!b.tracked) {
     b.momentum = Vec3::Zero();
     b.angularMomentum = Vec3::Zero();

@@ -13,6 +13,7 @@ const StepReport& ParticleWorld::step(float dt) {
     fail("step(dt): dt must be finite and >= 1e-6 s, got ", dt);
   Impl& m = *impl_;
   m.report.quarantined.clear();
+  const std::uint64_t guardedBefore = m.guardedIslands;
   m.broken.clear();
   for (ProxyRec& pr : m.proxies) {
     pr.impulse = ProxyImpulse{};
@@ -33,6 +34,7 @@ const StepReport& ParticleWorld::step(float dt) {
   std::uint32_t colliderContacts = 0;
   for (const ActiveContact& c : m.active) colliderContacts += c.b == kNone ? 1u : 0u;
   m.report.colliderContacts = colliderContacts;
+  m.report.energyGuardedIslands = static_cast<std::uint32_t>(m.guardedIslands - guardedBefore);
   return m.report;
 }
 
@@ -62,6 +64,7 @@ void ParticleWorld::Impl::predict(float h) {
   if (contacts) {
     std::copy(v.begin(), v.end(), vSub.begin());
     std::copy(x.begin(), x.end(), xHome.begin());
+    std::fill(contactCorr.begin(), contactCorr.end(), Vec3::Zero());
   }
   std::copy(x.begin(), x.end(), xPrev.begin());
   Vec3* __restrict px = x.data();
@@ -75,9 +78,9 @@ void ParticleWorld::Impl::predict(float h) {
     RigidBodyState& b = bodies[k];
     b.v = b.momentum * b.invMass;
     b.omega = b.invInertia * b.angularMomentum;
-    const float angle = b.omega.norm() * h;
-    const Mat3 rot = angle > 0.0f ? Mat3(Eigen::AngleAxisf(angle, b.omega.normalized()))
-                                  : Mat3(Mat3::Identity());
+    b.vStart = b.v;
+    b.omegaStart = b.omega;
+    const Mat3 rot = detail::freeRotation(b.axes, b.principal, b.angularMomentum, h);
     const Vec3 move = h * b.v + dg;
     const ShapeC& s = shapes[k];
     for (std::uint32_t j = s.members.first; j < s.members.end(); ++j) {

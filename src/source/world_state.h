@@ -95,6 +95,7 @@ struct ProxyRec {
   float invMass = 0.0f, invMassBase = 0.0f;
   Vec3 invInertiaLocal = Vec3::Zero(), invInertiaBase = Vec3::Zero();
   Mat3 invInertiaWorld = Mat3::Zero();
+  Vec3 vStart = Vec3::Zero(), omegaStart = Vec3::Zero();  // at the start of the sub-step
   Material material;
   ProxyImpulse impulse;
   std::uint32_t generation = 0;
@@ -135,9 +136,19 @@ struct RigidBodyState {
   Vec3 momentum = Vec3::Zero();
   Vec3 angularMomentum = Vec3::Zero();  // about c
   Mat3 inertia = Mat3::Zero(), invInertia = Mat3::Zero();
-  float mass = 0.0f, invMass = 0.0f;  // of the particles the body owns
-  bool tracked = false;               // false: take P and L from the particle velocities
+  Mat3 axes = Mat3::Identity();   // principal axes of `inertia` (columns, world frame)
+  Vec3 principal = Vec3::Zero();  // principal moments, kg m^2 (0: no inertia that way)
+  Vec3 vStart = Vec3::Zero(), omegaStart = Vec3::Zero();  // at the start of the sub-step
+  float mass = 0.0f, invMass = 0.0f;                      // of the particles the body owns
+  bool tracked = false;  // false: take P and L from the particle velocities
 };
+
+// Inverse of a symmetric positive semi-definite inertia; directions without inertia (a
+// collinear cluster's axis) get none, instead of infinities. Optionally its principal axes
+// (columns) and moments (0 where there is no inertia). shape_matching.cpp.
+Mat3 safeInverseInertia(const Mat3& inertia, Mat3* axes = nullptr, Vec3* principal = nullptr);
+// The torque-free rotation of a rigid body over h (src/README.md, "Energy"). shape_matching.cpp.
+Mat3 freeRotation(const Mat3& axes, const Vec3& principal, const Vec3& angularMomentum, float h);
 
 // The world pose of a shape posed in a body's frame.
 inline Pose worldPose(const Pose& body, const Pose& local) {
@@ -241,6 +252,40 @@ struct ParticleWorld::Impl {
   std::vector<Vec3> warmFriction;
   std::vector<std::uint32_t> warmStamp;
   std::uint32_t warmEpoch = 0;
+  std::uint64_t guardedIslands = 0;  // islands whose restitution the guard scaled (diagnostics)
+  // The velocity pass's energy guard (energy_guard.cpp): contact islands over nodes (free
+  // particles, rigid clusters, proxies), and the state each node entered the pass with.
+  std::vector<Vec3> contactCorr;  // the sub-step's contact corrections per particle, m
+  std::vector<std::uint32_t> islandParent, contactIsland, islandNodes;
+  std::vector<std::uint8_t> islandFlag;  // per root node: 1 = re-solve, 2 = driven (kinematic)
+  std::vector<double> islandRef, islandElastic, islandA, islandB;
+  std::vector<Vec3> nodeV, nodeW, nodeVe, nodeWe;  // entry and elastic velocities per node
+  std::vector<ProxyImpulse> proxyImpulseEntry, proxyImpulseElastic;
+  std::vector<float> contactNormalElastic;
+  std::vector<Vec3> contactFrictionElastic;
+  std::uint32_t nodeCount() const {
+    return static_cast<std::uint32_t>(x.size() + shapes.size() + proxies.size());
+  }
+  std::uint32_t nodeOfParticle(std::uint32_t i) const {
+    const std::uint32_t r = rigidOf[i];
+    if (r != kNone && !groups[owner[i]].quarantined)
+      return static_cast<std::uint32_t>(x.size()) + r;
+    return i;
+  }
+  std::uint32_t nodeOfProxy(std::uint32_t p) const {
+    return static_cast<std::uint32_t>(x.size() + shapes.size()) + p;
+  }
+  std::uint32_t islandRoot(std::uint32_t k) {
+    while (islandParent[k] != k) k = islandParent[k] = islandParent[islandParent[k]];
+    return k;
+  }
+  void islandsOfContacts();
+  void snapshotIslands(float h);
+  double nodeEnergy(std::uint32_t node) const;
+  void restoreNode(std::uint32_t node, const Vec3& v, const Vec3& w);
+  // Defined in energy_guard.h (a template: the velocity pass's solve is a lambda).
+  template <class Solve>
+  void guardIslandEnergy(Solve& solve);
   std::vector<RigidBodyState> bodies;  // parallel to shapes
   std::vector<BrokenLink> broken;
   std::vector<Vec3> genX, genGrad;
@@ -352,6 +397,12 @@ struct ParticleWorld::Impl {
     x[i] += d;
     xHome[i] += old;
     corr[i] += d - old;
+    contactCorr[i] += d - old;
+  }
+  // A contact's position-level friction correction.
+  void contactMove(std::uint32_t i, const Vec3& d) {
+    move(i, d);
+    contactCorr[i] += d;
   }
   // The user changed the group's state: its rigid clusters re-derive L from velocities.
   void untrack(const GroupRec& g) {

@@ -178,6 +178,10 @@ struct StepReport {
   std::span<const BrokenLink> brokenLinks;
   std::uint32_t particleContacts = 0;  ///< Particle-particle candidate pairs this step.
   std::uint32_t colliderContacts = 0;  ///< Particle-collider contacts in the last sub-step.
+  /// Contact islands (summed over the sub-steps) whose restitution the velocity pass scaled
+  /// back because the Newton law would have raised their kinetic energy (see src/README.md,
+  /// "Energy"). Zero in most steps; a diagnostic, not an error.
+  std::uint32_t energyGuardedIslands = 0;
 };
 
 /// The particle world. Not thread-safe; no hidden threads; deterministic: the same calls give
@@ -290,6 +294,9 @@ class ParticleWorld {
   /// Angular momentum about the group's centre of mass.
   Vec3 angularMomentum(GroupHandle g) const;
   /// sum 1/2 m_i |v_i|^2 over movable particles, J.
+  /// Elastic energy of the group's compliant distance links, sum of 1/2 C^2 / alpha over the
+  /// links with compliance alpha > 0 that are not broken (hard links store none), J.
+  double elasticEnergy(GroupHandle g) const;
   float kineticEnergy(GroupHandle g) const;
   /// Bounds of the particle spheres (positions inflated by radii).
   Aabb bounds(GroupHandle g) const;
