@@ -132,8 +132,8 @@ Vec3 ParticleWorld::rigidProxyAngularVelocity(ProxyHandle p) const {
   return impl_->proxyRec(p).omega;
 }
 
-std::uint32_t ParticleWorld::attachToProxy(GroupHandle g, std::uint32_t particle, ProxyHandle p,
-                                           const Vec3& localPoint, float compliance) {
+void ParticleWorld::attachToProxy(GroupHandle g, std::uint32_t particle, ProxyHandle p,
+                                  const Vec3& localPoint, float compliance) {
   Impl& m = *impl_;
   const std::uint32_t dense = m.denseOf(g);
   m.proxyRec(p);  // validates
@@ -143,11 +143,8 @@ std::uint32_t ParticleWorld::attachToProxy(GroupHandle g, std::uint32_t particle
          rec.particles.count, ")");
   requireFinite("attachToProxy: localPoint", localPoint);
   requireNonNegative("attachToProxy: compliance", compliance);
-  std::uint32_t index = 0;
-  for (const ProxyAttachC& a : m.proxyAttachments) index += a.owner == dense ? 1u : 0u;
   m.proxyAttachments.push_back(
       {rec.particles.first + particle, p.index, dense, localPoint, compliance, 0.0f});
-  return index;
 }
 
 }  // namespace chimera::pbd
