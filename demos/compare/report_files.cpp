@@ -73,6 +73,13 @@ const TimelineColumn kTimeline[] = {
      [](const StepSample& s) { return double(s.measures.particleBodies); }},
     {"switches", "%.0f", [](const StepSample& s) { return double(s.switches); }},
     {"fractures", "%.0f", [](const StepSample& s) { return double(s.fractures); }},
+    {"ledger_external", "%.9g", [](const StepSample& s) { return s.report.energy.external; }},
+    {"ledger_commands", "%.9g", [](const StepSample& s) { return s.report.energy.commands; }},
+    {"ledger_rigid_step", "%.9g", [](const StepSample& s) { return s.report.energy.rigidStep; }},
+    {"ledger_particle_step", "%.9g",
+     [](const StepSample& s) { return s.report.energy.particleStep; }},
+    {"ledger_write_back", "%.9g", [](const StepSample& s) { return s.report.energy.writeBack; }},
+    {"ledger_total", "%.9g", [](const StepSample& s) { return s.report.energy.end; }},
     {"ms_commands", "%.6f", [](const StepSample& s) { return s.report.profile.commands; }},
     {"ms_rigid_step", "%.6f", [](const StepSample& s) { return s.report.profile.rigidStep; }},
     {"ms_gather", "%.6f", [](const StepSample& s) { return s.report.profile.gather; }},
@@ -125,6 +132,26 @@ std::vector<std::filesystem::path> writeReport(const Comparison& c,
                    {"maxRise5", rise.rise},         {"maxRise5Fraction", rise.rise / r.energyScale},
                    {"maxRiseStep", rise.to},        {"maxRiseFromStep", rise.from},
                    {"scale", r.energyScale}};
+    // The ledger's totals per stage over the run (J): where the energy went.
+    EnergyLedger sum;
+    double largest = 0.0;
+    std::string largestAt;
+    for (const StepSample& t : r.timeline) {
+      const EnergyLedger& e = t.report.energy;
+      sum.external += e.external;
+      sum.commands += e.commands;
+      sum.rigidStep += e.rigidStep;
+      sum.particleStep += e.particleStep;
+      sum.writeBack += e.writeBack;
+      if (e.largestRise > largest) {
+        largest = e.largestRise;
+        largestAt = std::string(e.largestRiseStage) + " at step " + std::to_string(t.step);
+      }
+    }
+    j["ledger"] = {{"external", sum.external},   {"commands", sum.commands},
+                   {"rigidStep", sum.rigidStep}, {"particleStep", sum.particleStep},
+                   {"writeBack", sum.writeBack}, {"coupling", sum.particleStep + sum.writeBack},
+                   {"largestBodyRise", largest}, {"largestBodyRiseAt", largestAt}};
     j["momentum"] = {{"initial", vec(r.initial.momentum)},
                      {"final", vec(last.momentum)},
                      {"drift", r.momentumDrift()},
@@ -200,6 +227,41 @@ std::vector<std::filesystem::path> writeReport(const Comparison& c,
       spec.series.push_back(series(c.runs[i], int(i), d.value));
     files.push_back(dir / d.file);
     writePng(drawPlot(spec), files.back());
+  }
+
+  // The energy ledger of each run: the cumulative change booked to each stage.
+  {
+    struct Stage {
+      const char* name;
+      double EnergyLedger::*field;
+      Rgb color;
+    };
+    const Stage stages[] = {{"commands", &EnergyLedger::commands, {200, 60, 60}},
+                            {"rigid step", &EnergyLedger::rigidStep, {40, 90, 200}},
+                            {"particle step", &EnergyLedger::particleStep, {40, 160, 60}},
+                            {"write-back", &EnergyLedger::writeBack, {200, 140, 0}},
+                            {"external", &EnergyLedger::external, {120, 120, 120}}};
+    for (const RunResult& r : c.runs) {
+      PlotSpec spec;
+      spec.title = c.scene.name + " (" + scenes::toString(r.mode) +
+                   "): energy ledger, cumulative change per stage";
+      spec.xLabel = "time (s)";
+      spec.yLabel = "J";
+      for (const Stage& st : stages) {
+        Series s;
+        s.label = st.name;
+        s.color = st.color;
+        double acc = 0.0;
+        for (const StepSample& t : r.timeline) {
+          acc += t.report.energy.*st.field;
+          s.x.push_back(t.time);
+          s.y.push_back(acc);
+        }
+        spec.series.push_back(std::move(s));
+      }
+      files.push_back(dir / (std::string("ledger_") + scenes::toString(r.mode) + ".png"));
+      writePng(drawPlot(spec), files.back());
+    }
   }
 
   // Frames: the runs side by side at each instant.

@@ -44,7 +44,13 @@ struct Run {
   std::unique_ptr<scenes::SceneWorld> world;
   compare::DrawListBuilder drawList;
   std::vector<float> energy, momentum, stepMs;
+  EnergyLedger ledger;  // the run's totals per stage so far, J
   void record(const HybridStepReport& r) {
+    ledger.external += r.energy.external;
+    ledger.commands += r.energy.commands;
+    ledger.rigidStep += r.energy.rigidStep;
+    ledger.particleStep += r.energy.particleStep;
+    ledger.writeBack += r.energy.writeBack;
     const scenes::Measures m = world->measure();
     for (auto [v, x] :
          {std::pair{&energy, float(m.energy())}, std::pair{&momentum, float(m.momentum.norm())},
@@ -249,6 +255,10 @@ struct Viewer {
                        FLT_MAX, ImVec2(0, 36));
       ImGui::PlotLines("step ms", r.stepMs.data(), int(r.stepMs.size()), 0, nullptr, 0.0f, FLT_MAX,
                        ImVec2(0, 36));
+      ImGui::Text(
+          "ledger J: switches %+.3g  rigid %+.3g  particles %+.3g  write-back %+.3g  user %+.3g",
+          r.ledger.commands, r.ledger.rigidStep, r.ledger.particleStep, r.ledger.writeBack,
+          r.ledger.external);
     }
     ImGui::Separator();
     ImGui::TextUnformatted("last switch:");

@@ -31,7 +31,16 @@ void ParticleWorld::Impl::islandsOfContacts() {
     if (ct.proxy != kNone) b = islandRoot(nodeOfProxy(ct.proxy));
     if (b != kNone && a != b) islandParent[std::max(a, b)] = std::min(a, b);
   }
+  // Every scratch array at its full size here, so that the rare steps in which the guard acts
+  // allocate nothing either (sizes only grow with the world).
   islandNodes.clear();
+  islandNodes.reserve(nodes);
+  for (auto* v : {&nodeV, &nodeW, &nodeVe, &nodeWe}) v->resize(nodes);
+  for (auto* v : {&islandRef, &islandElastic, &islandA, &islandB}) v->resize(nodes);
+  proxyImpulseEntry.resize(proxies.size());
+  proxyImpulseElastic.resize(proxies.size());
+  contactNormalElastic.resize(active.size());
+  contactFrictionElastic.resize(active.size());
   auto touch = [&](std::uint32_t node) {
     if (islandFlag[node] & 4) return;
     islandFlag[node] |= 4;  // listed
