@@ -1,0 +1,3 @@
+add_executable(chimera_soak soak.cpp)
+target_link_libraries(chimera_soak PRIVATE chimera_scenes)
+chimera_target_options(chimera_soak)
