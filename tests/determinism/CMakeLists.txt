@@ -7,6 +7,12 @@ add_executable(hash_scene hash_scene.cpp)
 target_link_libraries(hash_scene PRIVATE chimera_scenes)
 chimera_target_options(hash_scene)
 
+# Sanitizer builds compare their two processes only (tests/determinism/README.md).
+set(self_only "")
+if(CHIMERA_SANITIZE)
+  set(self_only --self-only)
+endif()
 add_test(NAME determinism.hashes
-         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check $<TARGET_FILE:hash_scene> ${PROJECT_SOURCE_DIR})
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check $<TARGET_FILE:hash_scene> ${PROJECT_SOURCE_DIR}
+                 ${self_only})
 set_tests_properties(determinism.hashes PROPERTIES LABELS determinism TIMEOUT 900)

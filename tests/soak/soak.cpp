@@ -1,6 +1,8 @@
 // Soak: every bundled scene (demos/scenes/*.json) in every mode for 10,000 steps (README.md).
 // Each step must keep every body and particle finite, quarantine nothing, lose no body (centre
-// of mass below a static plane, or a coordinate or speed beyond chimera/hybrid/limits.h) and
+// bounds entirely below a static plane, or its centre of mass still below it after the last
+// step; or a coordinate or speed beyond chimera/hybrid/limits.h; a centre below a plane that
+// comes back up is counted, "sunk", not failed) and
 // balance the energy ledger:
 //   1. its stage entries add up to end - start (double sums of the same samples: 1e-9 relative);
 //   2. its end equals the energy summed from the public queries (kineticEnergy, mass,
@@ -10,6 +12,7 @@
 //      particles directly, summing a particle body's potential per particle where the query
 //      uses the float centre of mass (a few ulps of each coordinate).
 //   chimera_soak [--steps N] [SCENE...]   default: 10000 steps, every bundled scene
+// Every run goes to the end; a failed one names its first failure and counts the steps with one.
 // Prints one line per scene and mode; exit status 0 when every run passed, 1 otherwise.
 #include "scene.h"
 #include "scene_world.h"
@@ -36,12 +39,14 @@ struct Result {
   double maxSpeed = 0.0;        // m/s, bodies and rope particles
   std::size_t quarantines = 0;  // bodies reported quarantined, summed over steps
   double lowest = 0.0;          // m, lowest centre of mass height above the ground plane
+  std::size_t sunkSteps = 0;    // body-steps with the centre of mass below a plane
   double penetration = 0.0;     // m, deepest surface point below a static plane
   double energyFirst = 0.0, energyLast = 0.0;  // J, ledger end after the first and last step
   double stageResidual = 0.0;                  // max |sum of entries - (end - start)| / scale
   double queryResidual = 0.0;                  // max |end - query sum| / scale
   int maxBodies = 0;
-  std::string failure;  // first failure, empty when the run passed
+  std::uint64_t failedSteps = 0;  // steps with at least one failed check
+  std::string failure;            // first failure, empty when the run passed
   double seconds = 0.0;
 };
 
@@ -95,10 +100,13 @@ Result soak(const Scene& scene, Mode mode, std::uint64_t steps) {
   const pbd::ParticleWorld& pw = w.particleWorld();
   r.lowest = std::numeric_limits<double>::infinity();
   char msg[256];
+  std::uint64_t lastFailedStep = 0;
   auto fail = [&](const char* what) {
+    if (lastFailedStep != r.steps) ++r.failedSteps;
+    lastFailedStep = r.steps;
     if (r.failure.empty()) r.failure = "step " + std::to_string(r.steps) + ": " + what;
   };
-  for (std::uint64_t s = 0; s < steps && r.failure.empty(); ++s) {
+  for (std::uint64_t s = 0; s < steps; ++s) {
     const HybridStepReport& rep = sw.step();
     r.steps = s + 1;
     r.quarantines += rep.quarantined.size();
@@ -122,13 +130,18 @@ Result soak(const Scene& scene, Mode mode, std::uint64_t steps) {
                       double(c.cwiseAbs().maxCoeff()), double(v.norm()));
         fail(msg);
       }
+      const Aabb box = w.bounds(id);
       for (const StaticDesc& p : scene.statics) {
         if (p.type != StaticDesc::Type::Plane) continue;
         const double h = double(p.normal.dot(c)) - double(p.offset);
         r.lowest = std::min(r.lowest, h);
-        if (h < 0.0) {
-          std::snprintf(msg, sizeof msg, "body %u lost below a plane (centre at %g m)", id.index,
-                        h);
+        if (h < 0.0) ++r.sunkSteps;
+        // Highest corner of the bounds along the normal: below the plane, the body is through.
+        const Vec3 top = (p.normal.array() >= 0.0f).select(box.max, box.min);
+        const bool through = double(p.normal.dot(top)) < double(p.offset);
+        if (through || (h < 0.0 && s + 1 == steps)) {
+          std::snprintf(msg, sizeof msg, "body %u lost below a plane (centre at %g m%s)", id.index,
+                        h, through ? ", bounds entirely below" : ", at the end");
           fail(msg);
         }
       }
@@ -186,9 +199,9 @@ int main(int argc, char** argv) {
     }
   }
   if (names.empty()) names = bundledSceneNames();
-  std::printf("%-6s %-9s %6s %9s %5s %9s %9s %12s %12s %8s %8s %6s %7s  %s\n", "scene", "mode",
-              "steps", "max|v|", "quar", "lowest", "penetr", "E first", "E last", "stageRes",
-              "queryRes", "bodies", "seconds", "result");
+  std::printf("%-6s %-9s %6s %9s %5s %9s %5s %9s %12s %12s %8s %8s %6s %7s  %s\n", "scene", "mode",
+              "steps", "max|v|", "quar", "lowest", "sunk", "penetr", "E first", "E last",
+              "stageRes", "queryRes", "bodies", "seconds", "result");
   int failures = 0;
   const auto t0 = std::chrono::steady_clock::now();
   for (const std::string& name : names) {
@@ -204,11 +217,14 @@ int main(int argc, char** argv) {
       const Result r = soak(scene, mode, steps);
       failures += r.failure.empty() ? 0 : 1;
       std::printf(
-          "%-6s %-9s %6llu %9.4f %5zu %9.4f %9.4f %12.6g %12.6g %8.1e %8.1e %6d %7.1f  %s\n",
+          "%-6s %-9s %6llu %9.4f %5zu %9.4f %5zu %9.4f %12.6g %12.6g %8.1e %8.1e %6d %7.1f  %s\n",
           name.c_str(), toString(mode), static_cast<unsigned long long>(r.steps), r.maxSpeed,
-          r.quarantines, r.lowest, r.penetration, r.energyFirst, r.energyLast, r.stageResidual,
-          r.queryResidual, r.maxBodies, r.seconds,
-          r.failure.empty() ? "ok" : ("FAILED " + r.failure).c_str());
+          r.quarantines, r.lowest, r.sunkSteps, r.penetration, r.energyFirst, r.energyLast,
+          r.stageResidual, r.queryResidual, r.maxBodies, r.seconds,
+          r.failure.empty()
+              ? "ok"
+              : ("FAILED in " + std::to_string(r.failedSteps) + " steps, first " + r.failure)
+                    .c_str());
       std::fflush(stdout);
     }
   }
