@@ -35,8 +35,8 @@ void ParticleWorld::Impl::islandsOfContacts() {
   // allocate nothing either (sizes only grow with the world).
   islandNodes.clear();
   islandNodes.reserve(nodes);
-  for (auto* v : {&nodeV, &nodeW, &nodeVe, &nodeWe}) v->resize(nodes);
-  for (auto* v : {&islandRef, &islandElastic, &islandA, &islandB}) v->resize(nodes);
+  for (auto* arr : {&nodeV, &nodeW, &nodeVe, &nodeWe}) arr->resize(nodes);
+  for (auto* arr : {&islandRef, &islandElastic, &islandA, &islandB}) arr->resize(nodes);
   proxyImpulseEntry.resize(proxies.size());
   proxyImpulseElastic.resize(proxies.size());
   contactNormalElastic.resize(active.size());

@@ -31,7 +31,8 @@ TEST(NoAllocation, SteadyStateStepsAllocateNothing) {
   body.shapes.push_back(Collider::sphere(0.2f, Vec3::Zero()));
   body.pose.position = Vec3(-1, 0.2f, 0);
   const ProxyHandle proxy = world.addRigidProxy(body);
-  for (int s = 0; s < 60; ++s) world.step(1.0f / 60.0f);  // warm-up: buffers reach their size
+  // Warm-up: the cubes land and settle (3 s), so contact buffers reach their steady size.
+  for (int s = 0; s < 180; ++s) world.step(1.0f / 60.0f);
   const long before = chimera::test::allocations.load();
   for (int s = 0; s < 60; ++s) {
     world.setRigidProxyState(proxy, body.pose, Vec3::Zero(), Vec3::Zero());
