@@ -20,7 +20,14 @@ constexpr int kCallsPerSequence = 200;
 
 int sequencesPerShard() {
   const char* longRun = std::getenv("CHIMERA_FUZZ_LONG");
-  return longRun && std::string(longRun) == "1" ? 10 * kSequencesPerShard : kSequencesPerShard;
+  if (longRun && std::string(longRun) == "1") return 10 * kSequencesPerShard;
+#if defined(__SANITIZE_ADDRESS__)
+  // Under ASan + UBSan (tests/run --sanitize) a fifth of the sequences: the sanitizers look for
+  // memory and UB errors, which 400 sequences exercise; the normal run keeps all 2,000.
+  return kSequencesPerShard / 5;
+#else
+  return kSequencesPerShard;
+#endif
 }
 
 // Seeds whose sequences break a promise on this release's tree (found by this test after the
