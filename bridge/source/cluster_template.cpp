@@ -1,4 +1,5 @@
-// Sampling a shape into particles and matching the rigid body's inertia exactly (PHYSICS.md 7).
+// Sampling a shape into particles and matching the rigid body's inertia exactly (bridge/README.md,
+// "Sampling").
 #include <chimera/bridge/cluster_template.h>
 
 #include "moments.h"

@@ -1,4 +1,4 @@
-// Rigid body <-> particle cluster (PHYSICS.md sections 6 to 8).
+// Rigid body <-> particle cluster (bridge/README.md; the formulas in bridge.h).
 #include <chimera/bridge/conversion.h>
 
 #include "moments.h"

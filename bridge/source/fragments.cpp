@@ -1,4 +1,5 @@
-// Fragments of a broken cluster: connected components of the unbroken links (PHYSICS.md 9).
+// Fragments of a broken cluster: connected components of the unbroken links (bridge/README.md,
+// "Fragments").
 #include <chimera/bridge/fragments.h>
 
 #include "moments.h"

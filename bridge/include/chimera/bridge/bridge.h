@@ -14,11 +14,11 @@
 ///    lattice of spacing 2r, never fewer than two layers along any axis (a flat sample has a
 ///    singular second moment and cannot carry an inertia). The sample is then shifted so its
 ///    centroid is the body's centre of mass and mapped by T = S*^(1/2) S^(-1/2), which makes its
-///    second moment, hence its full inertia tensor, equal the body's (PHYSICS.md 7). The inertia
-///    matched is the one the Bullet body really has, including Bullet's bounding-box
-///    approximations for capsules, cones, hulls and compounds (bulletLocalInertia). The result
-///    is an immutable ClusterTemplate, built once per shape + mass + settings and shared by
-///    std::shared_ptr<const ClusterTemplate> among all bodies and switches that use it.
+///    second moment, hence its full inertia tensor, equal the body's (bridge/README.md,
+///    "Sampling"). The inertia matched is the one the Bullet body really has, including Bullet's
+///    bounding-box approximations for capsules, cones, hulls and compounds (bulletLocalInertia).
+///    The result is an immutable ClusterTemplate, built once per shape + mass + settings and shared
+///    by std::shared_ptr<const ClusterTemplate> among all bodies and switches that use it.
 ///
 /// 2. Rigid -> cluster (conversion.h). x_i = c + R r_i, v_i = v + omega x R r_i. Because the
 ///    template's moments are the body's, momentum, angular momentum and kinetic energy are equal
