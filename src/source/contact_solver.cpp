@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "chimera/pbd/projections.h"
 #include "energy_guard.h"
 #include "world_state.h"
 
@@ -32,8 +33,14 @@ float combineRestitution(float a, float b) {
 
 // Moves positions only: velocities come from the sub-steps' corrections, so nothing done
 // here can add energy. Shape matching between the sweeps lets a rigid cluster leave an overlap
-// as a whole instead of being squashed against it.
+// as a whole instead of being squashed against it; a deformable body (distance links or soft
+// shape matching, nothing pinned) is moved as a whole too, by the rigid motion closest to what
+// the contacts asked (fitGroupToStart). Pushing only its overlapping particles out would store
+// the overlap in its links, and the sub-steps would turn that into kinetic energy: a brick
+// switched to particles while a ball still overlapped it by 7 cm left at 16 m/s, 7 m/s faster
+// than the ball (src/README.md, "Energy").
 void ParticleWorld::Impl::preStabilize() {
+  if (preMoved.size() < groups.size()) preMoved.resize(groups.size(), 0);
   for (int it = 0; it < settings.preStabilizationIterations; ++it) {
     if (it > 0) solveShapes();
     float deepest = 0.0f;
@@ -45,6 +52,8 @@ void ParticleWorld::Impl::preStabilize() {
       if (pen <= 0.0f || ws <= 0.0f) continue;
       deepest = std::max(deepest, pen);
       const Vec3 n = len > 1e-12f ? Vec3(d / len) : Vec3::UnitY();
+      preStabilizeRigidly(p.a);
+      preStabilizeRigidly(p.b);
       x[p.a] += (pen * w[p.a] / ws) * n;
       x[p.b] -= (pen * w[p.b] / ws) * n;
     }
@@ -54,6 +63,7 @@ void ParticleWorld::Impl::preStabilize() {
       const float pen = radius[s.particle] - sp.distance;
       if (pen <= 0.0f) continue;
       deepest = std::max(deepest, pen);
+      preStabilizeRigidly(s.particle);
       x[s.particle] += pen * sp.normal;
     }
     // Bodies simulated elsewhere are not moved here: the particles leave them.
@@ -64,10 +74,70 @@ void ParticleWorld::Impl::preStabilize() {
       const float pen = radius[c.particle] - sp.distance;
       if (pen <= 0.0f) continue;
       deepest = std::max(deepest, pen);
+      preStabilizeRigidly(c.particle);
       x[c.particle] += pen * sp.normal;
     }
+    for (std::uint32_t g : preMovedGroups) {
+      fitGroupToStart(g);
+      preMoved[g] = 0;
+    }
+    preMovedGroups.clear();
     if (deepest <= settings.preStabilizationTolerance) break;
   }
+}
+
+// Marks the deformable group of particle i (about to be moved) for a rigid fit at the end of
+// the sweep, and keeps its positions from before the sweep in xHome (free until predict()): a
+// group with links or soft shape matching, not a rigid cluster (shape matching moves those).
+void ParticleWorld::Impl::preStabilizeRigidly(std::uint32_t i) {
+  if (rigidOf[i] != kNone) return;
+  const std::uint32_t g = owner[i];
+  if (preMoved[g] != 0) return;
+  const GroupRec& rec = groups[g];
+  if (rec.distances.count == 0 && rec.shapes.count == 0 && rec.volumes.count == 0) return;
+  if (rec.attachments.count > 0 || rec.quarantined) return;
+  preMoved[g] = 1;
+  preMovedGroups.push_back(g);
+  const Range r = rec.particles;
+  std::copy(x.begin() + r.first, x.begin() + r.end(), xHome.begin() + r.first);
+}
+
+// Replaces the sweep's moves of the group's particles by one rigid motion of the whole group
+// (a group with a pinned or attached particle keeps the moves). The translation is the mean
+// move of the particles that moved (mass-weighted), so a body resting its face on an overlap
+// leaves it in one sweep; the rotation is that of the polar decomposition of the moved
+// positions against the old ones (shape matching, Mueller et al. 2005).
+void ParticleWorld::Impl::fitGroupToStart(std::uint32_t g) {
+  const GroupRec& rec = groups[g];
+  const Range r = rec.particles;
+  for (std::uint32_t i = r.first; i < r.end(); ++i)
+    if (w[i] <= 0.0f) return;
+  for (const ProxyAttachC& a : proxyAttachments)
+    if (a.owner == g) return;
+  double total = 0.0, movedMass = 0.0;
+  Eigen::Vector3d c0 = Eigen::Vector3d::Zero(), c1 = Eigen::Vector3d::Zero();
+  Eigen::Vector3d shift = Eigen::Vector3d::Zero();
+  for (std::uint32_t i = r.first; i < r.end(); ++i) {
+    total += mass[i];
+    c0 += double(mass[i]) * xHome[i].cast<double>();
+    c1 += double(mass[i]) * x[i].cast<double>();
+    if (x[i] != xHome[i]) {
+      movedMass += mass[i];
+      shift += double(mass[i]) * (x[i] - xHome[i]).cast<double>();
+    }
+  }
+  if (!(total > 0.0) || !(movedMass > 0.0)) return;
+  c0 /= total;
+  c1 /= total;
+  Mat3 a = Mat3::Zero();
+  for (std::uint32_t i = r.first; i < r.end(); ++i)
+    a += mass[i] * (x[i] - c1.cast<float>()) * (xHome[i] - c0.cast<float>()).transpose();
+  Quat q = Quat::Identity();
+  extractRotation(a, q, 20);
+  const Mat3 rot = q.toRotationMatrix();
+  const Vec3 from = c0.cast<float>();
+  const Vec3 to = (c0 + shift / movedMass).cast<float>();
+  for (std::uint32_t i = r.first; i < r.end(); ++i) x[i] = to + rot * (xHome[i] - from);
 }
 
 // Contacts: C = |xa - xb| - (ra + rb) >= 0 between particles of different groups, and

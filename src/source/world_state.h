@@ -261,6 +261,9 @@ struct ParticleWorld::Impl {
   std::vector<double> islandRef, islandElastic, islandA, islandB;
   std::vector<Vec3> nodeV, nodeW, nodeVe, nodeWe;  // entry and elastic velocities per node
   std::vector<ProxyImpulse> proxyImpulseEntry, proxyImpulseElastic;
+  // Pre-stabilisation: deformable groups an iteration moved (flag per dense group, and a list).
+  std::vector<std::uint8_t> preMoved;
+  std::vector<std::uint32_t> preMovedGroups;
   std::vector<float> contactNormalElastic;
   std::vector<Vec3> contactFrictionElastic;
   std::uint32_t nodeCount() const {
@@ -373,6 +376,8 @@ struct ParticleWorld::Impl {
 
   void findCandidates(float dt);
   void preStabilize();
+  void preStabilizeRigidly(std::uint32_t i);
+  void fitGroupToStart(std::uint32_t g);
   void substep(float h);
   void predict(float h);
   void solveDistances(float h);

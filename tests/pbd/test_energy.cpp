@@ -178,5 +178,43 @@ TEST_P(FreeRotation, KeepsAngularMomentumAndEnergyAndFlipsOnTime) {
 
 INSTANTIATE_TEST_SUITE_P(Spins, FreeRotation, testing::Values(2.0f, 5.0f, 20.0f));
 
+// A deformable body (a 4x4x4 lattice of hard distance links, no shape matching) created at
+// rest overlapping a static box by 4 cm, in zero gravity: pre-stabilisation moves it out as a
+// whole, so nothing is stored in its links and it stays at rest. Pushing only the overlapping
+// particles out stretched the links, and the sub-steps turned that into motion (measured before
+// the fix: a brick overlapped 7 cm by a ball left at 16 m/s). Bound: kinetic energy below
+// 1e-6 J after 2 s (float rounding of 64 particles; 4 cm of stored strain in hard links gives
+// joules), no particle deeper than the pre-stabilisation tolerance, links at rest length.
+TEST(TouchingStart, DeformableBodyLeavesAnOverlapWholeAndStaysAtRest) {
+  WorldSettings s;
+  s.gravity = Vec3::Zero();
+  ParticleWorld world(s);
+  world.addCollider(
+      Collider::box(Vec3(0.5f, 0.5f, 0.5f), Pose{Vec3(0, -0.5f, 0), Quat::Identity()}));
+  GroupDef def = test::cube(4, 0.05f, Vec3(0.1f, 0.15f - 0.04f, 0.0f), 2.0f);
+  def.shapeMatches.clear();
+  for (std::uint32_t a = 0; a < def.particles.size(); ++a)
+    for (std::uint32_t b = a + 1; b < def.particles.size(); ++b)
+      if ((def.particles[a].position - def.particles[b].position).norm() < 0.15f)
+        def.distances.push_back({a, b});
+  const GroupHandle g = world.addGroup(def);
+  double worstKe = 0.0;
+  for (int step = 0; step < 120; ++step) {
+    world.step(kDt);
+    worstKe = std::max(worstKe, double(world.kineticEnergy(g)));
+  }
+  EXPECT_LT(worstKe, 1e-6);
+  const auto x = world.positions(g);
+  float lowest = 1e9f;
+  for (const Vec3& p : x) lowest = std::min(lowest, p.y() - 0.05f);
+  EXPECT_GT(lowest, -1e-3f);  // out of the box (top face at y = 0)
+  float strain = 0.0f;
+  for (const DistanceDef& d : def.distances) {
+    const float rest = (def.particles[d.a].position - def.particles[d.b].position).norm();
+    strain = std::max(strain, std::fabs((x[d.a] - x[d.b]).norm() - rest) / rest);
+  }
+  EXPECT_LT(strain, 1e-4f);
+}
+
 }  // namespace
 }  // namespace chimera::pbd
