@@ -467,17 +467,12 @@ std::shared_ptr<const ClusterTemplate> buildClusterTemplate(const ShapeDesc& sha
   validateSettings(settings);
 
   const pbd::Aabb core = coreBounds(shape);
-  const double r = settings.particleRadius;
   const double halfMax = 0.5 * (core.max - core.min).cast<double>().maxCoeff();
-  if (halfMax < r)
+  if (halfMax < settings.particleRadius)
     fail("ShapeDesc(", toString(shape.type), ") is smaller than one particle: largest half extent ",
-         halfMax, " m < ClusterSettings.particleRadius ", r, " m");
+         halfMax, " m < ClusterSettings.particleRadius ", settings.particleRadius, " m");
 
   const PreparedShape prepared(shape);
-  Lattice lat = insetLattice(shape, prepared, r, settings);
-  if (lat.points.empty()) lat = coreLattice(shape, prepared, r, settings);
-  const std::size_t count = lat.points.size();
-
   // Target moments, positions scaled by the largest half extent so the monomials are O(1).
   // Second moment S* = tr(I)/2 Id - I (diagonal); its entries are >= 0 exactly when the inertia
   // satisfies the triangle inequality (validated above; clamp the rounding).
@@ -487,6 +482,40 @@ std::shared_ptr<const ClusterTemplate> buildClusterTemplate(const ShapeDesc& sha
   Vec10 target = Vec10::Zero();
   target[0] = 1.0;
   target.segment<3>(4) = second / (double(mass.mass) * scale * scale);
+
+  // The radius: the requested one, or the largest of r 0.85^k (k <= kRadiusSteps) whose inset
+  // lattice meets the moments with positive masses. With every sphere inside, a particle's
+  // centre lies at least r below the surface, which bounds the second moment the sample can
+  // reach: a box of half thickness a needs r < (1 - 1/sqrt(3)) a ~ 0.42 a (a 0.2 m brick with
+  // 5 cm particles cannot match its inertia across its thickness). Without the smaller radius
+  // the sampling falls back to the blended map, whose spheres cross the surface (7.7 mm for
+  // that brick): touching bodies then start overlapping and push each other apart.
+  constexpr int kRadiusSteps = 6;
+  double r = settings.particleRadius;
+  Lattice lat = insetLattice(shape, prepared, r, settings);
+  std::vector<Vec3d> q;
+  MassSolution sol;
+  auto placeEqual = [&](const Lattice& l) {
+    q.resize(l.points.size());
+    for (std::size_t i = 0; i < l.points.size(); ++i) q[i] = l.points[i] / scale;
+  };
+  if (!lat.points.empty()) {
+    placeEqual(lat);
+    sol = solveMasses(q, target);
+    for (int k = 1; k <= kRadiusSteps && sol.m.empty(); ++k) {
+      const double rk = settings.particleRadius * std::pow(0.85, k);
+      Lattice finer = insetLattice(shape, prepared, rk, settings);
+      if (finer.points.empty()) break;
+      placeEqual(finer);
+      MassSolution trial = solveMasses(q, target);
+      if (trial.m.empty()) continue;
+      lat = std::move(finer);
+      r = rk;
+      sol = std::move(trial);
+    }
+  }
+  if (lat.points.empty()) lat = coreLattice(shape, prepared, r, settings);
+  const std::size_t count = lat.points.size();
 
   // The inertia map of the equal-mass lattice about its centroid (the blend's end point).
   Vec3d mean = Vec3d::Zero();
@@ -501,7 +530,7 @@ std::shared_ptr<const ClusterTemplate> buildClusterTemplate(const ShapeDesc& sha
   const Mat3d tmap = (second / double(mass.mass)).cwiseSqrt().asDiagonal() * sInvSqrt;
 
   // Positions for blend b: ((1 - b) Id + b T) p - b T mean, scaled.
-  std::vector<Vec3d> q(count);
+  q.resize(count);
   auto place = [&](double b) {
     const Mat3d m = (1.0 - b) * Mat3d::Identity() + b * tmap;
     const Vec3d shift = -b * (tmap * mean);
@@ -509,7 +538,7 @@ std::shared_ptr<const ClusterTemplate> buildClusterTemplate(const ShapeDesc& sha
   };
   double blend = 0.0;
   place(0.0);
-  MassSolution sol = solveMasses(q, target);
+  if (sol.m.empty()) sol = solveMasses(q, target);
   if (sol.m.empty()) {
     // The smallest blend with positive masses, by bisection (b = 1, the inertia map with equal
     // masses, always has them).
@@ -538,6 +567,7 @@ std::shared_ptr<const ClusterTemplate> buildClusterTemplate(const ShapeDesc& sha
   t->shape = shape;
   t->massProperties = mass;
   t->settings = settings;
+  t->settings.particleRadius = float(r);
   t->samplingPath = sol.path;
   t->mapBlend = float(blend);
   t->inertiaMap = ((1.0 - blend) * Mat3d::Identity() + blend * tmap).cast<float>();

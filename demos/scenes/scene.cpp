@@ -16,6 +16,7 @@
 
 #include "scene_world.h"
 
+#include <chimera/bridge/bullet_translation.h>
 #include <chimera/hybrid/limits.h>
 
 #include <nlohmann/json.hpp>
@@ -581,8 +582,9 @@ void checkCounts(const Scene& s) {
     c.maxParticles = std::uint32_t(std::min<std::size_t>(c.maxParticles, limits::kMaxParticles));
     std::size_t n = 0;
     try {
-      // Any valid inertia gives the same lattice: only the particle count is wanted.
-      n = bridge::buildClusterTemplate(b.def.shape, {b.def.mass, Vec3::Constant(b.def.mass)}, c)
+      // The inertia the body gets (Bullet's): the sampler's radius, so the count, depends on it.
+      n = bridge::buildClusterTemplate(
+              b.def.shape, {b.def.mass, bridge::bulletLocalInertia(b.def.shape, b.def.mass)}, c)
               ->size();
     } catch (const Error&) {
       continue;

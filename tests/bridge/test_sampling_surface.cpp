@@ -166,7 +166,8 @@ Check checkTemplate(const ShapeDesc& shape, const MassProperties& mp, float radi
   }
   for (std::size_t i = 0; i < t->size(); ++i) {
     c.minMassRatio = std::min(c.minMassRatio, t->masses[i] * double(t->size()) / m);
-    c.overshoot = std::max(c.overshoot, double(radius) - depth(t->restOffsets[i].cast<double>()));
+    c.overshoot = std::max(
+        c.overshoot, double(t->settings.particleRadius) - depth(t->restOffsets[i].cast<double>()));
   }
   EXPECT_GE(c.minMassRatio, 1e-3 * (1 - 1e-6));
   EXPECT_LE(relErr(m, double(mp.mass)), 1e-6);
@@ -273,6 +274,24 @@ TEST(SamplingSurface, BrickOutermostSphereStaysWithinItsFace) {
   EXPECT_LE(relErr(particleInertia(*t),
                    Eigen::Matrix3d(t->massProperties.inertia.cast<double>().asDiagonal())),
             1e-5);
+}
+
+// A wall brick 0.4 x 0.2 x 0.2 m asked for with 5 cm particles: across its 0.2 m thickness a
+// sphere centre lies at most 5 cm from the middle, a second moment of 0.0025 m^2 against the
+// solid's 0.0033, so no masses can match its inertia with every sphere inside. The sampler
+// lowers the radius (5 cm x 0.85^k) to the first that can: 3.6 cm (k = 2, 54 particles), every
+// sphere inside (1e-6 m), moments exact. Before, the blended inertia map pushed the spheres
+// 7.7 mm out of the faces, and touching bricks started overlapping.
+TEST(SamplingSurface, ThinBrickLowersTheRadiusInsteadOfCrossingItsFaces) {
+  const ShapeDesc brick = ShapeDesc::box(Vec3(0.2f, 0.1f, 0.1f));
+  const auto t =
+      buildClusterTemplate(brick, {2.0f, bulletLocalInertia(brick, 2.0f)}, settingsFor(0.05f));
+  EXPECT_NE(t->samplingPath, SamplingPath::BlendedMap);
+  EXPECT_NEAR(t->settings.particleRadius, 0.05f * 0.85f * 0.85f, 1e-6f);
+  EXPECT_EQ(t->size(), 54u);
+  EXPECT_LE(t->surfaceOvershoot, 1e-6f);
+  const Check c = checkTemplate(brick, {2.0f, bulletLocalInertia(brick, 2.0f)}, 0.05f);
+  EXPECT_LE(c.overshoot, 1e-6);
 }
 
 // 50 seeded random bodies (every type, the round-trip test's distribution of sizes, radius =

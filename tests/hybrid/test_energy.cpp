@@ -176,14 +176,19 @@ void expectStill(HybridWorld& w, const char* what) {
   EXPECT_LT(fastest, 0.01f) << what;
 }
 
-// OPEN (energy issue, point 2): a running-bond wall of 16 bricks gains 4.7 J (bound 0.06 J)
-// in its first second; columns and pyramids meet the bound. Enable when it holds.
-TEST(TouchingStarts, DISABLED_WallOfBricksCreatedAsParticlesStaysStill) {
+// A running-bond wall of 14 bricks (0.4 x 0.2 x 0.2 m; rows of 4, and of 3 offset by half a
+// brick, so every brick rests on two below it) created as particles. The bricks are sampled
+// with particles inside their surface and the moments matched (the sampler lowers the radius
+// from 5 cm to 3.6 cm for the brick's 0.2 m thickness; at 5 cm the inertia map pushed the
+// spheres 7.7 mm out and the wall gained 4.7 J in its first second). A first version of this
+// test ended the offset rows with a brick whose centre of mass lay on the edge of the brick
+// below, which topples in any representation.
+TEST(TouchingStarts, WallOfBricksCreatedAsParticlesStaysStill) {
   HybridWorld w;
   w.addStaticPlane(Vec3::UnitY(), 0.0f);
   const Vec3 half(0.2f, 0.1f, 0.1f);
   for (int row = 0; row < 4; ++row)
-    for (int col = 0; col < 4; ++col)
+    for (int col = 0; col < 4 - row % 2; ++col)
       w.createBody(boxDef(half, 1.0f, Vec3(0.4f * col + 0.2f * (row % 2), 0.1f + 0.2f * row, 0),
                           Representation::Particles));
   expectStill(w, "wall");

@@ -25,7 +25,11 @@ enum class ClusterModel : std::uint8_t {
 /// How to sample and connect a cluster. Defaults: a rigid shape-matching cluster of particles of
 /// radius 5 cm on a lattice of spacing 2 * radius.
 struct ClusterSettings {
-  float particleRadius = 0.05f;  ///< m, > 0: collision radius; the lattice spacing is 2 radii.
+  /// m, > 0: collision radius; the lattice spacing is 2 radii. The largest radius used: where
+  /// the body's inertia cannot be met with every sphere inside at this radius (a thin body),
+  /// the sampler takes the first of r 0.85^k, k <= 6, that can (the template's settings hold
+  /// the radius used).
+  float particleRadius = 0.05f;
   ClusterModel model = ClusterModel::ShapeMatching;
   float shapeMatchStiffness = 1.0f;  ///< In (0, 1]; 1 = rigid every sub-step.
   bool diagonalLinks = true;    ///< Distance network: face, edge and body diagonals (else faces).
@@ -95,7 +99,8 @@ struct ClusterTemplate {
 /// particleRadius below the collision surface (nodes from r to extent - r per axis, spacing at
 /// most 2 * particleRadius), so every particle sphere is inside the body; then solves for
 /// particle masses so mass, centre of mass and the full inertia tensor equal `mass` exactly
-/// (samplingPath says how). A shape thinner than two particle diameters along an axis is
+/// (samplingPath says how), lowering the radius when that radius cannot (see
+/// ClusterSettings::particleRadius). A shape thinner than two particle diameters along an axis is
 /// sampled on a cell-centred lattice of its core (at least two layers, thin boxes get a finer
 /// spacing across their thickness), whose spheres cross the surface. Deterministic.
 /// Throws chimera::Error on an invalid shape or settings, on inertia that violates the triangle
