@@ -62,6 +62,10 @@ HybridWorld::Impl::Impl(const HybridSettings& s) : settings(s), particles(partic
                                                     solver.get(), config.get());
   world->setGravity(detail::bt(s.gravity));
   world->getSolverInfo().m_numIterations = s.solverIterations;
+  if (s.rigidSplitImpulse) {
+    world->getSolverInfo().m_splitImpulse = 1;
+    world->getSolverInfo().m_splitImpulsePenetrationThreshold = 0.0f;
+  }
   switchEvents.reserve(64);
   fractureEvents.reserve(8);
   quarantined.reserve(8);

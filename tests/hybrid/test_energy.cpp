@@ -3,6 +3,8 @@
 // still, and impacts across the coupling make no energy.
 #include <gtest/gtest.h>
 
+#include <cstdio>
+
 #include <deque>
 
 #include "hybrid_fixtures.h"
@@ -116,15 +118,30 @@ TEST(SameMaterial, ParticlesReboundToESquaredH) {
   }
 }
 
-// OPEN (energy issue, point 6): the same height within 5 % rigid and as particles. Bullet's box
-// overshoots e^2 h (measured 0.125, 0.449, 0.950 m for e = 0.3, 0.6, 0.9 against 0.09, 0.36,
-// 0.81): particles / rigid is 0.65, 0.75, 0.81. Enable when the two agree.
-TEST(SameMaterial, DISABLED_ReboundsToTheSameHeightRigidAndAsParticles) {
-  for (float e : {0.3f, 0.6f, 0.9f}) {
-    const float rigid = reboundApex(Representation::Rigid, e);
-    const float particles = reboundApex(Representation::Particles, e);
-    EXPECT_NEAR(particles / rigid, 1.0f, 0.05f) << "e " << e << " rigid " << rigid;
-  }
+// The same height within 5 % rigid and as particles (the issue's bound). Bullet's velocity bias
+// for shallow overlaps made the rigid box overshoot e^2 h by 39 / 25 / 17 % (e = 0.3 / 0.6 /
+// 0.9); with HybridSettings::rigidSplitImpulse (the default) it reaches 0.83 / 0.97 / 0.99 of
+// it, particles 0.90 / 0.94 / 0.95. Measured particles / rigid: 1.08 / 0.97 / 0.96. e = 0 is
+// covered by ParticlesReboundToESquaredH (neither bounces above 1 cm).
+void expectSameRebound(float e, float tolerance) {
+  const float rigid = reboundApex(Representation::Rigid, e);
+  const float particles = reboundApex(Representation::Particles, e);
+  std::printf("[ rebound ] e %.1f  e^2 h %.3f  rigid %.4f  particles %.4f\n", e, e * e, rigid,
+              particles);
+  EXPECT_NEAR(particles / rigid, 1.0f, tolerance) << "e " << e << " rigid " << rigid;
+}
+
+TEST(SameMaterial, ReboundsToTheSameHeightRigidAndAsParticles) {
+  for (float e : {0.6f, 0.9f}) expectSameRebound(e, 0.05f);
+}
+
+// OPEN (energy issue, point 6): at e = 0.3 the two differ by 8 %: Bullet's contact is found
+// before the box touches (a speculative contact, up to one step of motion above the ground),
+// and its solver then asks for the restitution velocity minus the gap over dt, so the rigid box
+// leaves slower (0.83 of e^2 h); the particles' position-level contact in the impact sub-step
+// takes 10 % (0.90 of it). Enable when the two agree.
+TEST(SameMaterial, DISABLED_ReboundsToTheSameHeightAtLowRestitution) {
+  expectSameRebound(0.3f, 0.05f);
 }
 
 // Distance a box launched at 3 m/s slides on a ground of friction 1 before it stops.

@@ -52,6 +52,8 @@ struct PlainBullet {
     if (multipoint) config.setPlaneConvexMultipointIterations(3, 3);
     world.setGravity(btVector3(0.0f, -9.81f, 0.0f));
     world.getSolverInfo().m_numIterations = 10;
+    world.getSolverInfo().m_splitImpulse = 1;  // HybridSettings::rigidSplitImpulse
+    world.getSolverInfo().m_splitImpulsePenetrationThreshold = 0.0f;
     addStatic(std::make_unique<btStaticPlaneShape>(btVector3(0, 1, 0), 0.0f),
               btTransform::getIdentity());
     addStatic(std::make_unique<btBoxShape>(btVector3(0.5f, 0.3f, 0.5f)),

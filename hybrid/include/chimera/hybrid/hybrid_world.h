@@ -49,6 +49,13 @@ struct HybridSettings {
   /// switched to rigid on the ground would otherwise rock at ~0.1 m/s). A plain Bullet world to
   /// compare with must make the same call.
   bool planeMultipointContacts = true;
+  /// Bullet's split impulse for every penetrating contact (btContactSolverInfo::m_splitImpulse
+  /// on, m_splitImpulsePenetrationThreshold 0): overlap is removed by a separate position
+  /// correction, not by a velocity bias. Bullet's default uses the bias for overlaps shallower
+  /// than 4 cm, and the bias adds energy at every impact: a box dropped 1 m with restitution
+  /// 0.3 / 0.6 / 0.9 rebounded 39 / 25 / 17 % above e^2 h; with the split 0.83 / 0.97 / 0.99 of
+  /// it (hybrid/README.md, "Materials"). A plain Bullet world to compare with must set the same.
+  bool rigidSplitImpulse = true;
   /// Shock propagation for bodies Bullet holds up (a contact from below with static geometry
   /// or with a body held up, through stacks): while particle groups rest on such a body from
   /// above, the particles see its mass and inertia scaled by max(1, supportMassRatio * (mass
