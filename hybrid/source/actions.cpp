@@ -8,6 +8,7 @@ namespace chimera {
 using detail::Body;
 using detail::fail;
 using detail::finite;
+using detail::fromBt;
 
 // The rigid-body response of a cluster to a linear impulse J and an angular impulse T about its
 // centre of mass: dV = J/M, d omega = I^-1 T, each particle getting m_i (dV + d omega x r_i).
@@ -26,10 +27,47 @@ void HybridWorld::Impl::applyParticleImpulse(Body& b, const Vec3& linear, const 
     particles.applyImpulse(b.particle.group, i, masses[i] * (dV + dOmega.cross(x[i] - c)));
 }
 
+// The speeds a linear impulse J and an angular impulse T (about the centre of mass) would give
+// the body stay within limits.h, as createBody's velocities must (hybrid/README.md, "Limits"):
+// an impulse far from a light body's centre spins it without bound (4 N s 3 m from a 0.4 kg
+// ball of 12 cm: 5,500 rad/s). Beyond kMaxAngularSpeed a cluster's particles move farther per
+// sub-step than its constraints can follow, so it flies apart and its energy overflows, and a
+// rigid body switched to particles loses momentum to the float rounding of omega x r_i. Such a
+// call is refused; one that slows a body already beyond a limit is not.
+void HybridWorld::Impl::checkSpeedLimits(const Body& b, const Vec3& linear, const Vec3& angular,
+                                         const char* call) const {
+  Vec3 v, dv, omega, dOmega;
+  if (b.rep == Representation::Rigid) {
+    const btRigidBody& r = *b.rigid.body;
+    v = fromBt(r.getLinearVelocity());
+    dv = r.getInvMass() * linear;
+    omega = fromBt(r.getAngularVelocity());
+    dOmega = fromBt(r.getInvInertiaTensorWorld() * detail::bt(angular));
+  } else {
+    const float m = particles.mass(b.particle.group);
+    const Eigen::Matrix3f rot = b.particle.pose.orientation.toRotationMatrix();
+    v = particles.linearMomentum(b.particle.group) / m;
+    dv = linear / m;
+    omega = particleAngularVelocity(b);
+    dOmega = (rot * b.cluster->massProperties.inertia.asDiagonal() * rot.transpose())
+                 .ldlt()
+                 .solve(angular);
+  }
+  const float speed = (v + dv).norm(), spin = (omega + dOmega).norm();
+  if (speed > limits::kMaxSpeed && speed > v.norm())
+    fail(call, ": the body would move at ", speed, " m/s, above limits::kMaxSpeed (",
+         limits::kMaxSpeed, " m/s)");
+  if (spin > limits::kMaxAngularSpeed && spin > omega.norm())
+    fail(call, ": the body would spin at ", spin, " rad/s, above limits::kMaxAngularSpeed (",
+         limits::kMaxAngularSpeed, " rad/s)");
+}
+
 void HybridWorld::applyImpulse(BodyId id, const Vec3& impulse, const Vec3& worldPoint) {
   Body& b = impl_->body(id);
   if (!finite(impulse) || !finite(worldPoint))
     fail("applyImpulse: impulse and worldPoint must be finite");
+  impl_->checkSpeedLimits(b, impulse, (worldPoint - centerOfMass(id)).cross(impulse),
+                          "applyImpulse");
   if (b.rep == Representation::Rigid) {
     b.rigid.body->applyImpulse(detail::bt(impulse),
                                detail::bt(worldPoint) - b.rigid.body->getCenterOfMassPosition());
@@ -44,14 +82,19 @@ void HybridWorld::applyForce(BodyId id, const Vec3& force, const Vec3& worldPoin
   Body& b = impl_->body(id);
   if (!finite(force) || !finite(worldPoint))
     fail("applyForce: force and worldPoint must be finite");
+  // Forces act for one step as the impulses F dt, T dt (stages 2 and 4).
+  const Vec3 torque = (worldPoint - centerOfMass(id)).cross(force);
+  const float dt = impl_->settings.fixedDt;
+  impl_->checkSpeedLimits(b, dt * (b.force + force), dt * (b.torque + torque), "applyForce");
   b.force += force;
   impl_->anyForce = true;
-  b.torque += (worldPoint - centerOfMass(id)).cross(force);
+  b.torque += torque;
 }
 
 void HybridWorld::setVelocity(BodyId id, const Vec3& linear, const Vec3& angular) {
   Body& b = impl_->body(id);
   if (!finite(linear) || !finite(angular)) fail("setVelocity: velocities must be finite");
+  validateVelocityLimits(linear, angular, "setVelocity");
   if (b.rep == Representation::Rigid) {
     if (b.rigid.quarantined) {
       // Lifts a quarantine: back into the Bullet world at its restored pose.

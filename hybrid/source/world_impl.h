@@ -197,6 +197,8 @@ struct HybridWorld::Impl {
   // ---- queries and actions (queries.cpp, actions.cpp) ----
   Vec3 particleAngularVelocity(const detail::Body& b) const;
   void applyParticleImpulse(detail::Body& b, const Vec3& linear, const Vec3& angular);
+  void checkSpeedLimits(const detail::Body& b, const Vec3& linear, const Vec3& angular,
+                        const char* call) const;
   void applyRigidForces();
   void applyParticleForces();
 

@@ -30,23 +30,16 @@ int sequencesPerShard() {
 #endif
 }
 
-// Seeds whose sequences break a promise on this release's tree (found by this test after the
-// energy, sampling and architecture work merged; open bugs, see the hardening and energy
-// issues). The shards skip them so that every other sequence keeps guarding the API;
-// DISABLED_KnownFailingSeedsKeepEveryPromise replays them and fails until they are fixed.
-constexpr std::uint64_t kKnownFailingSeeds[] = {
+// Seeds whose sequences broke a promise before the speed limits of applyImpulse, applyForce
+// and setVelocity (tests/fuzz/README.md, "Bugs found"; test_found_bugs.cpp has each reduced to
+// its physics). The shards run them as any other seed; this test replays them by name.
+constexpr std::uint64_t kFormerlyFailingSeeds[] = {
     4000036,  // kineticEnergy of a body not finite after applyImpulse (call 130)
-    5000101,  // a free-flight switch to rigid misses momentum by 0.5 % (|dp| 0.076 of 13.8)
+    5000101,  // a free-flight switch to particles missed momentum by 0.5 % (|dp| 0.076 of 13.8)
 };
 
-bool knownFailing(std::uint64_t seed) {
-  for (std::uint64_t k : kKnownFailingSeeds)
-    if (k == seed) return true;
-  return false;
-}
-
-TEST(ApiPropertiesKnown, DISABLED_KnownFailingSeedsKeepEveryPromise) {
-  for (std::uint64_t seed : kKnownFailingSeeds) {
+TEST(ApiPropertiesFound, FormerlyFailingSeedsKeepEveryPromise) {
+  for (std::uint64_t seed : kFormerlyFailingSeeds) {
     SeededSource source(seed);
     try {
       runApiSequence(source, kCallsPerSequence, true);
@@ -64,7 +57,6 @@ TEST_P(ApiProperties, RandomCallSequencesKeepEveryPromise) {
   const int n = sequencesPerShard();
   for (int i = 0; i < n; ++i) {
     const std::uint64_t seed = std::uint64_t(GetParam()) * 1000003u + std::uint64_t(i);
-    if (knownFailing(seed)) continue;
     SeededSource first(seed), again(seed);
     SequenceResult r;
     try {
