@@ -49,7 +49,8 @@ std::string str(BodyId id) {
 
 class Driver {
  public:
-  Driver(DecisionSource& src, bool check) : src_(src), check_(check), world_(settings()) {
+  Driver(DecisionSource& src, bool check, TemplateCache* cache)
+      : src_(src), check_(check), cache_(cache), world_(settings()) {
     world_.addStaticPlane(Vec3::UnitY(), 0.0f, Material{0.5f, 0.0f});
   }
 
@@ -87,18 +88,20 @@ class Driver {
   }
   Vec3 worldPoint() { return Vec3(any(-2, 2), any(0.1f, 3), any(-2, 2)); }
 
-  bridge::ShapeDesc shape() {
-    switch (src_.below(6)) {
+  bridge::ShapeDesc shape(DecisionSource& r) {
+    auto any = [&r](float lo, float hi) { return r.uniform(lo, hi); };
+    switch (r.below(6)) {
       case 0:
         return bridge::ShapeDesc::sphere(any(0.12f, 0.35f));
       case 1:
-        return bridge::ShapeDesc::capsule(any(0.12f, 0.25f), any(0, 0.3f), int(src_.below(3)));
+        return bridge::ShapeDesc::capsule(any(0.12f, 0.25f), any(0, 0.3f), int(r.below(3)));
       case 2:
-        return bridge::ShapeDesc::cylinder(any(0.15f, 0.3f), any(0.15f, 0.3f), int(src_.below(3)));
+        return bridge::ShapeDesc::cylinder(any(0.15f, 0.3f), any(0.15f, 0.3f), int(r.below(3)));
       case 3:
-        return bridge::ShapeDesc::cone(any(0.2f, 0.35f), any(0.2f, 0.35f), int(src_.below(3)));
+        return bridge::ShapeDesc::cone(any(0.2f, 0.35f), any(0.2f, 0.35f), int(r.below(3)));
       default:
-        return bridge::ShapeDesc::box(vec(0.12f, 0.35f));
+        return bridge::ShapeDesc::box(
+            Vec3(any(0.12f, 0.35f), any(0.12f, 0.35f), any(0.12f, 0.35f)));
     }
   }
 
@@ -236,23 +239,30 @@ class Driver {
   void create() {
     if (live_.size() >= kMaxLiveBodies) return destroy();
     BodyDef d;
-    d.shape = shape();
-    d.mass = any(0.2f, 5.0f);
+    // What the cluster template depends on (shape, mass, cluster settings, material) comes from
+    // `r`: with a cache, kind k of a fixed catalogue (the same in every sequence); without, the
+    // sequence's own decisions (in the order of the releases before the cache, so that saved
+    // seeds and fuzzer inputs still replay the same calls).
+    const std::uint32_t k = cache_ ? src_.below(TemplateCache::kKinds) : 0;
+    SeededSource kindSource(0x6b696e64u + k);
+    DecisionSource& r = cache_ ? static_cast<DecisionSource&>(kindSource) : src_;
+    d.shape = shape(r);
+    d.mass = r.uniform(0.2f, 5.0f);
     d.pose.position = worldPoint();
     d.pose.orientation =
         Quat(Eigen::AngleAxisf(any(-3, 3), Vec3(any(-1, 1), any(-1, 1), 1).normalized()));
     d.linearVelocity = src_.chance(10) ? vec(-100, 100) : vec(-3, 3);
     d.angularVelocity = vec(-3, 3);
-    d.cluster.particleRadius = src_.chance(50) ? 0.1f : 0.12f;
-    d.cluster.model = bridge::ClusterModel(src_.below(3));
-    if (src_.chance(30)) {
+    d.cluster.particleRadius = r.chance(50) ? 0.1f : 0.12f;
+    d.cluster.model = bridge::ClusterModel(r.below(3));
+    if (r.chance(30)) {
       d.cluster.breakable = true;
-      d.cluster.breakStrain = any(0.01f, 0.3f);
+      d.cluster.breakStrain = r.uniform(0.01f, 0.3f);
       d.policies.fracture.enabled = src_.chance(70);
       d.policies.fracture.minParticlesForTemplate = 1 + src_.below(6);
     }
     if (d.cluster.model != bridge::ClusterModel::ShapeMatching)
-      d.cluster.linkCompliance = src_.chance(50) ? 0.0f : any(0, 1e-3f);
+      d.cluster.linkCompliance = r.chance(50) ? 0.0f : r.uniform(0, 1e-3f);
     d.representation = src_.chance(40) ? Representation::Particles : Representation::Rigid;
     d.policies.impact.enabled = src_.chance(30);
     d.policies.impact.threshold = any(0.5f, 5);
@@ -260,8 +270,8 @@ class Driver {
     d.policies.rest.frames = 1 + int(src_.below(10));
     d.policies.regionOfInterest = src_.chance(20);
     d.policies.budget = src_.chance(80);
-    d.material.friction = any(0, 1);
-    d.material.restitution = any(0, 1);
+    d.material.friction = r.uniform(0, 1);
+    d.material.restitution = r.uniform(0, 1);
     // Invalid on purpose, sometimes: each of these HybridWorld must refuse.
     bool bad = false;
     switch (src_.below(14)) {
@@ -300,6 +310,10 @@ class Driver {
       default:
         break;
     }
+    // A valid body of a kind sampled before gets that template (BodyDef::clusterTemplate, the
+    // caller-supplied path); the first body of a kind lets createBody sample it.
+    const bool supplied = cache_ && !bad && cache_->templates[k];
+    if (supplied) d.clusterTemplate = cache_->templates[k];
     BodyId made;
     if (attempt("createBody(" + std::string(bridge::toString(d.shape.type)) + ", m " +
                     std::to_string(d.mass) + ", at " + str(d.pose.position) + ", " +
@@ -308,6 +322,8 @@ class Driver {
       if (!world_.contains(made) && check_) violation("createBody returned a dead id");
       if (isLive(made) && check_) violation("createBody returned a live body's id " + str(made));
       live_.push_back(made);
+      ++result_.created;
+      if (cache_ && !supplied) cache_->templates[k] = world_.clusterTemplate(made);
     }
   }
 
@@ -550,6 +566,7 @@ class Driver {
 
   DecisionSource& src_;
   bool check_;
+  TemplateCache* cache_;
   HybridWorld world_;
   std::vector<BodyId> live_, dead_;
   std::vector<RopeId> ropes_;
@@ -560,8 +577,9 @@ class Driver {
 
 }  // namespace
 
-SequenceResult runApiSequence(DecisionSource& source, int maxCalls, bool check) {
-  Driver d(source, check);
+SequenceResult runApiSequence(DecisionSource& source, int maxCalls, bool check,
+                              TemplateCache* cache) {
+  Driver d(source, check, cache);
   return d.run(maxCalls);
 }
 

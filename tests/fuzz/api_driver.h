@@ -16,6 +16,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -71,12 +72,26 @@ class PropertyViolation : public std::logic_error {
 /// What a sequence did.
 struct SequenceResult {
   std::uint64_t finalHash = 0;
-  int calls = 0, rejected = 0, steps = 0, switches = 0, fractures = 0, staleRefused = 0;
+  int calls = 0, rejected = 0, steps = 0, switches = 0, fractures = 0, staleRefused = 0,
+      created = 0;
+};
+
+/// Cluster templates shared by the sequences of one test. Sampling a template costs 20-200 ms
+/// at the drivers' coarse particles (bridge::buildClusterTemplate), ten times a whole sequence's
+/// physics; with a cache the driver draws each body's shape, mass, cluster settings and
+/// material from kKinds fixed kinds, lets createBody sample the first body of each kind and
+/// passes that template (BodyDef::clusterTemplate) to the later ones, in any sequence.
+struct TemplateCache {
+  static constexpr std::uint32_t kKinds = 64;
+  /// Per kind: the template createBody sampled for its first body (null until then).
+  std::shared_ptr<const bridge::ClusterTemplate> templates[kKinds];
 };
 
 /// Runs up to `maxCalls` calls (fewer when the source runs out) on a fresh small world.
 /// `check`: verify the properties after every call (false: only make the calls, for replays).
+/// `cache`: null, every body samples its own kind (the fuzzer); else the catalogue above.
 /// Throws PropertyViolation.
-SequenceResult runApiSequence(DecisionSource& source, int maxCalls, bool check);
+SequenceResult runApiSequence(DecisionSource& source, int maxCalls, bool check,
+                              TemplateCache* cache = nullptr);
 
 }  // namespace chimera::fuzz

@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <string>
+#include <vector>
 
 namespace chimera::fuzz {
 namespace {
@@ -54,32 +55,45 @@ class ApiProperties : public testing::TestWithParam<int> {};
 TEST_P(ApiProperties, RandomCallSequencesKeepEveryPromise) {
   const auto start = std::chrono::steady_clock::now();
   SequenceResult total;
+  TemplateCache cache;
   const int n = sequencesPerShard();
+  struct Replay {
+    std::uint64_t seed, hash;
+  };
+  std::vector<Replay> replays;
   for (int i = 0; i < n; ++i) {
     const std::uint64_t seed = std::uint64_t(GetParam()) * 1000003u + std::uint64_t(i);
-    SeededSource first(seed), again(seed);
+    SeededSource first(seed);
     SequenceResult r;
     try {
-      r = runApiSequence(first, kCallsPerSequence, true);
+      r = runApiSequence(first, kCallsPerSequence, true, &cache);
     } catch (const PropertyViolation& e) {
       ADD_FAILURE() << "seed " << seed << ": " << e.what();
       continue;
     }
-    const SequenceResult replay = runApiSequence(again, kCallsPerSequence, false);
-    ASSERT_EQ(replay.finalHash, r.finalHash) << "seed " << seed << ": replay differs";
     ASSERT_EQ(r.calls, kCallsPerSequence);
+    replays.push_back({seed, r.finalHash});
     total.rejected += r.rejected;
     total.steps += r.steps;
     total.switches += r.switches;
     total.fractures += r.fractures;
     total.staleRefused += r.staleRefused;
+    total.created += r.created;
+  }
+  // Every sequence replayed, after all of the shard's first runs: the same calls in a process
+  // whose heap and template cache have been through all the other sequences since must give
+  // the same state (a first run may have sampled a kind's template that its replay is given).
+  for (const Replay& p : replays) {
+    SeededSource again(p.seed);
+    const SequenceResult replay = runApiSequence(again, kCallsPerSequence, false, &cache);
+    ASSERT_EQ(replay.finalHash, p.hash) << "seed " << p.seed << ": replay differs";
   }
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   std::printf(
-      "shard %d: %d sequences x %d calls in %.1f s: %d steps, %d refused calls "
-      "(%d with stale ids), %d switches, %d fractures\n",
-      GetParam(), n, kCallsPerSequence, s, total.steps, total.rejected, total.staleRefused,
-      total.switches, total.fractures);
+      "shard %d: %d sequences x %d calls, each replayed, in %.1f s: %d bodies created, %d steps, "
+      "%d refused calls (%d with stale ids), %d switches, %d fractures\n",
+      GetParam(), n, kCallsPerSequence, s, total.created, total.steps, total.rejected,
+      total.staleRefused, total.switches, total.fractures);
   // The sequences exercise what they are meant to: refusals, switches and steps happen.
   EXPECT_GT(total.rejected, n);
   EXPECT_GT(total.switches, n / 4);
