@@ -28,7 +28,7 @@ void HybridWorld::Impl::applyParticleImpulse(Body& b, const Vec3& linear, const 
 }
 
 // The speeds a linear impulse J and an angular impulse T (about the centre of mass) would give
-// the body stay within limits.h, as createBody's velocities must (hybrid/README.md, "Limits"):
+// the body stay within chimera/hybrid/limits.h, as createBody's velocities must:
 // an impulse far from a light body's centre spins it without bound (4 N s 3 m from a 0.4 kg
 // ball of 12 cm: 5,500 rad/s). Beyond kMaxAngularSpeed a cluster's particles move farther per
 // sub-step than its constraints can follow, so it flies apart and its energy overflows, and a
