@@ -23,9 +23,10 @@ int sequencesPerShard() {
   const char* longRun = std::getenv("CHIMERA_FUZZ_LONG");
   if (longRun && std::string(longRun) == "1") return 10 * kSequencesPerShard;
 #if defined(__SANITIZE_ADDRESS__)
-  // Under ASan + UBSan (tests/run --sanitize) a fifth of the sequences: the sanitizers look for
-  // memory and UB errors, which 400 sequences exercise; the normal run keeps all 2,000.
-  return kSequencesPerShard / 5;
+  // Under ASan + UBSan (tests/run --sanitize) half of the sequences, 1,000: a shard of 250 costs
+  // ~78 s CPU there (20 times the normal build), and the sanitizers look for memory and UB
+  // errors, which 1,000 sequences of every call exercise; the normal run keeps all 2,000.
+  return kSequencesPerShard / 2;
 #else
   return kSequencesPerShard;
 #endif
