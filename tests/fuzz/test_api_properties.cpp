@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <string>
+#include <vector>
 
 namespace chimera::fuzz {
 namespace {
@@ -22,31 +23,25 @@ int sequencesPerShard() {
   const char* longRun = std::getenv("CHIMERA_FUZZ_LONG");
   if (longRun && std::string(longRun) == "1") return 10 * kSequencesPerShard;
 #if defined(__SANITIZE_ADDRESS__)
-  // Under ASan + UBSan (tests/run --sanitize) a fifth of the sequences: the sanitizers look for
-  // memory and UB errors, which 400 sequences exercise; the normal run keeps all 2,000.
-  return kSequencesPerShard / 5;
+  // Under ASan + UBSan (tests/run --sanitize) half of the sequences, 1,000: a shard of 250 costs
+  // ~78 s CPU there (20 times the normal build), and the sanitizers look for memory and UB
+  // errors, which 1,000 sequences of every call exercise; the normal run keeps all 2,000.
+  return kSequencesPerShard / 2;
 #else
   return kSequencesPerShard;
 #endif
 }
 
-// Seeds whose sequences break a promise on this release's tree (found by this test after the
-// energy, sampling and architecture work merged; open bugs, see the hardening and energy
-// issues). The shards skip them so that every other sequence keeps guarding the API;
-// DISABLED_KnownFailingSeedsKeepEveryPromise replays them and fails until they are fixed.
-constexpr std::uint64_t kKnownFailingSeeds[] = {
+// Seeds whose sequences broke a promise before the speed limits of applyImpulse, applyForce
+// and setVelocity (tests/fuzz/README.md, "Bugs found"; test_found_bugs.cpp has each reduced to
+// its physics). The shards run them as any other seed; this test replays them by name.
+constexpr std::uint64_t kFormerlyFailingSeeds[] = {
     4000036,  // kineticEnergy of a body not finite after applyImpulse (call 130)
-    5000101,  // a free-flight switch to rigid misses momentum by 0.5 % (|dp| 0.076 of 13.8)
+    5000101,  // a free-flight switch to particles missed momentum by 0.5 % (|dp| 0.076 of 13.8)
 };
 
-bool knownFailing(std::uint64_t seed) {
-  for (std::uint64_t k : kKnownFailingSeeds)
-    if (k == seed) return true;
-  return false;
-}
-
-TEST(ApiPropertiesKnown, DISABLED_KnownFailingSeedsKeepEveryPromise) {
-  for (std::uint64_t seed : kKnownFailingSeeds) {
+TEST(ApiPropertiesFound, FormerlyFailingSeedsKeepEveryPromise) {
+  for (std::uint64_t seed : kFormerlyFailingSeeds) {
     SeededSource source(seed);
     try {
       runApiSequence(source, kCallsPerSequence, true);
@@ -61,33 +56,45 @@ class ApiProperties : public testing::TestWithParam<int> {};
 TEST_P(ApiProperties, RandomCallSequencesKeepEveryPromise) {
   const auto start = std::chrono::steady_clock::now();
   SequenceResult total;
+  TemplateCache cache;
   const int n = sequencesPerShard();
+  struct Replay {
+    std::uint64_t seed, hash;
+  };
+  std::vector<Replay> replays;
   for (int i = 0; i < n; ++i) {
     const std::uint64_t seed = std::uint64_t(GetParam()) * 1000003u + std::uint64_t(i);
-    if (knownFailing(seed)) continue;
-    SeededSource first(seed), again(seed);
+    SeededSource first(seed);
     SequenceResult r;
     try {
-      r = runApiSequence(first, kCallsPerSequence, true);
+      r = runApiSequence(first, kCallsPerSequence, true, &cache);
     } catch (const PropertyViolation& e) {
       ADD_FAILURE() << "seed " << seed << ": " << e.what();
       continue;
     }
-    const SequenceResult replay = runApiSequence(again, kCallsPerSequence, false);
-    ASSERT_EQ(replay.finalHash, r.finalHash) << "seed " << seed << ": replay differs";
     ASSERT_EQ(r.calls, kCallsPerSequence);
+    replays.push_back({seed, r.finalHash});
     total.rejected += r.rejected;
     total.steps += r.steps;
     total.switches += r.switches;
     total.fractures += r.fractures;
     total.staleRefused += r.staleRefused;
+    total.created += r.created;
+  }
+  // Every sequence replayed, after all of the shard's first runs: the same calls in a process
+  // whose heap and template cache have been through all the other sequences since must give
+  // the same state (a first run may have sampled a kind's template that its replay is given).
+  for (const Replay& p : replays) {
+    SeededSource again(p.seed);
+    const SequenceResult replay = runApiSequence(again, kCallsPerSequence, false, &cache);
+    ASSERT_EQ(replay.finalHash, p.hash) << "seed " << p.seed << ": replay differs";
   }
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   std::printf(
-      "shard %d: %d sequences x %d calls in %.1f s: %d steps, %d refused calls "
-      "(%d with stale ids), %d switches, %d fractures\n",
-      GetParam(), n, kCallsPerSequence, s, total.steps, total.rejected, total.staleRefused,
-      total.switches, total.fractures);
+      "shard %d: %d sequences x %d calls, each replayed, in %.1f s: %d bodies created, %d steps, "
+      "%d refused calls (%d with stale ids), %d switches, %d fractures\n",
+      GetParam(), n, kCallsPerSequence, s, total.created, total.steps, total.rejected,
+      total.staleRefused, total.switches, total.fractures);
   // The sequences exercise what they are meant to: refusals, switches and steps happen.
   EXPECT_GT(total.rejected, n);
   EXPECT_GT(total.switches, n / 4);
