@@ -1,7 +1,8 @@
 // The one file of the bridge that includes Bullet: Bullet shapes and bodies <-> neutral types.
+#include <chimera/bridge/bullet_math.h>
 #include <chimera/bridge/bullet_translation.h>
 
-#include "moments.h"
+#include "mass_moments.h"
 
 #include <BulletCollision/Gimpact/btGImpactShape.h>
 #include <btBulletDynamicsCommon.h>
@@ -9,23 +10,6 @@
 namespace chimera::bridge {
 
 using detail::fail;
-
-namespace {
-
-btVector3 bt(const Vec3& v) {
-  return btVector3(v.x(), v.y(), v.z());
-}
-Vec3 fromBt(const btVector3& v) {
-  return Vec3(v.x(), v.y(), v.z());
-}
-btQuaternion bt(const Quat& q) {
-  return btQuaternion(q.x(), q.y(), q.z(), q.w());
-}
-Quat fromBt(const btQuaternion& q) {
-  return Quat(q.w(), q.x(), q.y(), q.z());
-}
-
-}  // namespace
 
 // Declaration order matters: `shape` is destroyed first, before what it references.
 struct BulletShape::Storage {

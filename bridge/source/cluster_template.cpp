@@ -1,7 +1,8 @@
-// Sampling a shape into particles and matching the rigid body's inertia exactly (PHYSICS.md 7).
+// Sampling a shape into particles and matching the rigid body's inertia exactly
+// (bridge/README.md, "Sampling").
 #include <chimera/bridge/cluster_template.h>
 
-#include "moments.h"
+#include "mass_moments.h"
 
 #include <algorithm>
 #include <limits>
@@ -48,8 +49,7 @@ class PreparedShape {
       case ShapeType::Compound:
         for (std::size_t i = 0; i < children_.size(); ++i) {
           const ShapeChild& c = s_.children[i];
-          const Vec3d local =
-              c.pose.orientation.cast<double>().conjugate() * (p - c.pose.position.cast<double>());
+          const Vec3d local = compoundToChild(c, p);
           if (children_[i].contains(local)) return true;
         }
         return false;
@@ -93,8 +93,7 @@ class PreparedShape {
         double d = -std::numeric_limits<double>::infinity();
         for (std::size_t i = 0; i < children_.size(); ++i) {
           const ShapeChild& c = s_.children[i];
-          const Vec3d local =
-              c.pose.orientation.cast<double>().conjugate() * (p - c.pose.position.cast<double>());
+          const Vec3d local = compoundToChild(c, p);
           d = std::max(d, children_[i].depth(local));
         }
         return d;

@@ -1,7 +1,7 @@
-// Rigid body <-> particle cluster (PHYSICS.md sections 6 to 8).
+// Rigid body <-> particle cluster (bridge/README.md, "Design", 2 and 3).
 #include <chimera/bridge/conversion.h>
 
-#include "moments.h"
+#include "mass_moments.h"
 
 #include <chimera/pbd/projections.h>
 
@@ -71,15 +71,6 @@ double elastic(const ClusterTemplate& t, std::span<const Vec3> x) {
     e += 0.5 * d * d / alpha;
   }
   return e;
-}
-
-// Fills the "after" side of a cluster -> rigid report from the rigid result.
-void finishReport(ConversionReport& rep, const RigidState& s) {
-  rep.linearMomentumAfter = s.linearMomentum();
-  rep.angularMomentumAfter = s.angularMomentum();
-  rep.kineticEnergyAfter = s.kineticEnergy();
-  rep.deformationEnergy = rep.kineticEnergyBefore - rep.kineticEnergyAfter;
-  rep.energyGained = rep.kineticEnergyAfter > rep.kineticEnergyBefore * (1.0 + 1e-6) + 1e-12;
 }
 
 }  // namespace
@@ -166,14 +157,11 @@ RigidConversion clusterToRigid(const ClusterTemplate& t, std::span<const Vec3> x
   s.angularVelocity = omega.cast<float>();
 
   ConversionReport& rep = out.report;
-  rep.linearMomentumBefore = sums.momentum;
-  rep.angularMomentumBefore = sums.angularMomentum;
-  rep.kineticEnergyBefore = sums.kineticEnergy;
+  detail::fillReport(rep, sums, s);
   rep.fitResidual = residual(t, x, f.com, f.rotation);
   rep.rmsFitDistance = std::sqrt(rep.fitResidual / sums.mass);
   rep.elasticEnergy = elastic(t, x);
   rep.rotationIterations = f.iterations;
-  finishReport(rep, s);
   return out;
 }
 
@@ -225,14 +213,11 @@ DentConversion keepDent(const ClusterTemplate& t, std::span<const Vec3> x, std::
   s.angularVelocity = omega.cast<float>();
 
   ConversionReport& rep = out.report;
-  rep.linearMomentumBefore = sums.momentum;
-  rep.angularMomentumBefore = sums.angularMomentum;
-  rep.kineticEnergyBefore = sums.kineticEnergy;
+  detail::fillReport(rep, sums, s);
   rep.fitResidual = residual(t, x, sums.com, f.rotation);
   rep.rmsFitDistance = std::sqrt(rep.fitResidual / sums.mass);
   rep.elasticEnergy = 0;  // the deformation is kept: no strain is released
   rep.rotationIterations = f.iterations;
-  finishReport(rep, s);
   out.cluster = std::move(nt);
   return out;
 }

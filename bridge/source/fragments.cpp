@@ -1,7 +1,8 @@
-// Fragments of a broken cluster: connected components of the unbroken links (PHYSICS.md 9).
+// Fragments of a broken cluster: connected components of the unbroken links (bridge/README.md,
+// "Design", 4).
 #include <chimera/bridge/fragments.h>
 
-#include "moments.h"
+#include "mass_moments.h"
 
 #include <algorithm>
 #include <numeric>
@@ -87,15 +88,7 @@ Fragment makeFragment(const ClusterTemplate& t, std::vector<std::uint32_t> ids,
     f.cluster = std::move(ct);
   }
 
-  f.report.linearMomentumBefore = sums.momentum;
-  f.report.angularMomentumBefore = sums.angularMomentum;
-  f.report.kineticEnergyBefore = sums.kineticEnergy;
-  f.report.linearMomentumAfter = s.linearMomentum();
-  f.report.angularMomentumAfter = s.angularMomentum();
-  f.report.kineticEnergyAfter = s.kineticEnergy();
-  f.report.deformationEnergy = f.report.kineticEnergyBefore - f.report.kineticEnergyAfter;
-  f.report.energyGained =
-      f.report.kineticEnergyAfter > f.report.kineticEnergyBefore * (1.0 + 1e-6) + 1e-12;
+  detail::fillReport(f.report, sums, s);
   return f;
 }
 

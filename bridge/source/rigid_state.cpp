@@ -1,7 +1,7 @@
 // Momentum, energy and validation of the neutral rigid state.
 #include <chimera/bridge/rigid_state.h>
 
-#include "moments.h"
+#include "mass_moments.h"
 
 namespace chimera::bridge {
 

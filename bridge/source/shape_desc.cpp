@@ -1,7 +1,7 @@
 // Shape factories, validation and bounds.
 #include <chimera/bridge/shape_desc.h>
 
-#include "moments.h"
+#include "mass_moments.h"
 
 #include <algorithm>
 
@@ -219,7 +219,7 @@ pbd::Aabb boundsImpl(const ShapeDesc& s, bool withMargin) {
           const Vec3 p((corner & 1) ? cb.max.x() : cb.min.x(),
                        (corner & 2) ? cb.max.y() : cb.min.y(),
                        (corner & 4) ? cb.max.z() : cb.min.z());
-          grow(c.pose.position + c.pose.orientation * p);
+          grow(childToCompound(c, p));
         }
       }
       return b;

@@ -1,7 +1,7 @@
 // Render-mesh skinning to cluster particles.
 #include <chimera/bridge/skinning.h>
 
-#include "moments.h"
+#include "mass_moments.h"
 
 #include <Eigen/SVD>
 

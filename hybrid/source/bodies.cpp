@@ -14,21 +14,13 @@ using detail::validateMaterial;
 using detail::validatePose;
 
 std::uint32_t HybridWorld::Impl::indexOf(BodyId id) const {
-  if (id.index >= bodies.size() || !bodies[id.index].alive ||
-      bodies[id.index].generation != id.generation)
-    fail("BodyId (index ", id.index, ", generation ", id.generation,
-         ") is unknown, stale or destroyed");
-  return id.index;
+  return bodySlots.require(id, "BodyId");
 }
 
 std::uint32_t HybridWorld::Impl::allocateSlot() {
-  if (!freeSlots.empty()) {
-    const std::uint32_t i = freeSlots.back();
-    freeSlots.pop_back();
-    return i;
-  }
-  bodies.emplace_back();
-  return std::uint32_t(bodies.size() - 1);
+  const std::uint32_t i = bodySlots.acquire().index;
+  if (i == bodies.size()) bodies.emplace_back();
+  return i;
 }
 
 void HybridWorld::Impl::countPolicies(const Body& b, int sign) {
@@ -39,10 +31,8 @@ void HybridWorld::Impl::countPolicies(const Body& b, int sign) {
 void HybridWorld::Impl::releaseSlot(std::uint32_t index) {
   Body& b = bodies[index];
   countPolicies(b, -1);
-  const std::uint32_t generation = b.generation + 1;
   b = Body{};
-  b.generation = generation;
-  freeSlots.push_back(index);
+  bodySlots.release(index);
 }
 
 void HybridWorld::Impl::insertParticleBody(std::uint32_t index) {
@@ -173,8 +163,7 @@ void HybridWorld::destroyBody(BodyId id) {
 }
 
 bool HybridWorld::contains(BodyId id) const {
-  return id.index < impl_->bodies.size() && impl_->bodies[id.index].alive &&
-         impl_->bodies[id.index].generation == id.generation;
+  return impl_->bodySlots.contains(id);
 }
 
 std::vector<BodyId> HybridWorld::bodies() const {

@@ -68,7 +68,6 @@ struct PolicyState {
 
 // A body: hot state first, the definition (cold) last.
 struct Body {
-  std::uint32_t generation = 0;
   bool alive = false;
   Representation rep = Representation::Rigid;
   ProxyLink proxy;

@@ -94,10 +94,7 @@ void appendColliders(const bridge::ShapeDesc& s, const Pose& pose, const pbd::Ma
     }
     case bridge::ShapeType::Compound:
       for (const bridge::ShapeChild& c : s.children)
-        appendColliders(c.shape,
-                        {pose.position + pose.orientation * c.pose.position,
-                         pose.orientation * c.pose.orientation},
-                        m, out);
+        appendColliders(c.shape, bridge::childPose(pose, c), m, out);
       break;
     case bridge::ShapeType::TriangleMesh:
       // A closed mesh body: the particle world's mesh collider, signed by the nearest face.
@@ -203,15 +200,17 @@ void HybridWorld::Impl::stageGather() {
     groupCentre.push_back(particles.centerOfMass(bodies[k].particle.group));
   }
   for (const detail::Rope& r : ropes) {
+    if (!r.group.isSet()) continue;
     groupMass.push_back(particles.mass(r.group));
     groupCentre.push_back(particles.centerOfMass(r.group));
   }
   const float g = settings.gravity.norm();
   const Vec3 up = g > 0.0f ? Vec3(-settings.gravity / g) : Vec3::Zero();
   for (const detail::Rope& r : ropes)
-    groupBounds.push_back(
-        inflate(particles.bounds(r.group),
-                maxSpeed(particles.velocities(r.group)) * dt + settings.particles.contactMargin));
+    if (r.group.isSet())
+      groupBounds.push_back(
+          inflate(particles.bounds(r.group),
+                  maxSpeed(particles.velocities(r.group)) * dt + settings.particles.contactMargin));
   if (groupBounds.empty() && proxyCount == 0) return;  // all rigid: nothing to gather
   for (std::uint32_t i = 0; i < bodies.size(); ++i) {
     Body& b = bodies[i];

@@ -65,6 +65,7 @@ HybridWorld::Impl::Impl(const HybridSettings& s) : settings(s), particles(partic
   switchEvents.reserve(64);
   fractureEvents.reserve(8);
   quarantined.reserve(8);
+  quarantinedRopes.reserve(8);
 }
 
 HybridWorld::Impl::~Impl() {
@@ -73,7 +74,8 @@ HybridWorld::Impl::~Impl() {
   for (std::size_t i = bodies.size(); i-- > 0;)
     if (bodies[i].alive && bodies[i].rep == Representation::Rigid && !bodies[i].rigid.quarantined)
       world->removeRigidBody(bodies[i].rigid.body.get());
-  for (std::size_t i = statics.size(); i-- > 0;) world->removeRigidBody(statics[i].body.get());
+  for (std::size_t i = statics.size(); i-- > 0;)
+    if (statics[i].body) world->removeRigidBody(statics[i].body.get());
   bodies.clear();
   statics.clear();
 }
@@ -124,6 +126,7 @@ std::uint64_t HybridWorld::stateHash() const {
     }
   }
   for (const detail::Rope& r : w.ropes) {
+    if (!r.group.isSet()) continue;
     for (const Vec3& x : w.particles.positions(r.group)) mixV(x);
     for (const Vec3& v : w.particles.velocities(r.group)) mixV(v);
   }

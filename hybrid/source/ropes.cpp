@@ -63,13 +63,25 @@ RopeId HybridWorld::createRope(const RopeDef& def) {
   }
   for (int k = 0; k < 2; ++k)
     if (ends[k] != kNone) ++w.bodies[ends[k]].proxy.ropePins;
-  w.ropes.push_back({group, ends[0], ends[1]});
-  return {std::uint32_t(w.ropes.size() - 1)};
+  const RopeId id = w.ropeSlots.acquire();
+  if (id.index == w.ropes.size()) w.ropes.emplace_back();
+  w.ropes[id.index] = {group, ends[0], ends[1]};
+  return id;
 }
 
 std::span<const Vec3> HybridWorld::ropePositions(RopeId id) const {
-  if (id.index >= impl_->ropes.size()) fail("RopeId (index ", id.index, ") is unknown");
-  return impl_->particles.positions(impl_->ropes[id.index].group);
+  return impl_->particles.positions(impl_->ropes[impl_->ropeIndex(id)].group);
+}
+
+void HybridWorld::destroyRope(RopeId id) {
+  Impl& w = *impl_;
+  detail::Rope& r = w.ropes[w.ropeIndex(id)];
+  for (const std::uint32_t end : {r.startBody, r.endBody})
+    if (end != kNone) --w.bodies[end].proxy.ropePins;
+  w.particles.removeGroup(r.group);  // and its pins to the proxies
+  w.layoutChanged = true;
+  r = detail::Rope{};
+  w.ropeSlots.release(id.index);
 }
 
 }  // namespace chimera

@@ -11,9 +11,9 @@ using detail::particleMaterial;
 using detail::validateMaterial;
 using detail::validatePose;
 
-void HybridWorld::Impl::addStatic(std::unique_ptr<btCollisionShape> shape,
-                                  std::unique_ptr<btTriangleMesh> mesh, const btTransform& pose,
-                                  const Material& m, const pbd::Collider* collider) {
+StaticId HybridWorld::Impl::addStatic(std::unique_ptr<btCollisionShape> shape,
+                                      std::unique_ptr<btTriangleMesh> mesh, const btTransform& pose,
+                                      const Material& m, const pbd::Collider* collider) {
   detail::StaticGeometry g;
   if (collider) g.collider = particles.addCollider(*collider);  // may throw: nothing added yet
   btRigidBody::btRigidBodyConstructionInfo info(0.0f, nullptr, shape.get());
@@ -25,7 +25,19 @@ void HybridWorld::Impl::addStatic(std::unique_ptr<btCollisionShape> shape,
   g.shape = std::move(shape);
   g.mesh = std::move(mesh);
   world->addRigidBody(g.body.get());
-  statics.push_back(std::move(g));
+  const StaticId id = staticSlots.acquire();
+  if (id.index == statics.size()) statics.emplace_back();
+  statics[id.index] = std::move(g);
+  return id;
+}
+
+void HybridWorld::removeStatic(StaticId id) {
+  Impl& w = *impl_;
+  detail::StaticGeometry& g = w.statics[w.staticSlots.require(id, "StaticId")];
+  w.world->removeRigidBody(g.body.get());
+  if (g.collider.isSet()) w.particles.removeCollider(g.collider);
+  g = detail::StaticGeometry{};
+  w.staticSlots.release(id.index);
 }
 
 StaticId HybridWorld::addStaticPlane(const Vec3& normal, float offset, const Material& m) {
@@ -38,9 +50,8 @@ StaticId HybridWorld::addStaticPlane(const Vec3& normal, float offset, const Mat
   validateStaticPlaneLimits(normal, offset);
   const Vec3 unit = normal / n;
   const pbd::Collider c = pbd::Collider::plane(unit, offset, particleMaterial(m));
-  impl_->addStatic(std::make_unique<btStaticPlaneShape>(detail::bt(unit), offset), nullptr,
-                   btTransform::getIdentity(), m, &c);
-  return {std::uint32_t(impl_->statics.size() - 1)};
+  return impl_->addStatic(std::make_unique<btStaticPlaneShape>(detail::bt(unit), offset), nullptr,
+                          btTransform::getIdentity(), m, &c);
 }
 
 StaticId HybridWorld::addStaticBox(const Vec3& half, const Pose& pose, const Material& m) {
@@ -52,9 +63,9 @@ StaticId HybridWorld::addStaticBox(const Vec3& half, const Pose& pose, const Mat
   validateMaterial(m, "addStaticBox: material");
   const Pose unit{pose.position, pose.orientation.normalized()};
   const pbd::Collider c = pbd::Collider::box(half, unit, particleMaterial(m));
-  impl_->addStatic(std::make_unique<btBoxShape>(detail::bt(half)), nullptr,
-                   btTransform(detail::bt(unit.orientation), detail::bt(unit.position)), m, &c);
-  return {std::uint32_t(impl_->statics.size() - 1)};
+  return impl_->addStatic(std::make_unique<btBoxShape>(detail::bt(half)), nullptr,
+                          btTransform(detail::bt(unit.orientation), detail::bt(unit.position)), m,
+                          &c);
 }
 
 StaticId HybridWorld::addStaticMesh(std::span<const Vec3> vertices,
@@ -79,8 +90,7 @@ StaticId HybridWorld::addStaticMesh(std::span<const Vec3> vertices,
       pbd::TriangleMeshShape::create({vertices.begin(), vertices.end()},
                                      {triangles.begin(), triangles.end()}),
       Pose{}, particleMaterial(m));
-  impl_->addStatic(std::move(shape), std::move(mesh), btTransform::getIdentity(), m, &c);
-  return {std::uint32_t(impl_->statics.size() - 1)};
+  return impl_->addStatic(std::move(shape), std::move(mesh), btTransform::getIdentity(), m, &c);
 }
 
 }  // namespace chimera

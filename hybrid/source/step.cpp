@@ -91,14 +91,19 @@ void HybridWorld::Impl::stageParticleStep() {
 
 void HybridWorld::Impl::stageReport() {
   quarantineRigid();
+  quarantinedRopes.clear();
   if (particleReport != nullptr) {
-    for (const pbd::GroupHandle& g : particleReport->quarantined)
+    for (const pbd::GroupHandle& g : particleReport->quarantined) {
       for (std::uint32_t k : particleBodies)
         if (bodies[k].particle.group == g) quarantined.push_back(idOf(k));
+      for (std::uint32_t r = 0; r < ropes.size(); ++r)
+        if (ropes[r].group == g) quarantinedRopes.push_back(ropeSlots.idOf(r));
+    }
   }
   report.switches = switchEvents;
   report.fractures = fractureEvents;
   report.quarantined = quarantined;
+  report.quarantinedRopes = quarantinedRopes;
   report.liveParticles = particles.particleCount();
   report.proxies = std::uint32_t(proxied.size());
 }

@@ -139,7 +139,7 @@ bool HybridWorld::Impl::boundsTouchParticles(const Aabb& box, std::uint32_t self
   for (std::uint32_t k : particleBodies)
     if (k != self && overlap(grown, particles.bounds(bodies[k].particle.group))) return true;
   for (const detail::Rope& r : ropes)
-    if (overlap(grown, particles.bounds(r.group))) return true;
+    if (r.group.isSet() && overlap(grown, particles.bounds(r.group))) return true;
   return false;
 }
 

@@ -1,11 +1,14 @@
 #pragma once
 // Private state of HybridWorld, shared by its source files (one per concept), and their helpers.
 
+#include <chimera/bridge/bullet_math.h>
 #include <chimera/bridge/bullet_translation.h>
 #include <chimera/bridge/conversion.h>
 #include <chimera/bridge/fragments.h>
 #include <chimera/hybrid/hybrid_world.h>
 #include <chimera/hybrid/limits.h>
+#include <chimera/pbd/detail/slot_pool.h>
+#include <chimera/pbd/detail/validate.h>
 
 #include "body_record.h"
 
@@ -14,7 +17,6 @@
 #include <cmath>
 #include <map>
 #include <memory>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -29,16 +31,10 @@ inline constexpr int kProxyParkedSteps = 600;
 // Where parked proxies wait: far from anything a game simulates.
 inline constexpr float kParkDistance = 1e7f;
 
-template <class... A>
-[[noreturn]] void fail(const A&... a) {
-  std::ostringstream s;
-  (s << ... << a);
-  throw Error(s.str());
-}
-
-inline bool finite(const Vec3& v) {
-  return v.allFinite();
-}
+// The shared input checks (chimera/pbd/detail/validate.h) and Bullet conversions
+// (chimera/bridge/bullet_math.h).
+using bridge::bt;
+using bridge::fromBt;
 
 inline void validateMaterial(const Material& m, const char* what) {
   if (!std::isfinite(m.friction) || m.friction < 0.0f)
@@ -56,9 +52,6 @@ inline void validatePose(const Pose& p, const char* what) {
     fail(what, ".orientation has norm ", n, "; it must be a unit quaternion (within 1e-3)");
 }
 
-inline btVector3 bt(const Vec3& v) {
-  return btVector3(v.x(), v.y(), v.z());
-}
 /// True when two boxes touch or overlap.
 inline bool overlap(const Aabb& a, const Aabb& b) {
   return (a.min.array() <= b.max.array()).all() && (b.min.array() <= a.max.array()).all();
@@ -69,16 +62,6 @@ inline Aabb inflate(Aabb a, float by) {
   a.min.array() -= by;
   a.max.array() += by;
   return a;
-}
-
-inline Vec3 fromBt(const btVector3& v) {
-  return Vec3(v.x(), v.y(), v.z());
-}
-inline btQuaternion bt(const Quat& q) {
-  return btQuaternion(q.x(), q.y(), q.z(), q.w());
-}
-inline Quat fromBt(const btQuaternion& q) {
-  return Quat(q.w(), q.x(), q.y(), q.z());
 }
 
 // A material as the particle world takes it. Both worlds combine two surfaces' friction and
@@ -123,9 +106,11 @@ struct HybridWorld::Impl {
   std::unique_ptr<btDiscreteDynamicsWorld> world;
   pbd::ParticleWorld particles;
 
+  // Records indexed by slot; the pools hold generations and free lists.
   std::vector<detail::StaticGeometry> statics;
+  chimera::detail::SlotPool<StaticTag> staticSlots;
   std::vector<detail::Body> bodies;
-  std::vector<std::uint32_t> freeSlots;
+  chimera::detail::SlotPool<BodyTag> bodySlots;
   std::size_t liveBodies = 0;
   // Energy ledger (energy_ledger.cpp): per-body energy at the last sample (index = body,
   // then ropes after the bodies), and the total at the end of the last step.
@@ -138,7 +123,9 @@ struct HybridWorld::Impl {
   // Samples the world's energy; returns the total, and when `stage` is set attributes each
   // body's rise since the previous sample to it.
   double ledgerSample(const char* stage);
-  std::vector<detail::Rope> ropes;
+  std::vector<detail::Rope> ropes;  // a destroyed rope has no group
+  chimera::detail::SlotPool<RopeTag> ropeSlots;
+  std::uint32_t ropeIndex(RopeId id) const { return ropeSlots.require(id, "RopeId"); }
   // Cluster templates shared by every body with the same shape, mass properties and settings,
   // keyed by their serialised bytes (an ordered map: iteration order is deterministic).
   std::map<std::string, std::shared_ptr<const bridge::ClusterTemplate>> templates;
@@ -171,6 +158,7 @@ struct HybridWorld::Impl {
   std::vector<SwitchEvent> switchEvents;
   std::vector<FractureEvent> fractureEvents;
   std::vector<BodyId> quarantined;
+  std::vector<RopeId> quarantinedRopes;
   HybridStepReport report;
   const pbd::StepReport* particleReport = nullptr;  // this step's, or null
   std::uint64_t steps = 0;
@@ -179,7 +167,7 @@ struct HybridWorld::Impl {
   std::uint32_t indexOf(BodyId id) const;
   detail::Body& body(BodyId id) { return bodies[indexOf(id)]; }
   const detail::Body& body(BodyId id) const { return bodies[indexOf(id)]; }
-  BodyId idOf(std::uint32_t index) const { return {index, bodies[index].generation}; }
+  BodyId idOf(std::uint32_t index) const { return bodySlots.idOf(index); }
   std::uint32_t allocateSlot();
   void releaseSlot(std::uint32_t index);
   void countPolicies(const detail::Body& b, int sign);
@@ -187,8 +175,8 @@ struct HybridWorld::Impl {
   void eraseParticleBody(std::uint32_t index);
 
   // ---- static geometry (static_geometry.cpp) ----
-  void addStatic(std::unique_ptr<btCollisionShape> shape, std::unique_ptr<btTriangleMesh> mesh,
-                 const btTransform& pose, const Material& m, const pbd::Collider* collider);
+  StaticId addStatic(std::unique_ptr<btCollisionShape> shape, std::unique_ptr<btTriangleMesh> mesh,
+                     const btTransform& pose, const Material& m, const pbd::Collider* collider);
 
   // ---- the template cache (template_cache.cpp) ----
   std::shared_ptr<const bridge::ClusterTemplate> clusterFor(const BodyDef& def,

@@ -124,6 +124,15 @@ SurfacePoint localSurface(const Collider& c, const Vec3& p, float maxDistance) {
   return {std::numeric_limits<float>::infinity(), Vec3::UnitY()};
 }
 
+// A capsule, cylinder or cone: a radius and a half height.
+Collider makeRound(ColliderType type, float r, float halfHeight, const Pose& pose,
+                   const Material& m) {
+  Collider c = make(type, pose, m);
+  c.radius = r;
+  c.halfHeight = halfHeight;
+  return c;
+}
+
 }  // namespace
 
 Collider Collider::plane(const Vec3& normal, float offset, const Material& m) {
@@ -146,24 +155,15 @@ Collider Collider::sphere(float r, const Vec3& centre, const Material& m) {
 }
 
 Collider Collider::capsule(float r, float halfHeight, const Pose& pose, const Material& m) {
-  Collider c = make(ColliderType::Capsule, pose, m);
-  c.radius = r;
-  c.halfHeight = halfHeight;
-  return c;
+  return makeRound(ColliderType::Capsule, r, halfHeight, pose, m);
 }
 
 Collider Collider::cylinder(float r, float halfHeight, const Pose& pose, const Material& m) {
-  Collider c = make(ColliderType::Cylinder, pose, m);
-  c.radius = r;
-  c.halfHeight = halfHeight;
-  return c;
+  return makeRound(ColliderType::Cylinder, r, halfHeight, pose, m);
 }
 
 Collider Collider::cone(float r, float halfHeight, const Pose& pose, const Material& m) {
-  Collider c = make(ColliderType::Cone, pose, m);
-  c.radius = r;
-  c.halfHeight = halfHeight;
-  return c;
+  return makeRound(ColliderType::Cone, r, halfHeight, pose, m);
 }
 
 Collider Collider::triangleMesh(std::shared_ptr<const TriangleMeshShape> mesh, const Pose& pose,

@@ -35,8 +35,8 @@ void ParticleWorld::Impl::islandsOfContacts() {
   // allocate nothing either (sizes only grow with the world).
   islandNodes.clear();
   islandNodes.reserve(nodes);
-  for (auto* v : {&nodeV, &nodeW, &nodeVe, &nodeWe}) v->resize(nodes);
-  for (auto* v : {&islandRef, &islandElastic, &islandA, &islandB}) v->resize(nodes);
+  for (auto* vec : {&nodeV, &nodeW, &nodeVe, &nodeWe}) vec->resize(nodes);
+  for (auto* vec : {&islandRef, &islandElastic, &islandA, &islandB}) vec->resize(nodes);
   proxyImpulseEntry.resize(proxies.size());
   proxyImpulseElastic.resize(proxies.size());
   contactNormalElastic.resize(active.size());

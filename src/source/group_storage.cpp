@@ -148,18 +148,12 @@ GroupHandle ParticleWorld::Impl::add(const GroupDef& def) {
   }
   broken.reserve(distances.size());
 
-  std::uint32_t slot;
-  if (!freeSlots.empty()) {
-    slot = freeSlots.back();
-    freeSlots.pop_back();
-  } else {
-    slot = static_cast<std::uint32_t>(slots.size());
-    slots.push_back({});
-  }
-  slots[slot].dense = dense;
-  rec.slot = slot;
+  const GroupHandle handle = groupSlots.acquire();
+  if (handle.index == slotDense.size()) slotDense.push_back(kNone);
+  slotDense[handle.index] = dense;
+  rec.slot = handle.index;
   groups.push_back(rec);
-  return {slot, slots[slot].generation};
+  return handle;
 }
 
 void ParticleWorld::Impl::remove(GroupHandle g) {
@@ -240,11 +234,10 @@ void ParticleWorld::Impl::remove(GroupHandle g) {
     r.attachments.first -= rec.attachments.count;
     r.shapes.first -= rec.shapes.count;
     r.generals.first -= rec.generals.count;
-    slots[r.slot].dense = k;
+    slotDense[r.slot] = k;
   }
-  slots[rec.slot].dense = kNone;
-  ++slots[rec.slot].generation;
-  freeSlots.push_back(rec.slot);
+  slotDense[rec.slot] = kNone;
+  groupSlots.release(rec.slot);
 }
 
 }  // namespace chimera::pbd

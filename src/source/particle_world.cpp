@@ -39,8 +39,7 @@ void ParticleWorld::removeGroup(GroupHandle g) {
 }
 
 bool ParticleWorld::contains(GroupHandle g) const {
-  return g.index < impl_->slots.size() && impl_->slots[g.index].dense != kNone &&
-         impl_->slots[g.index].generation == g.generation;
+  return impl_->groupSlots.contains(g);
 }
 
 std::vector<GroupHandle> ParticleWorld::groups() const {
@@ -55,25 +54,18 @@ ColliderHandle ParticleWorld::addCollider(const Collider& c) {
   Collider stored = c;
   stored.normal.normalize();
   stored.pose.orientation.normalize();
-  std::uint32_t index;
-  if (!impl_->freeColliders.empty()) {
-    index = impl_->freeColliders.back();
-    impl_->freeColliders.pop_back();
-  } else {
-    index = static_cast<std::uint32_t>(impl_->colliders.size());
-    impl_->colliders.push_back({});
-  }
-  ColliderRec& rec = impl_->colliders[index];
+  const ColliderHandle handle = impl_->colliderSlots.acquire();
+  if (handle.index == impl_->colliders.size()) impl_->colliders.emplace_back();
+  ColliderRec& rec = impl_->colliders[handle.index];
   rec.collider = stored;
   rec.alive = true;
-  return {index, rec.generation};
+  return handle;
 }
 
 void ParticleWorld::removeCollider(ColliderHandle c) {
   ColliderRec& rec = impl_->colliderRec(c);
   rec.alive = false;
-  ++rec.generation;
-  impl_->freeColliders.push_back(c.index);
+  impl_->colliderSlots.release(c.index);
 }
 
 void ParticleWorld::setColliderPose(ColliderHandle c, const Pose& pose) {

@@ -55,15 +55,9 @@ ProxyHandle ParticleWorld::addRigidProxy(const RigidProxyDef& def) {
     fail("RigidProxyDef.pose.orientation must be a finite non-zero quaternion");
   requireFinite("RigidProxyDef.linearVelocity", def.linearVelocity);
   requireFinite("RigidProxyDef.angularVelocity", def.angularVelocity);
-  std::uint32_t index;
-  if (!m.freeProxies.empty()) {
-    index = m.freeProxies.back();
-    m.freeProxies.pop_back();
-  } else {
-    index = static_cast<std::uint32_t>(m.proxies.size());
-    m.proxies.push_back({});
-  }
-  ProxyRec& pr = m.proxies[index];
+  const ProxyHandle handle = m.proxySlots.acquire();
+  if (handle.index == m.proxies.size()) m.proxies.emplace_back();
+  ProxyRec& pr = m.proxies[handle.index];
   pr.shapes = def.shapes;
   for (Collider& c : pr.shapes) {
     c.normal.normalize();
@@ -81,7 +75,7 @@ ProxyHandle ParticleWorld::addRigidProxy(const RigidProxyDef& def) {
   pr.impulse = ProxyImpulse{};
   pr.alive = true;
   m.updateProxyInertia(pr);
-  return {index, pr.generation};
+  return handle;
 }
 
 void ParticleWorld::removeRigidProxy(ProxyHandle p) {
@@ -91,8 +85,7 @@ void ParticleWorld::removeRigidProxy(ProxyHandle p) {
   std::erase_if(m.proxyAttachments, [&](const ProxyAttachC& a) { return a.proxy == p.index; });
   pr.alive = false;
   pr.shapes.clear();
-  ++pr.generation;
-  m.freeProxies.push_back(p.index);
+  m.proxySlots.release(p.index);
 }
 
 void ParticleWorld::setRigidProxyState(ProxyHandle p, const Pose& pose, const Vec3& v,

@@ -2,13 +2,12 @@
 // triangles, and the closest point on a triangle (Ericson, "Real-Time Collision Detection",
 // section 5.1.5: Voronoi regions of the vertices, edges and face).
 #include <chimera/pbd/collider.h>
+#include <chimera/pbd/detail/validate.h>
 #include <chimera/pbd/error.h>
 
 #include <algorithm>
 #include <cmath>
 #include <numeric>
-
-#include "validate.h"
 
 namespace chimera::pbd {
 
@@ -47,20 +46,21 @@ float squaredDistance(const Aabb& box, const Vec3& p) {
 std::shared_ptr<const TriangleMeshShape> TriangleMeshShape::create(
     std::vector<Vec3> vertices, std::vector<std::array<std::uint32_t, 3>> triangles) {
   if (vertices.empty() || triangles.empty())
-    detail::fail("TriangleMeshShape: needs vertices and triangles, got ", vertices.size(),
-                 " vertices and ", triangles.size(), " triangles");
+    chimera::detail::fail("TriangleMeshShape: needs vertices and triangles, got ", vertices.size(),
+                          " vertices and ", triangles.size(), " triangles");
   for (std::size_t i = 0; i < vertices.size(); ++i)
     if (!vertices[i].allFinite())
-      detail::fail("TriangleMeshShape: vertices[", i, "] must be finite, got ",
-                   detail::str(vertices[i]));
+      chimera::detail::fail("TriangleMeshShape: vertices[", i, "] must be finite, got ",
+                            chimera::detail::str(vertices[i]));
   for (std::size_t t = 0; t < triangles.size(); ++t) {
     for (std::uint32_t k : triangles[t])
       if (k >= vertices.size())
-        detail::fail("TriangleMeshShape: triangles[", t, "] uses vertex ", k, " of ",
-                     vertices.size());
+        chimera::detail::fail("TriangleMeshShape: triangles[", t, "] uses vertex ", k, " of ",
+                              vertices.size());
     const Vec3& a = vertices[triangles[t][0]];
     const Vec3 n = (vertices[triangles[t][1]] - a).cross(vertices[triangles[t][2]] - a);
-    if (!(n.norm() > 0.0f)) detail::fail("TriangleMeshShape: triangles[", t, "] has no area");
+    if (!(n.norm() > 0.0f))
+      chimera::detail::fail("TriangleMeshShape: triangles[", t, "] has no area");
   }
   auto mesh = std::shared_ptr<TriangleMeshShape>(new TriangleMeshShape());
   mesh->vertices_ = std::move(vertices);

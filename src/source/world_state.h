@@ -3,6 +3,8 @@
 // Shared by the solver's source files (one per concept, see src/README.md "Files"); nothing
 // outside src/source includes it. Record types live in chimera::pbd::detail.
 
+#include <chimera/pbd/detail/slot_pool.h>
+#include <chimera/pbd/detail/validate.h>
 #include <chimera/pbd/particle_world.h>
 
 #include <cstdint>
@@ -11,11 +13,18 @@
 #include <vector>
 
 #include "spatial_hash.h"
-#include "validate.h"
 
 namespace chimera::pbd {
 
 namespace detail {
+
+// The shared input checks (chimera/pbd/detail/validate.h).
+using chimera::detail::fail;
+using chimera::detail::finite;
+using chimera::detail::requireFinite;
+using chimera::detail::requireNonNegative;
+using chimera::detail::requirePositive;
+using chimera::detail::str;
 
 inline constexpr std::uint32_t kNone = ~0u;
 
@@ -73,14 +82,8 @@ struct GroupRec {
   bool collideGroups, collideColliders, quarantined;
 };
 
-struct Slot {
-  std::uint32_t generation = 0;
-  std::uint32_t dense = kNone;
-};
-
 struct ColliderRec {
   Collider collider;
-  std::uint32_t generation = 0;
   bool alive = false;
 };
 
@@ -98,7 +101,6 @@ struct ProxyRec {
   Vec3 vStart = Vec3::Zero(), omegaStart = Vec3::Zero();  // at the start of the sub-step
   Material material;
   ProxyImpulse impulse;
-  std::uint32_t generation = 0;
   bool alive = false;
 };
 
@@ -172,7 +174,6 @@ using detail::ProxyRec;
 using detail::Range;
 using detail::RigidBodyState;
 using detail::ShapeC;
-using detail::Slot;
 using detail::StaticCandidate;
 using detail::VolumeC;
 using detail::worldPose;
@@ -229,12 +230,14 @@ struct ParticleWorld::Impl {
 
   // Groups and handles.
   std::vector<GroupRec> groups;
-  std::vector<Slot> slots;
-  std::vector<std::uint32_t> freeSlots;
+  // Handles (chimera/pbd/detail/slot_pool.h): a group slot maps to its dense index; collider
+  // and proxy records are indexed by slot.
+  chimera::detail::SlotPool<GroupTag> groupSlots;
+  std::vector<std::uint32_t> slotDense;
   std::vector<ColliderRec> colliders;
-  std::vector<std::uint32_t> freeColliders;
+  chimera::detail::SlotPool<ColliderTag> colliderSlots;
   std::vector<ProxyRec> proxies;
-  std::vector<std::uint32_t> freeProxies;
+  chimera::detail::SlotPool<ProxyTag> proxySlots;
   std::vector<ProxyAttachC> proxyAttachments;
   std::vector<ProxyCandidate> proxyCands;
   std::vector<Vec3> groupCentre;  // candidate search: a bounding sphere per group
@@ -301,23 +304,16 @@ struct ParticleWorld::Impl {
     return groups[denseOf(g)];
   }
   std::uint32_t denseOf(GroupHandle g) const {
-    if (g.index >= slots.size() || slots[g.index].dense == kNone ||
-        slots[g.index].generation != g.generation)
-      fail("group handle (index ", g.index, ", generation ", g.generation, ") is unknown or stale");
-    return slots[g.index].dense;
+    return slotDense[groupSlots.require(g, "group handle")];
   }
   GroupHandle handleOf(std::uint32_t dense) const {
-    const std::uint32_t s = groups[dense].slot;
-    return {s, slots[s].generation};
+    return groupSlots.idOf(groups[dense].slot);
   }
   ProxyRec& proxyRec(ProxyHandle p) {
     return const_cast<ProxyRec&>(std::as_const(*this).proxyRec(p));
   }
   const ProxyRec& proxyRec(ProxyHandle p) const {
-    if (p.index >= proxies.size() || !proxies[p.index].alive ||
-        proxies[p.index].generation != p.generation)
-      fail("proxy handle (index ", p.index, ", generation ", p.generation, ") is unknown or stale");
-    return proxies[p.index];
+    return proxies[proxySlots.require(p, "proxy handle")];
   }
   // Proxy velocity, generalised inverse mass and impulse at a world point.
   Vec3 proxyVelocity(const ProxyRec& pr, const Vec3& point) const {
@@ -359,11 +355,7 @@ struct ParticleWorld::Impl {
   }
   void advanceProxies(float h);
   ColliderRec& colliderRec(ColliderHandle c) {
-    if (c.index >= colliders.size() || !colliders[c.index].alive ||
-        colliders[c.index].generation != c.generation)
-      fail("collider handle (index ", c.index, ", generation ", c.generation,
-           ") is unknown or stale");
-    return colliders[c.index];
+    return colliders[colliderSlots.require(c, "collider handle")];
   }
 
   void validateCollider(const Collider& c) const;

@@ -76,8 +76,8 @@ struct ClusterTemplate {
   /// rest offsets: r_i = inertiaMap p_i + samplingShift. Identity and zero on the mass paths
   /// (positions stay where the lattice put them, inside the surface; the masses put the centre
   /// of mass at the origin); on BlendedMap inertiaMap = (1 - b) Id + b T with
-  /// T = S*^(1/2) S^(-1/2) (PHYSICS.md 7) and samplingShift = -b T p_mean (p_mean: the
-  /// unweighted lattice centroid).
+  /// T = S*^(1/2) S^(-1/2) (bridge/README.md, "Sampling") and samplingShift = -b T p_mean (p_mean:
+  /// the unweighted lattice centroid).
   pbd::Vec3 samplingShift = pbd::Vec3::Zero();
   Mat3 inertiaMap = Mat3::Identity();                             ///< See samplingShift.
   SamplingPath samplingPath = SamplingPath::MomentMatchedMasses;  ///< How the moments were met.

@@ -21,9 +21,10 @@ struct ConversionReport {
   double kineticEnergyBefore = 0.0;             ///< J.
   double kineticEnergyAfter = 0.0;              ///< J.
   /// kineticEnergyBefore - kineticEnergyAfter, J: the vibration and deformation motion the
-  /// rigid body cannot carry (PHYSICS.md 8). Zero up to rounding for rigid -> cluster and for a
-  /// rigidly moving cluster; negative means the conversion *gained* energy (a snapped-back,
-  /// deformed cluster whose inertia is no longer the template's): see energyGained.
+  /// rigid body cannot carry (bridge/README.md, "Fragments and cluster -> rigid"). Zero up to
+  /// rounding for rigid -> cluster and for a rigidly moving cluster; negative means the conversion
+  /// *gained* energy (a snapped-back, deformed cluster whose inertia is no longer the template's):
+  /// see energyGained.
   double deformationEnergy = 0.0;
   /// Strain energy sum 1/2 (|x_a - x_b| - L)^2 / compliance of the compliant links, J: elastic
   /// energy released by snapping back (0 for hard links, whose stiffness is infinite).

@@ -69,6 +69,20 @@ struct ShapeChild {
   ShapeDesc shape;
 };
 
+/// A compound child's pose in the world, given the compound's pose.
+inline pbd::Pose childPose(const pbd::Pose& compound, const ShapeChild& c) {
+  return {compound.position + compound.orientation * c.pose.position,
+          compound.orientation * c.pose.orientation};
+}
+/// A point of a compound child's frame in the compound's frame.
+inline pbd::Vec3 childToCompound(const ShapeChild& c, const pbd::Vec3& p) {
+  return c.pose.position + c.pose.orientation * p;
+}
+/// A point of the compound's frame in a child's frame, in double precision.
+inline Eigen::Vector3d compoundToChild(const ShapeChild& c, const Eigen::Vector3d& p) {
+  return c.pose.orientation.cast<double>().conjugate() * (p - c.pose.position.cast<double>());
+}
+
 /// Throws chimera::Error naming the field and its value unless `s` is well formed: finite,
 /// positive dimensions, axis in {0,1,2}, hull with 4+ non-coplanar points, compound with 1+
 /// convex children, mesh with valid indices and a positive enclosed volume.

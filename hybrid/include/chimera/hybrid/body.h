@@ -4,6 +4,7 @@
 
 #include <chimera/bridge/cluster_template.h>
 #include <chimera/bridge/shape_desc.h>
+#include <chimera/pbd/handle.h>
 #include <chimera/pbd/types.h>
 
 #include <cstdint>
@@ -20,20 +21,13 @@ using Aabb = pbd::Aabb;
 /// Identity of a body for its whole life: an index plus a generation (Box2D's b2BodyId). It
 /// stays valid across switches of representation and is detected as stale once the body is
 /// destroyed. A default-constructed id is invalid.
-struct BodyId {
-  std::uint32_t index = ~0u;
-  std::uint32_t generation = 0;
-  /// False for a default-constructed id (says nothing about staleness: ask the world).
-  bool isSet() const { return index != ~0u; }
-  friend bool operator==(const BodyId&, const BodyId&) = default;
-};
+using BodyId = Handle<struct BodyTag>;
 
-/// Identity of a piece of static geometry.
-struct StaticId {
-  std::uint32_t index = ~0u;
-  bool isSet() const { return index != ~0u; }
-  friend bool operator==(const StaticId&, const StaticId&) = default;
-};
+/// Identity of a piece of static geometry (same scheme: stale once removed).
+using StaticId = Handle<struct StaticTag>;
+
+/// Identity of a rope (HybridWorld::createRope; stale once destroyed).
+using RopeId = Handle<struct RopeTag>;
 
 /// How a body is simulated right now.
 enum class Representation : std::uint8_t {
@@ -45,6 +39,7 @@ enum class Representation : std::uint8_t {
 /// rules on both sides: friction is the product of the two coefficients (clamped to 10),
 /// restitution the product e_a e_b, so the same pair bounces and slides alike whichever
 /// representation each body is in (tested: rebound heights and sliding distances within 5 %).
+/// Particles get it as a pbd::Material (hybrid/README.md, "Materials").
 struct Material {
   float friction = 0.5f;     ///< Coulomb coefficient, finite, >= 0.
   float restitution = 0.0f;  ///< In [0, 1].

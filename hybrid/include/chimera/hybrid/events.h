@@ -87,6 +87,9 @@ struct HybridStepReport {
   /// velocities and taken out of the Bullet world (nothing collides with it, it still answers
   /// queries) until HybridWorld::setVelocity puts it back; it cannot switch meanwhile.
   std::span<const BodyId> quarantined;
+  /// Ropes whose particles turned non-finite this step: restored to their state at the start
+  /// of the step with zero velocity, frozen like a quarantined particle body.
+  std::span<const RopeId> quarantinedRopes;
   StepProfile profile;
   std::uint32_t liveParticles = 0;  ///< Particles in the particle world after the step.
   std::uint32_t proxies = 0;        ///< Rigid proxies used by the particle step.

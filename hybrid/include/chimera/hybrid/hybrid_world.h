@@ -74,13 +74,6 @@ struct RopeDef {
   Vec3 startLocal = Vec3::Zero(), endLocal = Vec3::Zero();
 };
 
-/// Identity of a rope.
-struct RopeId {
-  std::uint32_t index = ~0u;
-  bool isSet() const { return index != ~0u; }
-  friend bool operator==(const RopeId&, const RopeId&) = default;
-};
-
 /// The hybrid world (hybrid/README.md).
 class HybridWorld {
  public:
@@ -106,6 +99,9 @@ class HybridWorld {
   StaticId addStaticMesh(std::span<const Vec3> vertices,
                          std::span<const std::array<std::uint32_t, 3>> triangles,
                          const Material& m = {});
+  /// Removes a piece of static geometry (its Bullet body and its particle collider). Throws
+  /// chimera::Error on a stale or unknown id, world unchanged.
+  void removeStatic(StaticId id);
 
   // ---- bodies ----
 
@@ -141,6 +137,9 @@ class HybridWorld {
   RopeId createRope(const RopeDef& def);
   /// Particle positions of a rope, m. Invalidated by any structural change.
   std::span<const Vec3> ropePositions(RopeId id) const;
+  /// Destroys a rope: its particle group and its pins (the bodies it hung from are free to
+  /// switch again). Throws chimera::Error on a stale or unknown id, world unchanged.
+  void destroyRope(RopeId id);
 
   // ---- stepping ----
 

@@ -10,6 +10,7 @@
 
 #include <chimera/pbd/collider.h>
 #include <chimera/pbd/error.h>
+#include <chimera/pbd/handle.h>
 #include <chimera/pbd/projections.h>
 #include <chimera/pbd/types.h>
 
@@ -20,31 +21,11 @@
 
 namespace chimera::pbd {
 
-/// Stable handle of a group: an index plus a generation. A default-constructed handle is
-/// invalid; a handle of a removed group is detected as stale, never dereferenced.
-struct GroupHandle {
-  std::uint32_t index = ~0u;
-  std::uint32_t generation = 0;
-  /// False for a default-constructed handle (says nothing about staleness: ask the world).
-  bool isSet() const { return index != ~0u; }
-  friend bool operator==(const GroupHandle&, const GroupHandle&) = default;
-};
-
-/// Stable handle of a static collider (same scheme as GroupHandle).
-struct ColliderHandle {
-  std::uint32_t index = ~0u;
-  std::uint32_t generation = 0;
-  bool isSet() const { return index != ~0u; }
-  friend bool operator==(const ColliderHandle&, const ColliderHandle&) = default;
-};
-
-/// Stable handle of a rigid proxy (same scheme as GroupHandle).
-struct ProxyHandle {
-  std::uint32_t index = ~0u;
-  std::uint32_t generation = 0;
-  bool isSet() const { return index != ~0u; }
-  friend bool operator==(const ProxyHandle&, const ProxyHandle&) = default;
-};
+/// Stable handles (chimera/pbd/handle.h): index + generation, default-constructed = invalid,
+/// a handle of a removed object is detected as stale, never dereferenced.
+using GroupHandle = Handle<struct GroupTag>;
+using ColliderHandle = Handle<struct ColliderTag>;
+using ProxyHandle = Handle<struct ProxyTag>;
 
 /// A rigid body the particles touch both ways: a snapshot of a body simulated elsewhere (a
 /// Bullet body, for HybridWorld), refreshed by the owner before each step. During the step it

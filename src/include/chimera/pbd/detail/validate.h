@@ -1,6 +1,8 @@
 #pragma once
-// Input validation helpers (private): every rejection throws chimera::Error whose message
-// names the field and its value.
+// Implementation detail shared by the modules (not API): the input checks behind chimera::Error.
+// Every rejection names the field and its value (9 significant digits). Public-but-detail so
+// bridge and hybrid use the same helpers through the pbd target's include path (a private
+// header would need src/source on their include paths, which the installed package lacks).
 
 #include <chimera/pbd/error.h>
 #include <chimera/pbd/types.h>
@@ -9,7 +11,9 @@
 #include <sstream>
 #include <string>
 
-namespace chimera::pbd::detail {
+namespace chimera::detail {
+
+using pbd::Vec3;
 
 template <class... Parts>
 [[noreturn]] void fail(const Parts&... parts) {
@@ -61,4 +65,4 @@ inline void requireNonNegative(const std::string& field, float f) {
   if (!(std::isfinite(f) && f >= 0.0f)) fail(field, " must be finite and >= 0, got ", f);
 }
 
-}  // namespace chimera::pbd::detail
+}  // namespace chimera::detail

@@ -1,40 +1,23 @@
 #pragma once
-// Private helpers of the bridge: error messages, finiteness checks and the mass moments of
-// point sets, in double precision (float sums of ~1e5 terms lose the 1e-6 we promise).
+// Private helpers of the bridge: the mass moments of point sets, in double precision (float sums of
+// ~1e5 terms lose the 1e-6 we promise).
 
+#include <chimera/bridge/conversion.h>
 #include <chimera/bridge/rigid_state.h>
-#include <chimera/pbd/error.h>
+#include <chimera/pbd/detail/validate.h>
 
 #include <Eigen/Eigenvalues>
 #include <cmath>
 #include <span>
-#include <sstream>
-#include <string>
 
 namespace chimera::bridge::detail {
 
 using Mat3d = Eigen::Matrix3d;
 
-template <class... Args>
-[[noreturn]] void fail(const Args&... args) {
-  std::ostringstream os;
-  os.precision(9);
-  (os << ... << args);
-  throw chimera::Error(os.str());
-}
-
-inline bool finite(float f) {
-  return std::isfinite(f);
-}
-inline bool finite(const Vec3& v) {
-  return v.allFinite();
-}
-inline std::string str(const Vec3& v) {
-  std::ostringstream os;
-  os.precision(9);
-  os << "(" << v.x() << ", " << v.y() << ", " << v.z() << ")";
-  return os.str();
-}
+// The shared input checks (chimera/pbd/detail/validate.h).
+using chimera::detail::fail;
+using chimera::detail::finite;
+using chimera::detail::str;
 
 /// Inertia of a point set about the origin: sum m (|r|^2 Id - r r^T).
 inline Mat3d pointInertia(std::span<const Vec3> r, std::span<const float> m) {
@@ -85,6 +68,19 @@ inline ParticleSums particleSums(std::span<const Vec3> x, std::span<const Vec3> 
     s.angularMomentum +=
         double(m[i]) * (x[i].cast<double>() - s.com).cross(v[i].cast<double>() - vc);
   return s;
+}
+
+// Fills the momentum and energy sides of a particles -> rigid report: before from the
+// particles' sums, after from the rigid result.
+inline void fillReport(ConversionReport& rep, const ParticleSums& before, const RigidState& s) {
+  rep.linearMomentumBefore = before.momentum;
+  rep.angularMomentumBefore = before.angularMomentum;
+  rep.kineticEnergyBefore = before.kineticEnergy;
+  rep.linearMomentumAfter = s.linearMomentum();
+  rep.angularMomentumAfter = s.angularMomentum();
+  rep.kineticEnergyAfter = s.kineticEnergy();
+  rep.deformationEnergy = rep.kineticEnergyBefore - rep.kineticEnergyAfter;
+  rep.energyGained = rep.kineticEnergyAfter > rep.kineticEnergyBefore * (1.0 + 1e-6) + 1e-12;
 }
 
 }  // namespace chimera::bridge::detail

@@ -1,0 +1,63 @@
+#pragma once
+// Implementation detail shared by the modules (not API): the slots behind every Handle<Tag>.
+// A slot is alive or free; releasing it bumps its generation so old handles turn stale, and
+// free slots are reused last-released first (deterministic). The owner keeps its records in a
+// vector indexed by slot, grown when acquire() returns index == its size.
+
+#include <chimera/pbd/error.h>
+#include <chimera/pbd/handle.h>
+
+#include <string>
+#include <vector>
+
+namespace chimera::detail {
+
+template <class Tag>
+class SlotPool {
+ public:
+  using Id = Handle<Tag>;
+
+  Id acquire() {
+    if (!free_.empty()) {
+      const std::uint32_t i = free_.back();
+      free_.pop_back();
+      slots_[i].alive = true;
+      return {i, slots_[i].generation};
+    }
+    slots_.push_back({0, true});
+    return {std::uint32_t(slots_.size() - 1), 0};
+  }
+  // The slot of a live handle (not checked: call require() first on user input).
+  void release(std::uint32_t index) {
+    slots_[index].alive = false;
+    ++slots_[index].generation;
+    free_.push_back(index);
+  }
+  bool contains(Id id) const {
+    return id.index < slots_.size() && slots_[id.index].alive &&
+           slots_[id.index].generation == id.generation;
+  }
+  // The index of a live handle; throws chimera::Error "<what> (index i, generation g) is
+  // unknown or stale" otherwise.
+  std::uint32_t require(Id id, const char* what) const {
+    if (!contains(id))
+      throw Error(std::string(what) + " (index " + std::to_string(id.index) + ", generation " +
+                  std::to_string(id.generation) + ") is unknown or stale");
+    return id.index;
+  }
+  bool alive(std::uint32_t index) const { return slots_[index].alive; }
+  Id idOf(std::uint32_t index) const { return {index, slots_[index].generation}; }
+  std::uint32_t generation(std::uint32_t index) const { return slots_[index].generation; }
+  // Slots ever acquired (alive or free).
+  std::uint32_t size() const { return std::uint32_t(slots_.size()); }
+
+ private:
+  struct Slot {
+    std::uint32_t generation;
+    bool alive;
+  };
+  std::vector<Slot> slots_;
+  std::vector<std::uint32_t> free_;
+};
+
+}  // namespace chimera::detail
