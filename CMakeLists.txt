@@ -6,11 +6,13 @@ option(CHIMERA_BUILD_TESTS "Build Chimera's tests" ${PROJECT_IS_TOP_LEVEL})
 option(CHIMERA_BUILD_BENCHMARKS "Build Chimera's benchmarks (tests/bench)" ${PROJECT_IS_TOP_LEVEL})
 option(CHIMERA_BUILD_DEMOS "Build Chimera's demos" ${PROJECT_IS_TOP_LEVEL})
 option(CHIMERA_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(CHIMERA_WERROR "Treat warnings as errors in Chimera's own targets (CI; off for users)" OFF)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)  # for tests/tidy
 if(PROJECT_IS_TOP_LEVEL AND NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
 endif()
@@ -26,6 +28,9 @@ endif()
 # Warnings and determinism flags, applied PRIVATE to each of our targets.
 function(chimera_target_options target)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow -ffp-contract=off)
+  if(CHIMERA_WERROR)
+    target_compile_options(${target} PRIVATE -Werror)
+  endif()
 endfunction()
 
 include(GNUInstallDirs)
