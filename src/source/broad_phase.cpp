@@ -72,7 +72,7 @@ void ParticleWorld::Impl::findCandidates(float dt) {
       const Pose world = worldPose(pr.pose, pr.shapes[sh].pose);
       for (std::size_t gk = 0; gk < groups.size(); ++gk) {
         const GroupRec& g = groups[gk];
-        if (!g.collideColliders) continue;
+        if (!g.collideProxies) continue;
         // Both move: the particle up to `travel`, the body's point there up to
         // (|v| + |omega| |x - c|) dt.
         const float groupReach =

@@ -28,6 +28,7 @@ GroupHandle ParticleWorld::Impl::add(const GroupDef& def) {
   rec.material = def.material;
   rec.collideGroups = def.collideWithGroups;
   rec.collideColliders = def.collideWithColliders;
+  rec.collideProxies = def.collideWithProxies;
   rec.quarantined = false;
 
   for (const ParticleDef& p : def.particles) {

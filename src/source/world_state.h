@@ -79,7 +79,7 @@ struct GroupRec {
   std::uint32_t slot;
   Range particles, distances, volumes, attachments, shapes, generals;
   Material material;
-  bool collideGroups, collideColliders, quarantined;
+  bool collideGroups, collideColliders, collideProxies, quarantined;
 };
 
 struct ColliderRec {

@@ -147,6 +147,59 @@ TEST(RigidProxy, KinematicBodyPushesParticlesAndReportsTheImpulse) {
               0.01f * 2 * 9.81f * kDt);
 }
 
+// GroupDef::collideWithColliders and collideWithProxies are independent: a particle dropped on
+// a kinematic table (a proxy, top at y = 0.5) standing on the ground plane (a static collider,
+// y = 0) rests on whichever of the two its group collides with. Tolerance 1 mm: a resting
+// contact sits within the solver's slop (pre-stabilisation stops at 0.1 mm); the wrong flag
+// puts the particle 0.5 m away.
+struct TableOnGround {
+  ParticleWorld world;
+  RigidProxyDef def;
+  ProxyHandle table;
+  GroupHandle g;
+  float mass = 2.0f, radius = 0.05f;
+
+  TableOnGround(bool colliders, bool proxies) {
+    world.addCollider(Collider::plane(Vec3::UnitY(), 0.0f));
+    def.shapes.push_back(Collider::box(Vec3(0.5f, 0.25f, 0.5f), Pose{}));
+    def.mass = 0.0f;  // kinematic
+    def.pose.position = Vec3(0, 0.25f, 0);
+    table = world.addRigidProxy(def);
+    GroupDef p;
+    ParticleDef particle;
+    particle.mass = mass;
+    particle.radius = radius;
+    particle.position = Vec3(0, 0.6f, 0);
+    p.particles.push_back(particle);
+    p.collideWithColliders = colliders;
+    p.collideWithProxies = proxies;
+    g = world.addGroup(p);
+  }
+  // One second; returns the particle's height.
+  float run() {
+    for (int i = 0; i < 60; ++i) {
+      world.setRigidProxyState(table, def.pose, Vec3::Zero(), Vec3::Zero());
+      world.step(kDt);
+    }
+    return world.positions(g)[0].y();
+  }
+};
+
+TEST(GroupFlags, NoCollidersStillTouchesProxies) {
+  TableOnGround scene(/*colliders=*/false, /*proxies=*/true);
+  EXPECT_NEAR(scene.run(), 0.5f + scene.radius, 1e-3f);
+  // The table carries the weight: m g dt per step (1%, as above).
+  EXPECT_NEAR(scene.world.rigidProxyImpulse(scene.table).linear.y(), -scene.mass * 9.81f * kDt,
+              0.01f * scene.mass * 9.81f * kDt);
+}
+
+TEST(GroupFlags, NoProxiesStillTouchesColliders) {
+  TableOnGround scene(/*colliders=*/true, /*proxies=*/false);
+  EXPECT_NEAR(scene.run(), scene.radius, 1e-3f);  // through the table, onto the ground
+  // No proxy contact at all: exactly no impulse.
+  EXPECT_EQ(scene.world.rigidProxyImpulse(scene.table).linear, Vec3::Zero());
+}
+
 // A chain of particles hanging from a free proxy in zero gravity, set swinging: the proxy
 // feels the pull (two-way), and total momentum is conserved.
 TEST(RigidProxy, AttachedChainPullsTheBody) {

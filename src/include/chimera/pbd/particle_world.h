@@ -119,7 +119,11 @@ struct GroupDef {
   /// Particles of the same group never collide with each other; other groups' particles do,
   /// unless this is false.
   bool collideWithGroups = true;
+  /// Contacts with the static colliders (addCollider); independent of collideWithProxies.
   bool collideWithColliders = true;
+  /// Contacts with the kinematic proxies of rigid bodies (addProxy); independent of
+  /// collideWithColliders.
+  bool collideWithProxies = true;
 };
 
 /// World configuration.
