@@ -4,6 +4,8 @@
 
 #include "mass_moments.h"
 
+#include <chimera/pbd/detail/closest_point.h>
+
 #include <algorithm>
 #include <limits>
 #include <numbers>
@@ -101,9 +103,9 @@ class PreparedShape {
       case ShapeType::TriangleMesh: {
         double d2 = std::numeric_limits<double>::infinity();
         for (const auto& t : s_.triangles)
-          d2 = std::min(d2, (p - closestOnTriangle(p, s_.points[t[0]].cast<double>(),
-                                                   s_.points[t[1]].cast<double>(),
-                                                   s_.points[t[2]].cast<double>()))
+          d2 = std::min(d2, (p - pbd::detail::closestOnTriangle(p, s_.points[t[0]].cast<double>(),
+                                                                s_.points[t[1]].cast<double>(),
+                                                                s_.points[t[2]].cast<double>()))
                                 .squaredNorm());
         return windingNumber(p) > 0.5 ? std::sqrt(d2) : -std::sqrt(d2);
       }
@@ -127,28 +129,6 @@ class PreparedShape {
     const double ux = bx - ax, uy = by - ay;
     const double t = std::clamp(((x - ax) * ux + (y - ay) * uy) / (ux * ux + uy * uy), 0.0, 1.0);
     return std::hypot(x - ax - t * ux, y - ay - t * uy);
-  }
-
-  // Closest point to p on triangle abc (Ericson, Real-Time Collision Detection, 5.1.5).
-  static Vec3d closestOnTriangle(const Vec3d& p, const Vec3d& a, const Vec3d& b, const Vec3d& c) {
-    const Vec3d ab = b - a, ac = c - a, ap = p - a;
-    const double d1 = ab.dot(ap), d2 = ac.dot(ap);
-    if (d1 <= 0 && d2 <= 0) return a;
-    const Vec3d bp = p - b;
-    const double d3 = ab.dot(bp), d4 = ac.dot(bp);
-    if (d3 >= 0 && d4 <= d3) return b;
-    const double vc = d1 * d4 - d3 * d2;
-    if (vc <= 0 && d1 >= 0 && d3 <= 0) return a + d1 / (d1 - d3) * ab;
-    const Vec3d cp = p - c;
-    const double d5 = ab.dot(cp), d6 = ac.dot(cp);
-    if (d6 >= 0 && d5 <= d6) return c;
-    const double vb = d5 * d2 - d1 * d6;
-    if (vb <= 0 && d2 >= 0 && d6 <= 0) return a + d2 / (d2 - d6) * ac;
-    const double va = d3 * d6 - d5 * d4;
-    if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0)
-      return b + (d4 - d3) / ((d4 - d3) + (d5 - d6)) * (c - b);
-    const double denom = 1.0 / (va + vb + vc);
-    return a + ab * (vb * denom) + ac * (vc * denom);
   }
 
   // Generalised winding number (sum of solid angles / 4 pi, Van Oosterom & Strackee 1983):
@@ -271,6 +251,36 @@ void checkBudget(double cells, std::size_t kept, const ShapeDesc& shape, double 
          kept, " particles > ClusterSettings.maxParticles ", settings.maxParticles);
 }
 
+// Refines a lattice from n nodes per axis (at most five levels, `refined(n)` the next level's
+// counts) until the nodes `keep` accepts are a solid sample; `level(n)` gives the node position
+// function (i, j, k) -> point of a level. True with that sample in `lat`, false when no level
+// within the budget gives one.
+template <class Refined, class Level, class Keep>
+bool refineLattice(Lattice& lat, Eigen::Vector3i n, const ShapeDesc& shape, double r,
+                   const ClusterSettings& settings, Refined refined, Level level, Keep keep) {
+  for (int refine = 0; refine < 5; ++refine, n = refined(n)) {
+    const double cells = double(n[0]) * n[1] * n[2];
+    if (refine > 0 && cells > 8.0 * settings.maxParticles + 64.0) break;
+    checkBudget(cells, 0, shape, r, settings);
+    lat.n = n;
+    lat.points.clear();
+    lat.cells.clear();
+    const auto node = level(n);
+    for (int i = 0; i < n[0]; ++i)
+      for (int j = 0; j < n[1]; ++j)
+        for (int k = 0; k < n[2]; ++k) {
+          const Vec3d p = node(i, j, k);
+          if (keep(p)) {
+            lat.points.push_back(p);
+            lat.cells.emplace_back(i, j, k);
+          }
+        }
+    checkBudget(cells, lat.points.size(), shape, r, settings);
+    if (solidSample(lat)) return true;
+  }
+  return false;
+}
+
 // Nodes from lo + r to hi - r of the collision bounds (spacing <= 2r), kept where the core
 // contains them and they lie at least r below the collision surface. Refined (spacing halved)
 // while the kept nodes are not a solid sample (cone tips, thin children). Empty when the shape
@@ -286,26 +296,19 @@ Lattice insetLattice(const ShapeDesc& shape, const PreparedShape& prepared, doub
       1e-9 * std::max(1.0, double(box.max.cwiseAbs().cwiseMax(box.min.cwiseAbs()).maxCoeff()));
   Eigen::Vector3i n;
   for (int k = 0; k < 3; ++k) n[k] = std::max(2, int(std::ceil(w[k] / (2.0 * r) - 1e-6)) + 1);
-  for (int refine = 0; refine < 5; ++refine, n = 2 * n - Eigen::Vector3i::Ones()) {
-    const double cells = double(n[0]) * n[1] * n[2];
-    if (refine > 0 && cells > 8.0 * settings.maxParticles + 64.0) break;
-    checkBudget(cells, 0, shape, r, settings);
-    lat.n = n;
-    lat.points.clear();
-    lat.cells.clear();
-    const Vec3d step = w.cwiseQuotient((n - Eigen::Vector3i::Ones()).cast<double>());
-    for (int i = 0; i < n[0]; ++i)
-      for (int j = 0; j < n[1]; ++j)
-        for (int k = 0; k < n[2]; ++k) {
-          const Vec3d p = lo + Vec3d(i, j, k).cwiseProduct(step);
-          if (prepared.contains(p) && prepared.depth(p) >= r - tol) {
-            lat.points.push_back(p);
-            lat.cells.emplace_back(i, j, k);
-          }
-        }
-    checkBudget(cells, lat.points.size(), shape, r, settings);
-    if (solidSample(lat)) return lat;
-  }
+  const auto halved = [](const Eigen::Vector3i& m) -> Eigen::Vector3i {
+    return 2 * m - Eigen::Vector3i::Ones();
+  };
+  const auto level = [&](const Eigen::Vector3i& m) {
+    const Vec3d step = w.cwiseQuotient((m - Eigen::Vector3i::Ones()).cast<double>());
+    return [&lo, step](int i, int j, int k) -> Vec3d {
+      return lo + Vec3d(i, j, k).cwiseProduct(step);
+    };
+  };
+  const auto keep = [&](const Vec3d& p) {
+    return prepared.contains(p) && prepared.depth(p) >= r - tol;
+  };
+  if (refineLattice(lat, n, shape, r, settings, halved, level, keep)) return lat;
   return {};
 }
 
@@ -318,26 +321,14 @@ Lattice coreLattice(const ShapeDesc& shape, const PreparedShape& prepared, doubl
   Lattice lat;
   Eigen::Vector3i n;
   for (int k = 0; k < 3; ++k) n[k] = std::max(2, int(std::lround(ext[k] / (2.0 * r))));
-  for (int refine = 0; refine < 5; ++refine, n *= 2) {
-    const double cells = double(n[0]) * n[1] * n[2];
-    if (refine > 0 && cells > 8.0 * settings.maxParticles + 64.0) break;
-    checkBudget(cells, 0, shape, r, settings);
-    lat.n = n;
-    lat.points.clear();
-    lat.cells.clear();
-    for (int i = 0; i < n[0]; ++i)
-      for (int j = 0; j < n[1]; ++j)
-        for (int k = 0; k < n[2]; ++k) {
-          const Vec3d p =
-              lo + Vec3d((i + 0.5) / n[0], (j + 0.5) / n[1], (k + 0.5) / n[2]).cwiseProduct(ext);
-          if (prepared.contains(p)) {
-            lat.points.push_back(p);
-            lat.cells.emplace_back(i, j, k);
-          }
-        }
-    checkBudget(cells, lat.points.size(), shape, r, settings);
-    if (solidSample(lat)) return lat;
-  }
+  const auto doubled = [](const Eigen::Vector3i& m) -> Eigen::Vector3i { return 2 * m; };
+  const auto level = [&](const Eigen::Vector3i& m) {
+    return [&lo, &ext, m](int i, int j, int k) -> Vec3d {
+      return lo + Vec3d((i + 0.5) / m[0], (j + 0.5) / m[1], (k + 0.5) / m[2]).cwiseProduct(ext);
+    };
+  };
+  const auto keep = [&](const Vec3d& p) { return prepared.contains(p); };
+  if (refineLattice(lat, n, shape, r, settings, doubled, level, keep)) return lat;
   fail("ShapeDesc(", toString(shape.type), ") is too thin for ClusterSettings.particleRadius ", r,
        " m: the sample does not span two layers in every direction");
 }

@@ -36,6 +36,16 @@ struct TouchProbe : btCollisionWorld::ContactResultCallback {
   Vec3 towardOther = Vec3::Zero();  // unit direction from the probed body to its nearest contact
 };
 
+// The event of a switch, its conversion figures filled in by the caller.
+SwitchEvent switchEvent(BodyId body, Representation from, Representation to, SwitchCause cause) {
+  SwitchEvent e;
+  e.body = body;
+  e.from = from;
+  e.to = to;
+  e.cause = cause;
+  return e;
+}
+
 }  // namespace
 
 // ---- 1. commands ----------------------------------------------------------------------------
@@ -149,11 +159,7 @@ bool HybridWorld::Impl::toParticles(std::uint32_t index, SwitchCause cause) {
   if (b.def.policies.budget &&
       std::uint64_t(particles.particleCount()) + b.cluster->size() > settings.particleBudget)
     return false;
-  SwitchEvent e;
-  e.body = idOf(index);
-  e.from = Representation::Rigid;
-  e.to = Representation::Particles;
-  e.cause = cause;
+  SwitchEvent e = switchEvent(idOf(index), Representation::Rigid, Representation::Particles, cause);
   try {
     bridge::RigidState s = bridge::rigidStateFromBullet(*b.rigid.body);
     // Bullet's free-flight velocity lags the true one by g dt / 2 (see hybrid_world.h).
@@ -176,11 +182,7 @@ bool HybridWorld::Impl::toParticles(std::uint32_t index, SwitchCause cause) {
 
 bool HybridWorld::Impl::toRigid(std::uint32_t index, SwitchCause cause) {
   Body& b = bodies[index];
-  SwitchEvent e;
-  e.body = idOf(index);
-  e.from = Representation::Particles;
-  e.to = Representation::Rigid;
-  e.cause = cause;
+  SwitchEvent e = switchEvent(idOf(index), Representation::Particles, Representation::Rigid, cause);
   try {
     bridge::FitOptions fit;
     fit.warmStart = b.particle.pose.orientation;

@@ -10,6 +10,16 @@ namespace chimera::pbd {
 using detail::requireFinite;
 using detail::requireNonNegative;
 
+namespace {
+
+// A group's slice of one per-particle array.
+template <class T>
+std::span<const T> ofGroup(const std::vector<T>& perParticle, const GroupRec& g) {
+  return {perParticle.data() + g.particles.first, g.particles.count};
+}
+
+}  // namespace
+
 ParticleWorld::ParticleWorld(const WorldSettings& s) : impl_(std::make_unique<Impl>()) {
   requireFinite("WorldSettings.gravity", s.gravity);
   if (s.substeps < 1) fail("WorldSettings.substeps must be >= 1, got ", s.substeps);
@@ -94,24 +104,19 @@ std::uint32_t ParticleWorld::particleCount() const {
 }
 
 std::span<const Vec3> ParticleWorld::positions(GroupHandle g) const {
-  const Range r = impl_->group(g).particles;
-  return {impl_->x.data() + r.first, r.count};
+  return ofGroup(impl_->x, impl_->group(g));
 }
 std::span<const Vec3> ParticleWorld::velocities(GroupHandle g) const {
-  const Range r = impl_->group(g).particles;
-  return {impl_->v.data() + r.first, r.count};
+  return ofGroup(impl_->v, impl_->group(g));
 }
 std::span<const float> ParticleWorld::masses(GroupHandle g) const {
-  const Range r = impl_->group(g).particles;
-  return {impl_->mass.data() + r.first, r.count};
+  return ofGroup(impl_->mass, impl_->group(g));
 }
 std::span<const float> ParticleWorld::inverseMasses(GroupHandle g) const {
-  const Range r = impl_->group(g).particles;
-  return {impl_->w.data() + r.first, r.count};
+  return ofGroup(impl_->w, impl_->group(g));
 }
 std::span<const float> ParticleWorld::radii(GroupHandle g) const {
-  const Range r = impl_->group(g).particles;
-  return {impl_->radius.data() + r.first, r.count};
+  return ofGroup(impl_->radius, impl_->group(g));
 }
 
 void ParticleWorld::setPositions(GroupHandle g, std::span<const Vec3> x) {

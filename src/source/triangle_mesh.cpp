@@ -1,7 +1,8 @@
 // Triangle meshes for static geometry: a median-split bounding-volume hierarchy over the
-// triangles, and the closest point on a triangle (Ericson, "Real-Time Collision Detection",
-// section 5.1.5: Voronoi regions of the vertices, edges and face).
+// triangles; the closest point on a triangle is detail/closest_point.h's (shared with the
+// bridge's sampling).
 #include <chimera/pbd/collider.h>
+#include <chimera/pbd/detail/closest_point.h>
 #include <chimera/pbd/detail/validate.h>
 #include <chimera/pbd/error.h>
 
@@ -14,27 +15,6 @@ namespace chimera::pbd {
 namespace {
 
 constexpr std::uint32_t kLeafSize = 4;
-
-Vec3 closestOnTriangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
-  const Vec3 ab = b - a, ac = c - a, ap = p - a;
-  const float d1 = ab.dot(ap), d2 = ac.dot(ap);
-  if (d1 <= 0.0f && d2 <= 0.0f) return a;
-  const Vec3 bp = p - b;
-  const float d3 = ab.dot(bp), d4 = ac.dot(bp);
-  if (d3 >= 0.0f && d4 <= d3) return b;
-  const float vc = d1 * d4 - d3 * d2;
-  if (vc <= 0.0f && d1 >= 0.0f && d3 <= 0.0f) return a + (d1 / (d1 - d3)) * ab;
-  const Vec3 cp = p - c;
-  const float d5 = ab.dot(cp), d6 = ac.dot(cp);
-  if (d6 >= 0.0f && d5 <= d6) return c;
-  const float vb = d5 * d2 - d1 * d6;
-  if (vb <= 0.0f && d2 >= 0.0f && d6 <= 0.0f) return a + (d2 / (d2 - d6)) * ac;
-  const float va = d3 * d6 - d5 * d4;
-  if (va <= 0.0f && (d4 - d3) >= 0.0f && (d5 - d6) >= 0.0f)
-    return b + ((d4 - d3) / ((d4 - d3) + (d5 - d6))) * (c - b);
-  const float denom = 1.0f / (va + vb + vc);
-  return a + ab * (vb * denom) + ac * (vc * denom);
-}
 
 float squaredDistance(const Aabb& box, const Vec3& p) {
   const Vec3 d = (box.min - p).cwiseMax(p - box.max).cwiseMax(Vec3::Zero());
@@ -138,7 +118,7 @@ TriangleMeshShape::Hit TriangleMeshShape::closest(const Vec3& p, float maxDistan
     for (std::uint32_t k = node.first; k < node.first + node.count; ++k) {
       const auto& tri = triangles_[order_[k]];
       const Vec3 &a = vertices_[tri[0]], &b = vertices_[tri[1]], &c = vertices_[tri[2]];
-      const Vec3 q = closestOnTriangle(p, a, b, c);
+      const Vec3 q = detail::closestOnTriangle(p, a, b, c);
       const float d2 = (p - q).squaredNorm();
       if (d2 > best) continue;
       best = d2;
