@@ -102,11 +102,12 @@ class PreparedShape {
       }
       case ShapeType::TriangleMesh: {
         double d2 = std::numeric_limits<double>::infinity();
-        for (const auto& t : s_.triangles)
-          d2 = std::min(d2, (p - pbd::detail::closestOnTriangle(p, s_.points[t[0]].cast<double>(),
+        for (const auto& t : s_.triangles) {
+          const Vec3d q = pbd::detail::closestOnTriangle<Vec3d>(p, s_.points[t[0]].cast<double>(),
                                                                 s_.points[t[1]].cast<double>(),
-                                                                s_.points[t[2]].cast<double>()))
-                                .squaredNorm());
+                                                                s_.points[t[2]].cast<double>());
+          d2 = std::min(d2, (p - q).squaredNorm());
+        }
         return windingNumber(p) > 0.5 ? std::sqrt(d2) : -std::sqrt(d2);
       }
     }
