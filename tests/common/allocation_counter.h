@@ -18,6 +18,12 @@
 #include <cstddef>
 #include <cstdlib>
 #include <new>
+// The compiler's mm_malloc.h (pulled in by Eigen's SSE headers) redeclares posix_memalign
+// without glibc's noexcept; clang++ accepts that only while no declaration of ours precedes it,
+// so it comes first.
+#if __has_include(<mm_malloc.h>)
+#include <mm_malloc.h>
+#endif
 
 #if defined(__SANITIZE_ADDRESS__)
 #define CHIMERA_ALLOCATIONS_VIA_ASAN_HOOKS 1
