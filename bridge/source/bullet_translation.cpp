@@ -7,6 +7,8 @@
 #include <BulletCollision/Gimpact/btGImpactShape.h>
 #include <btBulletDynamicsCommon.h>
 
+#include <cstddef>
+
 namespace chimera::bridge {
 
 using detail::fail;
@@ -131,10 +133,10 @@ void readMesh(const btStridingMeshInterface& mi, ShapeDesc& s) {
     const std::uint32_t base = std::uint32_t(s.points.size());
     for (int i = 0; i < numVerts; ++i) {
       if (vtype == PHY_FLOAT) {
-        const float* p = reinterpret_cast<const float*>(verts + i * vstride);
+        const float* p = reinterpret_cast<const float*>(verts + std::ptrdiff_t(i) * vstride);
         s.points.emplace_back(p[0], p[1], p[2]);
       } else {
-        const double* p = reinterpret_cast<const double*>(verts + i * vstride);
+        const double* p = reinterpret_cast<const double*>(verts + std::ptrdiff_t(i) * vstride);
         s.points.emplace_back(float(p[0]), float(p[1]), float(p[2]));
       }
     }
@@ -142,11 +144,11 @@ void readMesh(const btStridingMeshInterface& mi, ShapeDesc& s) {
       std::array<std::uint32_t, 3> t{};
       for (int k = 0; k < 3; ++k) {
         if (itype == PHY_INTEGER)
-          t[k] = std::uint32_t(reinterpret_cast<const int*>(idx + f * istride)[k]);
+          t[k] = std::uint32_t(reinterpret_cast<const int*>(idx + std::ptrdiff_t(f) * istride)[k]);
         else if (itype == PHY_SHORT)
-          t[k] = reinterpret_cast<const unsigned short*>(idx + f * istride)[k];
+          t[k] = reinterpret_cast<const unsigned short*>(idx + std::ptrdiff_t(f) * istride)[k];
         else
-          t[k] = reinterpret_cast<const unsigned char*>(idx + f * istride)[k];
+          t[k] = reinterpret_cast<const unsigned char*>(idx + std::ptrdiff_t(f) * istride)[k];
         t[k] += base;
       }
       s.triangles.push_back(t);

@@ -350,7 +350,7 @@ Vec10 phi(const Vec3d& q) {
 // layers along an axis makes the monomials dependent: x^2 is then affine in x).
 Vec10 solvePsd(const Mat10& a, const Vec10& b) {
   const Eigen::SelfAdjointEigenSolver<Mat10> es(a);
-  const Vec10 ev = es.eigenvalues();
+  const Vec10& ev = es.eigenvalues();
   const double cut = 1e-13 * std::max(ev.cwiseAbs().maxCoeff(), 1e-300);
   Vec10 y = es.eigenvectors().transpose() * b;
   for (int k = 0; k < 10; ++k) y[k] = ev[k] > cut ? y[k] / ev[k] : 0.0;

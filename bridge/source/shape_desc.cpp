@@ -4,6 +4,7 @@
 #include "mass_moments.h"
 
 #include <algorithm>
+#include <array>
 
 namespace chimera::bridge {
 
@@ -64,25 +65,12 @@ ShapeDesc ShapeDesc::triangleMesh(std::vector<Vec3> vertices,
 }
 
 const char* toString(ShapeType t) {
-  switch (t) {
-    case ShapeType::Box:
-      return "Box";
-    case ShapeType::Sphere:
-      return "Sphere";
-    case ShapeType::Capsule:
-      return "Capsule";
-    case ShapeType::Cylinder:
-      return "Cylinder";
-    case ShapeType::Cone:
-      return "Cone";
-    case ShapeType::ConvexHull:
-      return "ConvexHull";
-    case ShapeType::Compound:
-      return "Compound";
-    case ShapeType::TriangleMesh:
-      return "TriangleMesh";
-  }
-  return "Unknown";
+  // In ShapeType's order.
+  constexpr std::array<const char*, 8> kNames = {"Box",  "Sphere",     "Capsule",  "Cylinder",
+                                                 "Cone", "ConvexHull", "Compound", "TriangleMesh"};
+  static_assert(kNames.size() == std::size_t(ShapeType::TriangleMesh) + 1);
+  const auto i = std::size_t(t);
+  return i < kNames.size() ? kNames[i] : "Unknown";
 }
 
 namespace {
