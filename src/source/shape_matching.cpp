@@ -10,7 +10,7 @@ namespace detail {
 
 Mat3 safeInverseInertia(const Mat3& inertia, Mat3* axes, Vec3* principal) {
   Eigen::SelfAdjointEigenSolver<Mat3> eig(inertia);
-  const Vec3 ev = eig.eigenvalues();
+  const Vec3& ev = eig.eigenvalues();
   const float cutoff = std::max(ev.maxCoeff(), 0.0f) * 1e-6f;
   Vec3 inv = Vec3::Zero();
   for (int k = 0; k < 3; ++k) inv[k] = ev[k] > cutoff && ev[k] > 0.0f ? 1.0f / ev[k] : 0.0f;
