@@ -10,6 +10,16 @@ namespace chimera::pbd {
 using detail::requireFinite;
 using detail::requireNonNegative;
 
+namespace {
+
+// A group's slice of one per-particle array.
+template <class T>
+std::span<const T> ofGroup(const std::vector<T>& perParticle, const GroupRec& g) {
+  return {perParticle.data() + g.particles.first, g.particles.count};
+}
+
+}  // namespace
+
 ParticleWorld::ParticleWorld(const WorldSettings& s) : impl_(std::make_unique<Impl>()) {
   requireFinite("WorldSettings.gravity", s.gravity);
   if (s.substeps < 1) fail("WorldSettings.substeps must be >= 1, got ", s.substeps);
@@ -39,8 +49,7 @@ void ParticleWorld::removeGroup(GroupHandle g) {
 }
 
 bool ParticleWorld::contains(GroupHandle g) const {
-  return g.index < impl_->slots.size() && impl_->slots[g.index].dense != kNone &&
-         impl_->slots[g.index].generation == g.generation;
+  return impl_->groupSlots.contains(g);
 }
 
 std::vector<GroupHandle> ParticleWorld::groups() const {
@@ -55,25 +64,18 @@ ColliderHandle ParticleWorld::addCollider(const Collider& c) {
   Collider stored = c;
   stored.normal.normalize();
   stored.pose.orientation.normalize();
-  std::uint32_t index;
-  if (!impl_->freeColliders.empty()) {
-    index = impl_->freeColliders.back();
-    impl_->freeColliders.pop_back();
-  } else {
-    index = static_cast<std::uint32_t>(impl_->colliders.size());
-    impl_->colliders.push_back({});
-  }
-  ColliderRec& rec = impl_->colliders[index];
+  const ColliderHandle handle = impl_->colliderSlots.acquire();
+  if (handle.index == impl_->colliders.size()) impl_->colliders.emplace_back();
+  ColliderRec& rec = impl_->colliders[handle.index];
   rec.collider = stored;
   rec.alive = true;
-  return {index, rec.generation};
+  return handle;
 }
 
 void ParticleWorld::removeCollider(ColliderHandle c) {
   ColliderRec& rec = impl_->colliderRec(c);
   rec.alive = false;
-  ++rec.generation;
-  impl_->freeColliders.push_back(c.index);
+  impl_->colliderSlots.release(c.index);
 }
 
 void ParticleWorld::setColliderPose(ColliderHandle c, const Pose& pose) {
@@ -102,24 +104,19 @@ std::uint32_t ParticleWorld::particleCount() const {
 }
 
 std::span<const Vec3> ParticleWorld::positions(GroupHandle g) const {
-  const Range r = impl_->group(g).particles;
-  return {impl_->x.data() + r.first, r.count};
+  return ofGroup(impl_->x, impl_->group(g));
 }
 std::span<const Vec3> ParticleWorld::velocities(GroupHandle g) const {
-  const Range r = impl_->group(g).particles;
-  return {impl_->v.data() + r.first, r.count};
+  return ofGroup(impl_->v, impl_->group(g));
 }
 std::span<const float> ParticleWorld::masses(GroupHandle g) const {
-  const Range r = impl_->group(g).particles;
-  return {impl_->mass.data() + r.first, r.count};
+  return ofGroup(impl_->mass, impl_->group(g));
 }
 std::span<const float> ParticleWorld::inverseMasses(GroupHandle g) const {
-  const Range r = impl_->group(g).particles;
-  return {impl_->w.data() + r.first, r.count};
+  return ofGroup(impl_->w, impl_->group(g));
 }
 std::span<const float> ParticleWorld::radii(GroupHandle g) const {
-  const Range r = impl_->group(g).particles;
-  return {impl_->radius.data() + r.first, r.count};
+  return ofGroup(impl_->radius, impl_->group(g));
 }
 
 void ParticleWorld::setPositions(GroupHandle g, std::span<const Vec3> x) {

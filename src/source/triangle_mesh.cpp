@@ -1,41 +1,20 @@
 // Triangle meshes for static geometry: a median-split bounding-volume hierarchy over the
-// triangles, and the closest point on a triangle (Ericson, "Real-Time Collision Detection",
-// section 5.1.5: Voronoi regions of the vertices, edges and face).
+// triangles; the closest point on a triangle is detail/closest_point.h's (shared with the
+// bridge's sampling).
 #include <chimera/pbd/collider.h>
+#include <chimera/pbd/detail/closest_point.h>
+#include <chimera/pbd/detail/validate.h>
 #include <chimera/pbd/error.h>
 
 #include <algorithm>
 #include <cmath>
 #include <numeric>
 
-#include "validate.h"
-
 namespace chimera::pbd {
 
 namespace {
 
 constexpr std::uint32_t kLeafSize = 4;
-
-Vec3 closestOnTriangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
-  const Vec3 ab = b - a, ac = c - a, ap = p - a;
-  const float d1 = ab.dot(ap), d2 = ac.dot(ap);
-  if (d1 <= 0.0f && d2 <= 0.0f) return a;
-  const Vec3 bp = p - b;
-  const float d3 = ab.dot(bp), d4 = ac.dot(bp);
-  if (d3 >= 0.0f && d4 <= d3) return b;
-  const float vc = d1 * d4 - d3 * d2;
-  if (vc <= 0.0f && d1 >= 0.0f && d3 <= 0.0f) return a + (d1 / (d1 - d3)) * ab;
-  const Vec3 cp = p - c;
-  const float d5 = ab.dot(cp), d6 = ac.dot(cp);
-  if (d6 >= 0.0f && d5 <= d6) return c;
-  const float vb = d5 * d2 - d1 * d6;
-  if (vb <= 0.0f && d2 >= 0.0f && d6 <= 0.0f) return a + (d2 / (d2 - d6)) * ac;
-  const float va = d3 * d6 - d5 * d4;
-  if (va <= 0.0f && (d4 - d3) >= 0.0f && (d5 - d6) >= 0.0f)
-    return b + ((d4 - d3) / ((d4 - d3) + (d5 - d6))) * (c - b);
-  const float denom = 1.0f / (va + vb + vc);
-  return a + ab * (vb * denom) + ac * (vc * denom);
-}
 
 float squaredDistance(const Aabb& box, const Vec3& p) {
   const Vec3 d = (box.min - p).cwiseMax(p - box.max).cwiseMax(Vec3::Zero());
@@ -47,20 +26,21 @@ float squaredDistance(const Aabb& box, const Vec3& p) {
 std::shared_ptr<const TriangleMeshShape> TriangleMeshShape::create(
     std::vector<Vec3> vertices, std::vector<std::array<std::uint32_t, 3>> triangles) {
   if (vertices.empty() || triangles.empty())
-    detail::fail("TriangleMeshShape: needs vertices and triangles, got ", vertices.size(),
-                 " vertices and ", triangles.size(), " triangles");
+    chimera::detail::fail("TriangleMeshShape: needs vertices and triangles, got ", vertices.size(),
+                          " vertices and ", triangles.size(), " triangles");
   for (std::size_t i = 0; i < vertices.size(); ++i)
     if (!vertices[i].allFinite())
-      detail::fail("TriangleMeshShape: vertices[", i, "] must be finite, got ",
-                   detail::str(vertices[i]));
+      chimera::detail::fail("TriangleMeshShape: vertices[", i, "] must be finite, got ",
+                            chimera::detail::str(vertices[i]));
   for (std::size_t t = 0; t < triangles.size(); ++t) {
     for (std::uint32_t k : triangles[t])
       if (k >= vertices.size())
-        detail::fail("TriangleMeshShape: triangles[", t, "] uses vertex ", k, " of ",
-                     vertices.size());
+        chimera::detail::fail("TriangleMeshShape: triangles[", t, "] uses vertex ", k, " of ",
+                              vertices.size());
     const Vec3& a = vertices[triangles[t][0]];
     const Vec3 n = (vertices[triangles[t][1]] - a).cross(vertices[triangles[t][2]] - a);
-    if (!(n.norm() > 0.0f)) detail::fail("TriangleMeshShape: triangles[", t, "] has no area");
+    if (!(n.norm() > 0.0f))
+      chimera::detail::fail("TriangleMeshShape: triangles[", t, "] has no area");
   }
   auto mesh = std::shared_ptr<TriangleMeshShape>(new TriangleMeshShape());
   mesh->vertices_ = std::move(vertices);
@@ -138,7 +118,7 @@ TriangleMeshShape::Hit TriangleMeshShape::closest(const Vec3& p, float maxDistan
     for (std::uint32_t k = node.first; k < node.first + node.count; ++k) {
       const auto& tri = triangles_[order_[k]];
       const Vec3 &a = vertices_[tri[0]], &b = vertices_[tri[1]], &c = vertices_[tri[2]];
-      const Vec3 q = closestOnTriangle(p, a, b, c);
+      const Vec3 q = detail::closestOnTriangle(p, a, b, c);
       const float d2 = (p - q).squaredNorm();
       if (d2 > best) continue;
       best = d2;
