@@ -2,7 +2,8 @@
 #include <algorithm>
 #include <cmath>
 
-#include "chimera/pbd/projections.h"
+#include <chimera/pbd/projections.h>
+
 #include "energy_guard.h"
 #include "world_state.h"
 
@@ -88,7 +89,8 @@ void ParticleWorld::Impl::preStabilize() {
 
 // Marks the deformable group of particle i (about to be moved) for a rigid fit at the end of
 // the sweep, and keeps its positions from before the sweep in xHome (free until predict()): a
-// group with links or soft shape matching, not a rigid cluster (shape matching moves those).
+// group with links or soft shape matching, not a rigid cluster (shape matching moves those),
+// and with every particle free (a pinned or attached body keeps the sweep's moves).
 void ParticleWorld::Impl::preStabilizeRigidly(std::uint32_t i) {
   if (rigidOf[i] != kNone) return;
   const std::uint32_t g = owner[i];
@@ -96,24 +98,23 @@ void ParticleWorld::Impl::preStabilizeRigidly(std::uint32_t i) {
   const GroupRec& rec = groups[g];
   if (rec.distances.count == 0 && rec.shapes.count == 0 && rec.volumes.count == 0) return;
   if (rec.attachments.count > 0 || rec.quarantined) return;
+  const Range r = rec.particles;
+  for (std::uint32_t k = r.first; k < r.end(); ++k)
+    if (w[k] <= 0.0f) return;
+  for (const ProxyAttachC& a : proxyAttachments)
+    if (a.owner == g) return;
   preMoved[g] = 1;
   preMovedGroups.push_back(g);
-  const Range r = rec.particles;
   std::copy(x.begin() + r.first, x.begin() + r.end(), xHome.begin() + r.first);
 }
 
 // Replaces the sweep's moves of the group's particles by one rigid motion of the whole group
-// (a group with a pinned or attached particle keeps the moves). The translation is the mean
+// (marked by preStabilizeRigidly). The translation is the mean
 // move of the particles that moved (mass-weighted), so a body resting its face on an overlap
 // leaves it in one sweep; the rotation is that of the polar decomposition of the moved
 // positions against the old ones (shape matching, Mueller et al. 2005).
 void ParticleWorld::Impl::fitGroupToStart(std::uint32_t g) {
-  const GroupRec& rec = groups[g];
-  const Range r = rec.particles;
-  for (std::uint32_t i = r.first; i < r.end(); ++i)
-    if (w[i] <= 0.0f) return;
-  for (const ProxyAttachC& a : proxyAttachments)
-    if (a.owner == g) return;
+  const Range r = groups[g].particles;
   double total = 0.0, movedMass = 0.0;
   Eigen::Vector3d c0 = Eigen::Vector3d::Zero(), c1 = Eigen::Vector3d::Zero();
   Eigen::Vector3d shift = Eigen::Vector3d::Zero();
