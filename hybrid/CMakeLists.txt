@@ -7,6 +7,7 @@ chimera_add_module(hybrid
   source/static_geometry.cpp
   source/template_cache.cpp
   source/queries.cpp
+  source/spatial_queries.cpp
   source/actions.cpp
   source/ropes.cpp
   source/switching.cpp

@@ -36,20 +36,10 @@ Ray pixelRay(const scenes::CameraDesc& c, int w, int h, double px, double py) {
 }
 
 BodyId pickBody(const HybridWorld& w, const Ray& r) {
-  float best = std::numeric_limits<float>::infinity();
-  BodyId hit;
-  for (BodyId id : w.bodies()) {
-    const Aabb b = w.bounds(id);
-    float t0 = 0, t1 = best;
-    for (int a = 0; a < 3; ++a) {
-      const float inv = 1.0f / r.direction[a];
-      float ta = (b.min[a] - r.origin[a]) * inv, tb = (b.max[a] - r.origin[a]) * inv;
-      if (ta > tb) std::swap(ta, tb);
-      t0 = std::max(t0, ta), t1 = std::min(t1, tb);
-    }
-    if (t0 <= t1 && t0 < best) best = t0, hit = id;
-  }
-  return hit;
+  QueryFilter bodiesOnly;
+  bodiesOnly.statics = false;
+  const auto hit = w.rayCast(r.origin, kPickDistance * r.direction, bodiesOnly);
+  return hit ? hit->target.body : BodyId{};
 }
 
 Vec3 viewPlaneDrag(const scenes::CameraDesc& c, int h, double dx, double dy, const Vec3& anchor) {

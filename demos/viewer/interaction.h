@@ -18,7 +18,11 @@ struct Ray {
 /// the viewport's bottom left, GL convention).
 Ray pixelRay(const scenes::CameraDesc& c, int w, int h, double px, double py);
 
-/// The body whose bounds the ray enters first (unset when none).
+/// How far a pick ray reaches, m.
+inline constexpr float kPickDistance = 1000.0f;
+
+/// The body the ray hits first within kPickDistance (HybridWorld::rayCast: its shape when
+/// rigid, its particle spheres when particles; static geometry is looked through), or unset.
 BodyId pickBody(const HybridWorld& w, const Ray& r);
 
 /// The world displacement, in the view plane through `anchor`, of a mouse drag of (dx, dy)

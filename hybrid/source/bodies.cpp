@@ -38,6 +38,7 @@ void HybridWorld::Impl::releaseSlot(std::uint32_t index) {
 void HybridWorld::Impl::insertParticleBody(std::uint32_t index) {
   particleBodies.insert(std::lower_bound(particleBodies.begin(), particleBodies.end(), index),
                         index);
+  bodies[index].particle.bounds = particles.bounds(bodies[index].particle.group);
 }
 
 void HybridWorld::Impl::eraseParticleBody(std::uint32_t index) {

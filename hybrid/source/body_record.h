@@ -35,6 +35,9 @@ struct ParticlePart {
   // to rigid); known once the group has been through a step.
   std::uint32_t lastContacts = 0;
   bool contactsKnown = false;
+  // Bounds of the particle spheres, refreshed whenever the positions change (entering
+  // Particles, and each step's fit in stage 6): the spatial queries' per-group culling volume.
+  Aabb bounds;
 };
 
 // The body's rigid proxy in the particle world: Rigid, near particles (or pinned by a rope).

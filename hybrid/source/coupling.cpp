@@ -225,7 +225,7 @@ void HybridWorld::Impl::stageGather() {
       const Aabb box = inflate({fromBt(lo), fromBt(hi)}, travel);
       const float centre = up.dot(fromBt(b.rigid.body->getCenterOfMassPosition()));
       for (std::size_t k = 0; k < groupBounds.size(); ++k) {
-        if (!overlap(box, groupBounds[k])) continue;
+        if (!detail::overlap(box, groupBounds[k])) continue;
         needed = true;
         // The group's lowest point along `up` above the body's centre: it rests on the body
         // (or falls onto it), pushing it into whatever holds it.

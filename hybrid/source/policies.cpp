@@ -19,6 +19,7 @@ void HybridWorld::Impl::stagePolicies() {
   for (std::uint32_t k : particleBodies) {
     Body& b = bodies[k];
     ++b.policy.framesInRep;
+    b.particle.bounds = particles.bounds(b.particle.group);  // the spatial queries' culling
     try {
       bridge::FitOptions fit;
       fit.warmStart = b.particle.pose.orientation;

@@ -28,6 +28,7 @@ StaticId HybridWorld::Impl::addStatic(std::unique_ptr<btCollisionShape> shape,
   const StaticId id = staticSlots.acquire();
   if (id.index == statics.size()) statics.emplace_back();
   statics[id.index] = std::move(g);
+  statics[id.index].body->setUserIndex2(int(id.index));  // the spatial queries' StaticId
   return id;
 }
 

@@ -147,9 +147,10 @@ void HybridWorld::Impl::closeGap(btRigidBody& body) const {
 bool HybridWorld::Impl::boundsTouchParticles(const Aabb& box, std::uint32_t self) const {
   const Aabb grown = inflate(box, settings.contactSlop);
   for (std::uint32_t k : particleBodies)
-    if (k != self && overlap(grown, particles.bounds(bodies[k].particle.group))) return true;
+    if (k != self && detail::overlap(grown, particles.bounds(bodies[k].particle.group)))
+      return true;
   for (const detail::Rope& r : ropes)
-    if (r.group.isSet() && overlap(grown, particles.bounds(r.group))) return true;
+    if (r.group.isSet() && detail::overlap(grown, particles.bounds(r.group))) return true;
   return false;
 }
 

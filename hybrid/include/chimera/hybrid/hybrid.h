@@ -5,3 +5,4 @@
 #include <chimera/hybrid/body.h>
 #include <chimera/hybrid/events.h>
 #include <chimera/hybrid/hybrid_world.h>
+#include <chimera/hybrid/spatial_queries.h>

@@ -13,12 +13,14 @@
 #include <chimera/bridge/conversion.h>
 #include <chimera/hybrid/body.h>
 #include <chimera/hybrid/events.h>
+#include <chimera/hybrid/spatial_queries.h>
 #include <chimera/pbd/error.h>
 #include <chimera/pbd/particle_world.h>
 
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <span>
 #include <vector>
 
@@ -189,6 +191,39 @@ class HybridWorld {
   /// Particle positions of a body in Particles (empty in Rigid). Invalidated by any structural
   /// change (creation, destruction, switch).
   std::span<const Vec3> particlePositions(BodyId id) const;
+
+  // ---- spatial queries (both representations; hybrid/README.md, "Spatial queries") ----
+
+  /// The closest hit of the segment from `origin` to `origin + translation`, or nothing.
+  /// Rigid bodies and static geometry through Bullet's rayTest, particle bodies through their
+  /// particle spheres (only groups whose bounds the segment crosses are scanned). A shape that
+  /// contains `origin` is not hit from inside. Throws chimera::Error on non-finite input or a
+  /// zero translation.
+  std::optional<QueryHit> rayCast(const Vec3& origin, const Vec3& translation,
+                                  const QueryFilter& filter = {}) const;
+  /// Every hit of the segment, at most one per target (its first), sorted by fraction (ties:
+  /// bodies by index, then static geometry by index). Throws like rayCast.
+  std::vector<QueryHit> rayCastAll(const Vec3& origin, const Vec3& translation,
+                                   const QueryFilter& filter = {}) const;
+  /// The first hit of a sphere of `radius` swept from `centre` by `translation` (shapeCast
+  /// with a sphere). Throws on non-finite input, a radius <= 0 or a zero translation.
+  std::optional<QueryHit> sphereCast(const Vec3& centre, float radius, const Vec3& translation,
+                                     const QueryFilter& filter = {}) const;
+  /// The first hit of `shape` (Box, Sphere or Capsule, in its body frame) swept without
+  /// rotation from `start` by `translation`: Bullet's convexSweepTest against rigid bodies and
+  /// static geometry, Bullet's GJK convex cast against each candidate particle sphere. Targets
+  /// the shape already overlaps at `start` are not reported (use overlap). Throws on another
+  /// shape type, an invalid shape, a pose that is not finite and unit, or a zero translation.
+  std::optional<QueryHit> shapeCast(const bridge::ShapeDesc& shape, const Pose& start,
+                                    const Vec3& translation, const QueryFilter& filter = {}) const;
+  /// Every target that `shape` (Box, Sphere or Capsule) placed at `pose` overlaps (Rigid and
+  /// static: Bullet's contactTest, penetration > 0; Particles: any particle sphere
+  /// intersecting the shape), each once, bodies by index then static geometry by index. The
+  /// hits' point, normal and fraction are unset (QueryTarget only). Throws like shapeCast.
+  std::vector<QueryTarget> overlap(const bridge::ShapeDesc& shape, const Pose& pose,
+                                   const QueryFilter& filter = {}) const;
+  /// overlap() with the axis-aligned box `box` (non-empty, finite).
+  std::vector<QueryTarget> overlapAabb(const Aabb& box, const QueryFilter& filter = {}) const;
 
   // ---- actions (both representations) ----
 
