@@ -99,7 +99,7 @@ void HybridWorld::setVelocity(BodyId id, const Vec3& linear, const Vec3& angular
     if (b.rigid.quarantined) {
       // Lifts a quarantine: back into the Bullet world at its restored pose.
       b.rigid.quarantined = false;
-      impl_->world->addRigidBody(b.rigid.body.get());
+      detail::addToBullet(*impl_->world, *b.rigid.body, b.def.filter);
     }
     b.rigid.body->setLinearVelocity(detail::bt(linear));
     b.rigid.body->setAngularVelocity(detail::bt(angular));

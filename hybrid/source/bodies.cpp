@@ -101,7 +101,9 @@ BodyId HybridWorld::createBody(const BodyDef& def) {
     s.orientation = pose.orientation;
     s.linearVelocity = def.linearVelocity;
     s.angularVelocity = def.angularVelocity;
-    group = w.particles.addGroup(bridge::rigidToCluster(*cluster, s));
+    pbd::GroupDef g = bridge::rigidToCluster(*cluster, s);
+    g.filter = def.filter;
+    group = w.particles.addGroup(g);
     w.layoutChanged = true;
   }
 
@@ -132,7 +134,7 @@ BodyId HybridWorld::createBody(const BodyDef& def) {
   b.rigid.body->setUserIndex(int(index));
   w.countPolicies(b, +1);
   if (b.rep == Representation::Rigid)
-    w.world->addRigidBody(b.rigid.body.get());
+    detail::addToBullet(*w.world, *b.rigid.body, def.filter);
   else
     w.insertParticleBody(index);
   ++w.liveBodies;

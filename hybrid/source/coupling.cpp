@@ -154,6 +154,7 @@ pbd::ProxyHandle HybridWorld::Impl::ensureProxy(Body& b) {
   def.linearVelocity = fromBt(b.rigid.body->getLinearVelocity());
   def.angularVelocity = fromBt(b.rigid.body->getAngularVelocity());
   def.material = particleMaterial(b.def.material);
+  def.filter = b.def.filter;
   try {
     b.proxy.handle = particles.addRigidProxy(def);
     ++proxyCount;

@@ -46,6 +46,7 @@ RopeId HybridWorld::createRope(const RopeDef& def) {
     g.distances.push_back(d);
   }
   g.material = particleMaterial(def.material);
+  g.filter = def.filter;
   const pbd::GroupHandle group = w.particles.addGroup(g);
   w.layoutChanged = true;
   const std::uint32_t particleOf[2] = {0, std::uint32_t(def.points.size() - 1)};

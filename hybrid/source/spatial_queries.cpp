@@ -139,10 +139,15 @@ btTransform btPose(const Pose& p) {
 struct QueryContext {
   const chimera::detail::SlotPool<BodyTag>& bodySlots;
   const chimera::detail::SlotPool<StaticTag>& staticSlots;
+  const std::vector<Body>& bodies;
+  const std::vector<detail::StaticGeometry>& statics;
   const QueryFilter& filter;
 
   bool accept(const QueryTarget& t) const {
     if (t.body.isSet() ? !filter.bodies : !filter.statics) return false;
+    const std::uint32_t layer = t.body.isSet() ? bodies[t.body.index].def.filter.layer
+                                               : statics[t.staticGeometry.index].filter.layer;
+    if ((layer & filter.mask) == 0u) return false;
     return !filter.accept || filter.accept(t);
   }
   // The target of a Bullet object: a body (user index = body slot) or static geometry (user
@@ -179,7 +184,7 @@ struct RayCollector : btCollisionWorld::RayResultCallback {
   btVector3 from, to;
 
   bool needsCollision(btBroadphaseProxy* p) const override {
-    return RayResultCallback::needsCollision(p) && ctx.acceptProxy(p);
+    return ctx.acceptProxy(p);  // the QueryFilter decides, not Bullet's group and mask
   }
   btScalar addSingleResult(btCollisionWorld::LocalRayResult& r, bool normalInWorld) override {
     QueryHit h;
@@ -207,9 +212,7 @@ struct SweepCollector : btCollisionWorld::ConvexResultCallback {
   const QueryContext& ctx;
   std::optional<QueryHit> best;
 
-  bool needsCollision(btBroadphaseProxy* p) const override {
-    return ConvexResultCallback::needsCollision(p) && ctx.acceptProxy(p);
-  }
+  bool needsCollision(btBroadphaseProxy* p) const override { return ctx.acceptProxy(p); }
   btScalar addSingleResult(btCollisionWorld::LocalConvexResult& r, bool normalInWorld) override {
     if (!(r.m_hitFraction > 0.0f)) return m_closestHitFraction;  // overlapping at the start
     QueryHit h;
@@ -234,9 +237,7 @@ struct OverlapCollector : btCollisionWorld::ContactResultCallback {
   const btCollisionObject& query;
   std::vector<QueryTarget>& out;
 
-  bool needsCollision(btBroadphaseProxy* p) const override {
-    return ContactResultCallback::needsCollision(p) && ctx.acceptProxy(p);
-  }
+  bool needsCollision(btBroadphaseProxy* p) const override { return ctx.acceptProxy(p); }
   btScalar addSingleResult(btManifoldPoint& cp, const btCollisionObjectWrapper* a, int, int,
                            const btCollisionObjectWrapper* b, int, int) override {
     if (!(cp.getDistance() < 0.0f)) return 0.0f;
@@ -258,7 +259,7 @@ std::optional<QueryHit> HybridWorld::rayCast(const Vec3& origin, const Vec3& tra
   detail::requireFinite("rayCast: origin", origin);
   requireTranslation("rayCast: translation", translation);
   const Impl& w = *impl_;
-  const QueryContext ctx{w.bodySlots, w.staticSlots, filter};
+  const QueryContext ctx{w.bodySlots, w.staticSlots, w.bodies, w.statics, filter};
   RayCollector rays(ctx, false, hits);
   rays.from = bt(origin);
   rays.to = bt(origin + translation);
@@ -295,7 +296,7 @@ std::vector<QueryHit> HybridWorld::rayCastAll(const Vec3& origin, const Vec3& tr
   detail::requireFinite("rayCastAll: origin", origin);
   requireTranslation("rayCastAll: translation", translation);
   const Impl& w = *impl_;
-  const QueryContext ctx{w.bodySlots, w.staticSlots, filter};
+  const QueryContext ctx{w.bodySlots, w.staticSlots, w.bodies, w.statics, filter};
   RayCollector rays(ctx, true, hits);
   rays.from = bt(origin);
   rays.to = bt(origin + translation);
@@ -347,7 +348,7 @@ std::optional<QueryHit> HybridWorld::shapeCast(const bridge::ShapeDesc& shape, c
   detail::validatePose(start, "shapeCast: start");
   requireTranslation("shapeCast: translation", translation);
   const Impl& w = *impl_;
-  const QueryContext ctx{w.bodySlots, w.staticSlots, filter};
+  const QueryContext ctx{w.bodySlots, w.staticSlots, w.bodies, w.statics, filter};
   const bridge::BulletShape cast = bridge::makeBulletShape(shape);
   const auto* convex = static_cast<const btConvexShape*>(cast.get());
   Pose end = start;
@@ -412,7 +413,7 @@ std::vector<QueryTarget> HybridWorld::overlap(const bridge::ShapeDesc& shape, co
   requireQueryShape(shape, "overlap");
   detail::validatePose(pose, "overlap: pose");
   const Impl& w = *impl_;
-  const QueryContext ctx{w.bodySlots, w.staticSlots, filter};
+  const QueryContext ctx{w.bodySlots, w.staticSlots, w.bodies, w.statics, filter};
   std::vector<QueryTarget> out;
   const bridge::BulletShape probeShape = bridge::makeBulletShape(shape);
   btCollisionObject probe;

@@ -13,9 +13,15 @@ using detail::validatePose;
 
 StaticId HybridWorld::Impl::addStatic(std::unique_ptr<btCollisionShape> shape,
                                       std::unique_ptr<btTriangleMesh> mesh, const btTransform& pose,
-                                      const Material& m, const pbd::Collider* collider) {
+                                      const Material& m, const pbd::Collider* collider,
+                                      const CollisionFilter& filter) {
   detail::StaticGeometry g;
-  if (collider) g.collider = particles.addCollider(*collider);  // may throw: nothing added yet
+  g.filter = filter;
+  if (collider) {
+    pbd::Collider c = *collider;
+    c.filter = filter;
+    g.collider = particles.addCollider(c);  // may throw: nothing added yet
+  }
   btRigidBody::btRigidBodyConstructionInfo info(0.0f, nullptr, shape.get());
   info.m_startWorldTransform = pose;
   info.m_friction = m.friction;
@@ -24,7 +30,7 @@ StaticId HybridWorld::Impl::addStatic(std::unique_ptr<btCollisionShape> shape,
   g.body->setUserIndex(-1);
   g.shape = std::move(shape);
   g.mesh = std::move(mesh);
-  world->addRigidBody(g.body.get());
+  detail::addToBullet(*world, *g.body, filter);
   const StaticId id = staticSlots.acquire();
   if (id.index == statics.size()) statics.emplace_back();
   statics[id.index] = std::move(g);
@@ -41,7 +47,8 @@ void HybridWorld::removeStatic(StaticId id) {
   w.staticSlots.release(id.index);
 }
 
-StaticId HybridWorld::addStaticPlane(const Vec3& normal, float offset, const Material& m) {
+StaticId HybridWorld::addStaticPlane(const Vec3& normal, float offset, const Material& m,
+                                     const CollisionFilter& filter) {
   const float n = normal.norm();
   if (!finite(normal) || !(n > 1e-6f))
     fail("addStaticPlane: normal = (", normal.x(), ", ", normal.y(), ", ", normal.z(),
@@ -52,10 +59,11 @@ StaticId HybridWorld::addStaticPlane(const Vec3& normal, float offset, const Mat
   const Vec3 unit = normal / n;
   const pbd::Collider c = pbd::Collider::plane(unit, offset, particleMaterial(m));
   return impl_->addStatic(std::make_unique<btStaticPlaneShape>(detail::bt(unit), offset), nullptr,
-                          btTransform::getIdentity(), m, &c);
+                          btTransform::getIdentity(), m, &c, filter);
 }
 
-StaticId HybridWorld::addStaticBox(const Vec3& half, const Pose& pose, const Material& m) {
+StaticId HybridWorld::addStaticBox(const Vec3& half, const Pose& pose, const Material& m,
+                                   const CollisionFilter& filter) {
   if (!finite(half) || !(half.minCoeff() > 0.0f))
     fail("addStaticBox: half = (", half.x(), ", ", half.y(), ", ", half.z(),
          ") must be finite and > 0");
@@ -66,12 +74,12 @@ StaticId HybridWorld::addStaticBox(const Vec3& half, const Pose& pose, const Mat
   const pbd::Collider c = pbd::Collider::box(half, unit, particleMaterial(m));
   return impl_->addStatic(std::make_unique<btBoxShape>(detail::bt(half)), nullptr,
                           btTransform(detail::bt(unit.orientation), detail::bt(unit.position)), m,
-                          &c);
+                          &c, filter);
 }
 
 StaticId HybridWorld::addStaticMesh(std::span<const Vec3> vertices,
                                     std::span<const std::array<std::uint32_t, 3>> triangles,
-                                    const Material& m) {
+                                    const Material& m, const CollisionFilter& filter) {
   if (triangles.empty()) fail("addStaticMesh: triangles is empty");
   for (std::size_t i = 0; i < vertices.size(); ++i)
     if (!finite(vertices[i])) fail("addStaticMesh: vertices[", i, "] is not finite");
@@ -91,7 +99,8 @@ StaticId HybridWorld::addStaticMesh(std::span<const Vec3> vertices,
       pbd::TriangleMeshShape::create({vertices.begin(), vertices.end()},
                                      {triangles.begin(), triangles.end()}),
       Pose{}, particleMaterial(m));
-  return impl_->addStatic(std::move(shape), std::move(mesh), btTransform::getIdentity(), m, &c);
+  return impl_->addStatic(std::move(shape), std::move(mesh), btTransform::getIdentity(), m, &c,
+                          filter);
 }
 
 }  // namespace chimera

@@ -122,6 +122,8 @@ bool HybridWorld::Impl::rigidTouching(btRigidBody& body, std::uint32_t self) con
   TouchProbe probe;
   probe.self = &body;
   probe.slop = settings.contactSlop;
+  probe.m_collisionFilterGroup = int(bodies[self].def.filter.layer);  // what it collides with
+  probe.m_collisionFilterMask = int(bodies[self].def.filter.mask);
   world->contactTest(&body, probe);
   if (probe.touching) return true;
   btVector3 lo, hi;
@@ -129,7 +131,7 @@ bool HybridWorld::Impl::rigidTouching(btRigidBody& body, std::uint32_t self) con
   return boundsTouchParticles({fromBt(lo), fromBt(hi)}, self);
 }
 
-void HybridWorld::Impl::closeGap(btRigidBody& body) const {
+void HybridWorld::Impl::closeGap(btRigidBody& body, std::uint32_t self) const {
   // A cluster's surface is its particles' spheres, which the bridge's inertia map puts a few
   // millimetres outside the shape (2% for a 5-layer box): a body that rested as particles
   // would hang that far above its support as a rigid body, and drop. A gap below the contact
@@ -137,6 +139,8 @@ void HybridWorld::Impl::closeGap(btRigidBody& body) const {
   TouchProbe probe;
   probe.self = &body;
   probe.slop = settings.contactSlop;
+  probe.m_collisionFilterGroup = int(bodies[self].def.filter.layer);
+  probe.m_collisionFilterMask = int(bodies[self].def.filter.mask);
   world->contactTest(&body, probe);
   if (!(probe.closest > 0.0f && probe.closest < settings.contactSlop)) return;
   btTransform t = body.getWorldTransform();
@@ -166,7 +170,9 @@ bool HybridWorld::Impl::toParticles(std::uint32_t index, SwitchCause cause) {
     // Bullet's free-flight velocity lags the true one by g dt / 2 (see hybrid_world.h).
     e.freeFlight = !rigidTouching(*b.rigid.body, index);
     if (e.freeFlight) s.linearVelocity += 0.5f * settings.fixedDt * settings.gravity;
-    b.particle.group = particles.addGroup(bridge::rigidToCluster(*b.cluster, s, &e.report));
+    pbd::GroupDef g = bridge::rigidToCluster(*b.cluster, s, &e.report);
+    g.filter = b.def.filter;
+    b.particle.group = particles.addGroup(g);
     b.particle.pose = s.pose();
   } catch (const Error&) {
     return false;  // a non-finite body: it stays rigid (the step never throws)
@@ -203,7 +209,7 @@ bool HybridWorld::Impl::toRigid(std::uint32_t index, SwitchCause cause) {
     // has not been stepped yet is judged by a contact probe of the rigid body.
     e.freeFlight = b.particle.contactsKnown ? b.particle.lastContacts == 0
                                             : !rigidTouching(*b.rigid.body, index);
-    closeGap(*b.rigid.body);
+    closeGap(*b.rigid.body, index);
     if (e.freeFlight)
       b.rigid.body->setLinearVelocity(
           detail::bt(c.state.linearVelocity - 0.5f * settings.fixedDt * settings.gravity));
@@ -219,7 +225,7 @@ bool HybridWorld::Impl::toRigid(std::uint32_t index, SwitchCause cause) {
   }
   b.rigid.body->forceActivationState(ACTIVE_TAG);
   b.rigid.body->setDeactivationTime(0.0f);
-  world->addRigidBody(b.rigid.body.get());
+  detail::addToBullet(*world, *b.rigid.body, b.def.filter);
   b.rep = Representation::Rigid;
   b.policy.framesInRep = 0;
   b.policy.restFrames = 0;
@@ -306,7 +312,7 @@ void HybridWorld::Impl::fracture(std::uint32_t index) {
     b.rigid.body->setLinearVelocity(
         detail::bt(freeFlight ? Vec3(s.linearVelocity - 0.5f * settings.fixedDt * settings.gravity)
                               : s.linearVelocity));
-    world->addRigidBody(b.rigid.body.get());
+    detail::addToBullet(*world, *b.rigid.body, b.def.filter);
     ++liveBodies;
     e.fragments.push_back(idOf(k));
   }

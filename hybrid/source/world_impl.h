@@ -82,6 +82,27 @@ struct StaticGeometry {
   std::unique_ptr<btCollisionShape> shape;
   std::unique_ptr<btRigidBody> body;
   pbd::ColliderHandle collider;
+  CollisionFilter filter;
+};
+
+// Adds a body or a static to Bullet with its filter as the broadphase proxy's group and mask:
+// Bullet's own rule, (group0 & mask1) && (group1 & mask0), is CollisionFilter::collides. With
+// the default filter (1, ~0) a dynamic body gets exactly what addRigidBody(body) gives it.
+inline void addToBullet(btDiscreteDynamicsWorld& w, btRigidBody& b, const CollisionFilter& f) {
+  w.addRigidBody(&b, int(f.layer), int(f.mask));
+}
+
+// The pair filter of Bullet's broadphase: the filters' rule, and never two static objects
+// (what Bullet's default static mask, AllFilter ^ StaticFilter, achieves for default statics).
+struct PairFilter : btOverlapFilterCallback {
+  bool needBroadphaseCollision(btBroadphaseProxy* p0, btBroadphaseProxy* p1) const override {
+    if ((p0->m_collisionFilterGroup & p1->m_collisionFilterMask) == 0 ||
+        (p1->m_collisionFilterGroup & p0->m_collisionFilterMask) == 0)
+      return false;
+    const auto* a = static_cast<const btCollisionObject*>(p0->m_clientObject);
+    const auto* b = static_cast<const btCollisionObject*>(p1->m_clientObject);
+    return !(a->isStaticObject() && b->isStaticObject());
+  }
 };
 
 struct Rope {
@@ -104,6 +125,7 @@ struct HybridWorld::Impl {
   std::unique_ptr<btBroadphaseInterface> broadphase;
   std::unique_ptr<btSequentialImpulseConstraintSolver> solver;
   std::unique_ptr<btDiscreteDynamicsWorld> world;
+  detail::PairFilter pairFilter;
   pbd::ParticleWorld particles;
 
   // Records indexed by slot; the pools hold generations and free lists.
@@ -176,7 +198,8 @@ struct HybridWorld::Impl {
 
   // ---- static geometry (static_geometry.cpp) ----
   StaticId addStatic(std::unique_ptr<btCollisionShape> shape, std::unique_ptr<btTriangleMesh> mesh,
-                     const btTransform& pose, const Material& m, const pbd::Collider* collider);
+                     const btTransform& pose, const Material& m, const pbd::Collider* collider,
+                     const CollisionFilter& filter);
 
   // ---- the template cache (template_cache.cpp) ----
   std::shared_ptr<const bridge::ClusterTemplate> clusterFor(const BodyDef& def,
@@ -194,7 +217,7 @@ struct HybridWorld::Impl {
   void stageCommands();
   void queueSwitch(std::uint32_t index, Representation to, SwitchCause cause);
   bool rigidTouching(btRigidBody& body, std::uint32_t self) const;
-  void closeGap(btRigidBody& body) const;
+  void closeGap(btRigidBody& body, std::uint32_t self) const;
   bool boundsTouchParticles(const Aabb& box, std::uint32_t self) const;
   bool toParticles(std::uint32_t index, SwitchCause cause);
   bool toRigid(std::uint32_t index, SwitchCause cause);

@@ -25,7 +25,8 @@ void ParticleWorld::Impl::findCandidates(float dt) {
     hash.findPairs(
         x, radius, margin,
         [this](std::uint32_t a, std::uint32_t b) {
-          return owner[a] != owner[b] && (w[a] > 0.0f || w[b] > 0.0f);
+          return owner[a] != owner[b] && (w[a] > 0.0f || w[b] > 0.0f) &&
+                 groups[owner[a]].filter.collides(groups[owner[b]].filter);
         },
         pairs);
   }
@@ -53,7 +54,7 @@ void ParticleWorld::Impl::findCandidates(float dt) {
     const Collider& col = colliders[c].collider;
     for (std::size_t k = 0; k < groups.size(); ++k) {
       const GroupRec& g = groups[k];
-      if (!g.collideColliders) continue;
+      if (!g.collideColliders || !g.filter.collides(col.filter)) continue;
       if (closestSurface(col, col.pose, groupCentre[k], groupRadius[k]).distance >= groupRadius[k])
         continue;
       for (std::uint32_t i = g.particles.first; i < g.particles.end(); ++i) {
@@ -72,7 +73,7 @@ void ParticleWorld::Impl::findCandidates(float dt) {
       const Pose world = worldPose(pr.pose, pr.shapes[sh].pose);
       for (std::size_t gk = 0; gk < groups.size(); ++gk) {
         const GroupRec& g = groups[gk];
-        if (!g.collideProxies) continue;
+        if (!g.collideProxies || !g.filter.collides(pr.filter)) continue;
         // Both move: the particle up to `travel`, the body's point there up to
         // (|v| + |omega| |x - c|) dt.
         const float groupReach =

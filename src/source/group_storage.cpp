@@ -29,6 +29,7 @@ GroupHandle ParticleWorld::Impl::add(const GroupDef& def) {
   rec.collideGroups = def.collideWithGroups;
   rec.collideColliders = def.collideWithColliders;
   rec.collideProxies = def.collideWithProxies;
+  rec.filter = def.filter;
   rec.quarantined = false;
 
   for (const ParticleDef& p : def.particles) {

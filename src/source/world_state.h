@@ -80,6 +80,7 @@ struct GroupRec {
   Range particles, distances, volumes, attachments, shapes, generals;
   Material material;
   bool collideGroups, collideColliders, collideProxies, quarantined;
+  CollisionFilter filter;
 };
 
 struct ColliderRec {
@@ -100,6 +101,7 @@ struct ProxyRec {
   Mat3 invInertiaWorld = Mat3::Zero();
   Vec3 vStart = Vec3::Zero(), omegaStart = Vec3::Zero();  // at the start of the sub-step
   Material material;
+  CollisionFilter filter;
   ProxyImpulse impulse;
   bool alive = false;
 };

@@ -17,6 +17,10 @@ using Vec3 = pbd::Vec3;
 using Quat = pbd::Quat;
 using Pose = pbd::Pose;
 using Aabb = pbd::Aabb;
+/// 32 layer bits and 32 mask bits; two things collide iff (a.layer & b.mask) != 0 and
+/// (b.layer & a.mask) != 0 (pbd/types.h). Bodies, static geometry and ropes carry one, in both
+/// representations (hybrid/README.md, "Collision filtering").
+using CollisionFilter = pbd::CollisionFilter;
 
 /// Identity of a body for its whole life: an index plus a generation (Box2D's b2BodyId). It
 /// stays valid across switches of representation and is detected as stale once the body is
@@ -105,6 +109,9 @@ struct BodyDef {
   std::shared_ptr<const bridge::ClusterTemplate> clusterTemplate;
   Representation representation = Representation::Rigid;
   Policies policies;
+  /// Which bodies, ropes and static geometry it collides with, whichever representation it or
+  /// they are in; kept across switches and by its fragments. Any bits are valid.
+  CollisionFilter filter;
 };
 
 }  // namespace chimera

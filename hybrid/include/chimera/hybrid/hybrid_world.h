@@ -81,6 +81,9 @@ struct RopeDef {
   /// Body the first / last particle hangs from (unset: free end), at a point in its body frame.
   BodyId startBody, endBody;
   Vec3 startLocal = Vec3::Zero(), endLocal = Vec3::Zero();
+  /// Which bodies and static geometry the rope's particles collide with (its pins hold
+  /// regardless).
+  CollisionFilter filter;
 };
 
 /// The hybrid world (hybrid/README.md).
@@ -100,14 +103,17 @@ class HybridWorld {
 
   /// The half-space below `normal . x = offset` (normal normalised). Bullet: btStaticPlaneShape;
   /// particles: a plane collider.
-  StaticId addStaticPlane(const Vec3& normal, float offset, const Material& m = {});
+  /// `filter`: which bodies and ropes it collides with (every static takes one).
+  StaticId addStaticPlane(const Vec3& normal, float offset, const Material& m = {},
+                          const CollisionFilter& filter = {});
   /// A static box of half extents `half` (outer size, m) placed at `pose`.
-  StaticId addStaticBox(const Vec3& half, const Pose& pose, const Material& m = {});
+  StaticId addStaticBox(const Vec3& half, const Pose& pose, const Material& m = {},
+                        const CollisionFilter& filter = {});
   /// A static triangle mesh (Bullet: btBvhTriangleMeshShape; particles: the particle world's
   /// BVH mesh collider). Need not be closed; triangles face counter-clockwise side out.
   StaticId addStaticMesh(std::span<const Vec3> vertices,
                          std::span<const std::array<std::uint32_t, 3>> triangles,
-                         const Material& m = {});
+                         const Material& m = {}, const CollisionFilter& filter = {});
   /// Removes a piece of static geometry (its Bullet body and its particle collider). Throws
   /// chimera::Error on a stale or unknown id, world unchanged.
   void removeStatic(StaticId id);

@@ -37,6 +37,8 @@ struct QueryHit {
 struct QueryFilter {
   bool bodies = true;   ///< Report bodies.
   bool statics = true;  ///< Report static geometry.
+  /// Layers considered: a target whose CollisionFilter::layer shares no bit with it is skipped.
+  std::uint32_t mask = ~0u;
   /// Optional user test, called with each candidate before its geometry is tested; false skips
   /// it (the closest-hit queries then look behind it). Must not change the world.
   std::function<bool(const QueryTarget&)> accept;

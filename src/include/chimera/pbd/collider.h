@@ -96,6 +96,8 @@ struct Collider {
   std::vector<Eigen::Vector4f> planes;            ///< ConvexHull only: at least 4, bounded.
   std::shared_ptr<const TriangleMeshShape> mesh;  ///< TriangleMesh only.
   Material material;
+  /// Which groups it collides with (as a static collider; a proxy's shapes use the proxy's).
+  CollisionFilter filter;
 
   /// A ground plane through `offset * normal`.
   static Collider plane(const Vec3& normal, float offset, const Material& m = {});

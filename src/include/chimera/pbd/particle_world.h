@@ -43,6 +43,8 @@ struct RigidProxyDef {
   Vec3 linearVelocity = Vec3::Zero();   ///< m/s.
   Vec3 angularVelocity = Vec3::Zero();  ///< rad/s, world frame.
   Material material;
+  /// Which groups it collides with (the shapes' own Collider::filter is not read).
+  CollisionFilter filter;
 };
 
 /// What the particles did to a proxy during the last step.
@@ -124,6 +126,9 @@ struct GroupDef {
   /// Contacts with the kinematic proxies of rigid bodies (addProxy); independent of
   /// collideWithColliders.
   bool collideWithProxies = true;
+  /// Which other groups, colliders and proxies it collides with (CollisionFilter::collides),
+  /// on top of the three switches above.
+  CollisionFilter filter;
 };
 
 /// World configuration.

@@ -13,6 +13,19 @@ using Vec3 = Eigen::Vector3f;
 using Mat3 = Eigen::Matrix3f;
 using Quat = Eigen::Quaternionf;
 
+/// Collision filter of a group, a collider or a rigid proxy: 32 layer bits it is in and 32 mask
+/// bits of the layers it collides with. Two things collide iff each one's layer meets the
+/// other's mask (Bullet's broadphase rule for collision groups and masks).
+struct CollisionFilter {
+  std::uint32_t layer = 1u;  ///< Layers this belongs to.
+  std::uint32_t mask = ~0u;  ///< Layers this collides with.
+  /// (layer & o.mask) != 0 && (o.layer & mask) != 0.
+  bool collides(const CollisionFilter& o) const {
+    return (layer & o.mask) != 0u && (o.layer & mask) != 0u;
+  }
+  bool operator==(const CollisionFilter&) const = default;
+};
+
 /// Axis-aligned bounding box in world space (metres). Empty when min > max.
 struct Aabb {
   Vec3 min = Vec3::Constant(std::numeric_limits<float>::infinity());
