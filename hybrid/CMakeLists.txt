@@ -8,6 +8,7 @@ chimera_add_module(hybrid
   source/template_cache.cpp
   source/queries.cpp
   source/spatial_queries.cpp
+  source/collision_filtering.cpp
   source/actions.cpp
   source/ropes.cpp
   source/switching.cpp

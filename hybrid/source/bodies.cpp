@@ -29,6 +29,12 @@ void HybridWorld::Impl::countPolicies(const Body& b, int sign) {
 }
 
 void HybridWorld::Impl::releaseSlot(std::uint32_t index) {
+  // The slot's ignored pairs go with it (the next body in the slot starts with none).
+  const auto before = ignoredPairs.size();
+  std::erase_if(ignoredPairs, [&](std::uint64_t k) {
+    return std::uint32_t(k >> 32) == index || std::uint32_t(k) == index;
+  });
+  if (ignoredPairs.size() != before) pushIgnoredPairs();
   Body& b = bodies[index];
   countPolicies(b, -1);
   b = Body{};
@@ -103,6 +109,7 @@ BodyId HybridWorld::createBody(const BodyDef& def) {
     s.angularVelocity = def.angularVelocity;
     pbd::GroupDef g = bridge::rigidToCluster(*cluster, s);
     g.filter = def.filter;
+    g.owner = w.bodySlots.peekNext();
     group = w.particles.addGroup(g);
     w.layoutChanged = true;
   }

@@ -155,6 +155,7 @@ pbd::ProxyHandle HybridWorld::Impl::ensureProxy(Body& b) {
   def.angularVelocity = fromBt(b.rigid.body->getAngularVelocity());
   def.material = particleMaterial(b.def.material);
   def.filter = b.def.filter;
+  def.owner = std::uint32_t(b.rigid.body->getUserIndex());  // the ignore list's key
   try {
     b.proxy.handle = particles.addRigidProxy(def);
     ++proxyCount;

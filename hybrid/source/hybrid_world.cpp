@@ -60,6 +60,7 @@ HybridWorld::Impl::Impl(const HybridSettings& s) : settings(s), particles(partic
   solver = std::make_unique<btSequentialImpulseConstraintSolver>();
   world = std::make_unique<btDiscreteDynamicsWorld>(dispatcher.get(), broadphase.get(),
                                                     solver.get(), config.get());
+  pairFilter.ignored = &ignoredPairs;
   world->getPairCache()->setOverlapFilterCallback(&pairFilter);
   world->setGravity(detail::bt(s.gravity));
   world->getSolverInfo().m_numIterations = s.solverIterations;

@@ -172,6 +172,7 @@ bool HybridWorld::Impl::toParticles(std::uint32_t index, SwitchCause cause) {
     if (e.freeFlight) s.linearVelocity += 0.5f * settings.fixedDt * settings.gravity;
     pbd::GroupDef g = bridge::rigidToCluster(*b.cluster, s, &e.report);
     g.filter = b.def.filter;
+    g.owner = index;  // the ignore list's key (ignoreCollision)
     b.particle.group = particles.addGroup(g);
     b.particle.pose = s.pose();
   } catch (const Error&) {

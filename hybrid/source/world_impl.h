@@ -14,6 +14,7 @@
 
 #include <btBulletDynamicsCommon.h>
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 #include <memory>
@@ -92,16 +93,27 @@ inline void addToBullet(btDiscreteDynamicsWorld& w, btRigidBody& b, const Collis
   w.addRigidBody(&b, int(f.layer), int(f.mask));
 }
 
-// The pair filter of Bullet's broadphase: the filters' rule, and never two static objects
-// (what Bullet's default static mask, AllFilter ^ StaticFilter, achieves for default statics).
+// Key of an unordered pair of body slots in the ignore list.
+inline std::uint64_t pairKey(std::uint32_t a, std::uint32_t b) {
+  return a < b ? (std::uint64_t(a) << 32) | b : (std::uint64_t(b) << 32) | a;
+}
+
+// The pair filter of Bullet's broadphase: the filters' rule, never two static objects (what
+// Bullet's default static mask, AllFilter ^ StaticFilter, achieves for default statics), and
+// not a pair of bodies in the ignore list (body slots are the objects' user indices).
 struct PairFilter : btOverlapFilterCallback {
+  const std::vector<std::uint64_t>* ignored = nullptr;  // sorted pairKeys
   bool needBroadphaseCollision(btBroadphaseProxy* p0, btBroadphaseProxy* p1) const override {
     if ((p0->m_collisionFilterGroup & p1->m_collisionFilterMask) == 0 ||
         (p1->m_collisionFilterGroup & p0->m_collisionFilterMask) == 0)
       return false;
     const auto* a = static_cast<const btCollisionObject*>(p0->m_clientObject);
     const auto* b = static_cast<const btCollisionObject*>(p1->m_clientObject);
-    return !(a->isStaticObject() && b->isStaticObject());
+    if (a->isStaticObject() && b->isStaticObject()) return false;
+    if (ignored->empty() || a->getUserIndex() < 0 || b->getUserIndex() < 0) return true;
+    return !std::binary_search(
+        ignored->begin(), ignored->end(),
+        pairKey(std::uint32_t(a->getUserIndex()), std::uint32_t(b->getUserIndex())));
   }
 };
 
@@ -126,6 +138,11 @@ struct HybridWorld::Impl {
   std::unique_ptr<btSequentialImpulseConstraintSolver> solver;
   std::unique_ptr<btDiscreteDynamicsWorld> world;
   detail::PairFilter pairFilter;
+  // Body pairs whose contacts are ignored (ignoreCollision): sorted pairKeys of body slots,
+  // mirrored into the particle world's owner pairs (a body's group and proxy have its slot as
+  // owner).
+  std::vector<std::uint64_t> ignoredPairs;
+  void pushIgnoredPairs();
   pbd::ParticleWorld particles;
 
   // Records indexed by slot; the pools hold generations and free lists.

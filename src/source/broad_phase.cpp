@@ -26,7 +26,8 @@ void ParticleWorld::Impl::findCandidates(float dt) {
         x, radius, margin,
         [this](std::uint32_t a, std::uint32_t b) {
           return owner[a] != owner[b] && (w[a] > 0.0f || w[b] > 0.0f) &&
-                 groups[owner[a]].filter.collides(groups[owner[b]].filter);
+                 groups[owner[a]].filter.collides(groups[owner[b]].filter) &&
+                 !ignored(groups[owner[a]].owner, groups[owner[b]].owner);
         },
         pairs);
   }
@@ -73,7 +74,8 @@ void ParticleWorld::Impl::findCandidates(float dt) {
       const Pose world = worldPose(pr.pose, pr.shapes[sh].pose);
       for (std::size_t gk = 0; gk < groups.size(); ++gk) {
         const GroupRec& g = groups[gk];
-        if (!g.collideProxies || !g.filter.collides(pr.filter)) continue;
+        if (!g.collideProxies || !g.filter.collides(pr.filter) || ignored(g.owner, pr.owner))
+          continue;
         // Both move: the particle up to `travel`, the body's point there up to
         // (|v| + |omega| |x - c|) dt.
         const float groupReach =

@@ -30,6 +30,7 @@ GroupHandle ParticleWorld::Impl::add(const GroupDef& def) {
   rec.collideColliders = def.collideWithColliders;
   rec.collideProxies = def.collideWithProxies;
   rec.filter = def.filter;
+  rec.owner = def.owner;
   rec.quarantined = false;
 
   for (const ParticleDef& p : def.particles) {

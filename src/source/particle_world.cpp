@@ -1,6 +1,7 @@
 // The particle world's public interface: construction, groups, colliders, state and queries.
 #include <chimera/pbd/particle_world.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "world_state.h"
@@ -70,6 +71,21 @@ ColliderHandle ParticleWorld::addCollider(const Collider& c) {
   rec.collider = stored;
   rec.alive = true;
   return handle;
+}
+
+void ParticleWorld::setIgnoredPairs(std::span<const std::array<std::uint32_t, 2>> pairs) {
+  std::vector<std::uint64_t> keys;
+  keys.reserve(pairs.size());
+  for (std::size_t k = 0; k < pairs.size(); ++k) {
+    const auto [a, b] = pairs[k];
+    if (a == ~0u || b == ~0u || a == b)
+      chimera::detail::fail("setIgnoredPairs: pairs[", k, "] = (", a, ", ", b,
+                            ") must name two different owners other than ~0u");
+    keys.push_back(a < b ? (std::uint64_t(a) << 32) | b : (std::uint64_t(b) << 32) | a);
+  }
+  std::sort(keys.begin(), keys.end());
+  keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
+  impl_->ignoredPairs = std::move(keys);
 }
 
 void ParticleWorld::removeCollider(ColliderHandle c) {

@@ -7,6 +7,7 @@
 #include <chimera/pbd/detail/validate.h>
 #include <chimera/pbd/particle_world.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <functional>
 #include <utility>
@@ -81,6 +82,7 @@ struct GroupRec {
   Material material;
   bool collideGroups, collideColliders, collideProxies, quarantined;
   CollisionFilter filter;
+  std::uint32_t owner;
 };
 
 struct ColliderRec {
@@ -102,6 +104,7 @@ struct ProxyRec {
   Vec3 vStart = Vec3::Zero(), omegaStart = Vec3::Zero();  // at the start of the sub-step
   Material material;
   CollisionFilter filter;
+  std::uint32_t owner = ~0u;
   ProxyImpulse impulse;
   bool alive = false;
 };
@@ -232,6 +235,13 @@ struct ParticleWorld::Impl {
 
   // Groups and handles.
   std::vector<GroupRec> groups;
+  // Owner pairs that do not collide (setIgnoredPairs): min << 32 | max, sorted, unique.
+  std::vector<std::uint64_t> ignoredPairs;
+  bool ignored(std::uint32_t a, std::uint32_t b) const {
+    if (ignoredPairs.empty() || a == ~0u || b == ~0u) return false;
+    const std::uint64_t key = a < b ? (std::uint64_t(a) << 32) | b : (std::uint64_t(b) << 32) | a;
+    return std::binary_search(ignoredPairs.begin(), ignoredPairs.end(), key);
+  }
   // Handles (chimera/pbd/detail/slot_pool.h): a group slot maps to its dense index; collider
   // and proxy records are indexed by slot.
   chimera::detail::SlotPool<GroupTag> groupSlots;

@@ -141,6 +141,81 @@ TEST(CollisionFiltering, FilterSurvivesASwitch) {
       }
 }
 
+// ignoreCollision: a body falls through the slab it ignores, for every pair of body kinds and
+// across a mid-air switch, while its twin beside it (not ignored) lands on the slab.
+TEST(CollisionFiltering, IgnoredBodyPairsDoNotTouchInAnyRepresentation) {
+  using R = Representation;
+  for (R bottom : {R::Rigid, R::Particles})
+    for (R top : {R::Rigid, R::Particles})
+      for (bool switchMidway : {false, true}) {
+        HybridWorld w;
+        w.addStaticPlane(Vec3::UnitY(), 0.0f);
+        const BodyId slab =
+            w.createBody(test::boxDef(Vec3(1.0f, 0.25f, 1.0f), 5.0f, Vec3(0, 0.25f, 0), bottom));
+        const float y0 = kSlabTop + 0.2f + kTopHalf;
+        const BodyId ghost =
+            w.createBody(test::boxDef(Vec3::Constant(kTopHalf), 1.0f, Vec3(-0.5f, y0, 0), top));
+        const BodyId twin =
+            w.createBody(test::boxDef(Vec3::Constant(kTopHalf), 1.0f, Vec3(0.5f, y0, 0), top));
+        w.ignoreCollision(slab, ghost);
+        EXPECT_TRUE(w.collisionIgnored(ghost, slab));
+        EXPECT_FALSE(w.collisionIgnored(twin, slab));
+        for (int s = 0; s < 60; ++s) {
+          if (switchMidway && s == 6)
+            w.requestSwitch(ghost, top == R::Rigid ? R::Particles : R::Rigid);
+          w.step();
+        }
+        const std::string what =
+            std::string("bottom ") + (bottom == R::Rigid ? "rigid" : "particles") + ", top " +
+            (top == R::Rigid ? "rigid" : "particles") + (switchMidway ? ", switched" : "");
+        EXPECT_NEAR(w.bounds(ghost).min.y(), 0.0f, kTell) << what;
+        EXPECT_NEAR(w.bounds(twin).min.y(), kSlabTop, kTell) << what;
+      }
+}
+
+// Ignoring a pair that already touches drops the contact now (Bullet's existing pair is
+// rebuilt); restoring it before they meet lets them collide again.
+TEST(CollisionFiltering, IgnoreTakesEffectNowAndRestoreUndoesIt) {
+  using R = Representation;
+  for (R top : {R::Rigid, R::Particles}) {
+    HybridWorld w;
+    w.addStaticPlane(Vec3::UnitY(), 0.0f);
+    const BodyId slab =
+        w.createBody(test::boxDef(Vec3(1.0f, 0.25f, 1.0f), 5.0f, Vec3(0, 0.25f, 0)));
+    const BodyId resting = w.createBody(
+        test::boxDef(Vec3::Constant(kTopHalf), 1.0f, Vec3(-0.5f, kSlabTop + kTopHalf, 0), top));
+    const BodyId restored = w.createBody(test::boxDef(
+        Vec3::Constant(kTopHalf), 1.0f, Vec3(0.5f, kSlabTop + 0.2f + kTopHalf, 0), top));
+    w.ignoreCollision(restored, slab);
+    test::simulate(w, 8);  // `resting` rests on the slab; `restored` (0.2 m above it: 12 steps) has
+                           // not reached it
+    EXPECT_NEAR(w.bounds(resting).min.y(), kSlabTop, kTell);
+    w.ignoreCollision(resting, slab);
+    w.ignoreCollision(restored, slab, false);
+    EXPECT_FALSE(w.collisionIgnored(restored, slab));
+    test::simulate(w, 60);
+    EXPECT_NEAR(w.bounds(resting).min.y(), 0.0f, kTell);
+    EXPECT_NEAR(w.bounds(restored).min.y(), kSlabTop, kTell);
+  }
+}
+
+TEST(CollisionFiltering, IgnoreListRefusesBadIdsAndForgetsDestroyedBodies) {
+  HybridWorld w;
+  const BodyId a = w.createBody(test::boxDef(Vec3::Constant(0.5f), 1, Vec3(0, 1, 0)));
+  const BodyId b = w.createBody(test::boxDef(Vec3::Constant(0.5f), 1, Vec3(2, 1, 0)));
+  const std::uint64_t before = w.stateHash();
+  EXPECT_THROW(w.ignoreCollision(a, a), Error);
+  EXPECT_THROW(w.ignoreCollision(a, BodyId{}), Error);
+  EXPECT_FALSE(w.collisionIgnored(a, b));
+  EXPECT_EQ(w.stateHash(), before);
+  w.ignoreCollision(a, b);
+  w.destroyBody(b);
+  EXPECT_THROW(w.ignoreCollision(a, b), Error);  // stale
+  const BodyId c = w.createBody(test::boxDef(Vec3::Constant(0.5f), 1, Vec3(2, 1, 0)));
+  EXPECT_EQ(c.index, b.index);  // the slot is reused, its pairs are not
+  EXPECT_FALSE(w.collisionIgnored(a, c));
+}
+
 TEST(CollisionFiltering, QueryMaskSkipsLayers) {
   HybridWorld w;
   CollisionFilter ground;

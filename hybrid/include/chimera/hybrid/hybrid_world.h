@@ -128,6 +128,13 @@ class HybridWorld {
   /// Destroys a body (and cancels its queued switch). Throws on a stale or unknown id. Ropes
   /// pinned to it lose that pin.
   void destroyBody(BodyId id);
+  /// Stops (ignore = true) or restores (false) contacts between two bodies, whichever
+  /// representation each is in, on top of their CollisionFilters; kept across switches and
+  /// dropped when either body is destroyed. Takes effect now (Bullet's pairs of the two are
+  /// rebuilt). Throws chimera::Error on a stale or unknown id or a == b, world unchanged.
+  void ignoreCollision(BodyId a, BodyId b, bool ignore = true);
+  /// True when contacts between `a` and `b` are ignored. Throws on a stale or unknown id.
+  bool collisionIgnored(BodyId a, BodyId b) const;
   /// True when `id` names a live body.
   bool contains(BodyId id) const;
   /// Live bodies in index order.

@@ -45,6 +45,8 @@ struct RigidProxyDef {
   Material material;
   /// Which groups it collides with (the shapes' own Collider::filter is not read).
   CollisionFilter filter;
+  /// Who owns the proxy, for setIgnoredPairs (~0u: no owner).
+  std::uint32_t owner = ~0u;
 };
 
 /// What the particles did to a proxy during the last step.
@@ -129,6 +131,8 @@ struct GroupDef {
   /// Which other groups, colliders and proxies it collides with (CollisionFilter::collides),
   /// on top of the three switches above.
   CollisionFilter filter;
+  /// Who owns the group, for setIgnoredPairs (~0u: no owner, never in an ignored pair).
+  std::uint32_t owner = ~0u;
 };
 
 /// World configuration.
@@ -215,6 +219,10 @@ class ParticleWorld {
   ProxyHandle addRigidProxy(const RigidProxyDef& def);
   /// Removes a proxy; throws on a stale handle.
   void removeRigidProxy(ProxyHandle p);
+  /// Replaces the list of owner pairs (GroupDef::owner, RigidProxyDef::owner) that do not
+  /// collide: a group and a group or proxy whose owners form a listed pair (either order) get
+  /// no contacts. Throws chimera::Error on a pair naming ~0u or one owner twice.
+  void setIgnoredPairs(std::span<const std::array<std::uint32_t, 2>> pairs);
   /// Refreshes a proxy's state from its real body (before a step); throws on a stale handle or
   /// non-finite values.
   void setRigidProxyState(ProxyHandle p, const Pose& pose, const Vec3& linearVelocity,

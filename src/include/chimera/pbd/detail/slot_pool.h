@@ -27,6 +27,10 @@ class SlotPool {
     slots_.push_back({0, true});
     return {std::uint32_t(slots_.size() - 1), 0};
   }
+  // The index the next acquire() returns.
+  std::uint32_t peekNext() const {
+    return free_.empty() ? std::uint32_t(slots_.size()) : free_.back();
+  }
   // The slot of a live handle (not checked: call require() first on user input).
   void release(std::uint32_t index) {
     slots_[index].alive = false;
