@@ -62,8 +62,27 @@ void HybridWorld::Impl::checkSpeedLimits(const Body& b, const Vec3& linear, cons
          limits::kMaxAngularSpeed, " rad/s)");
 }
 
+// A kinematic body is moved by its targets only.
+static void refuseKinematic(const detail::Body& b, const char* call) {
+  if (b.kinematic())
+    fail(call, ": the body is kinematic (BodyDef.motion); move it with setKinematicTarget");
+}
+
+void HybridWorld::setKinematicTarget(BodyId id, const Pose& pose) {
+  Impl& w = *impl_;
+  const std::uint32_t index = w.indexOf(id);
+  Body& b = w.bodies[index];
+  if (!b.kinematic())
+    fail("setKinematicTarget: body (index ", index, ") is not kinematic (BodyDef.motion)");
+  detail::validatePose(pose, "setKinematicTarget: pose");
+  b.kinematicTarget = {pose.position, pose.orientation.normalized()};
+  if (!b.targetPending) w.pendingTargets.push_back(index);
+  b.targetPending = true;
+}
+
 void HybridWorld::applyImpulse(BodyId id, const Vec3& impulse, const Vec3& worldPoint) {
   Body& b = impl_->body(id);
+  refuseKinematic(b, "applyImpulse");
   if (!finite(impulse) || !finite(worldPoint))
     fail("applyImpulse: impulse and worldPoint must be finite");
   impl_->checkSpeedLimits(b, impulse, (worldPoint - centerOfMass(id)).cross(impulse),
@@ -80,6 +99,7 @@ void HybridWorld::applyImpulse(BodyId id, const Vec3& impulse, const Vec3& world
 
 void HybridWorld::applyForce(BodyId id, const Vec3& force, const Vec3& worldPoint) {
   Body& b = impl_->body(id);
+  refuseKinematic(b, "applyForce");
   if (!finite(force) || !finite(worldPoint))
     fail("applyForce: force and worldPoint must be finite");
   // Forces act for one step as the impulses F dt, T dt (stages 2 and 4).
@@ -93,6 +113,7 @@ void HybridWorld::applyForce(BodyId id, const Vec3& force, const Vec3& worldPoin
 
 void HybridWorld::setVelocity(BodyId id, const Vec3& linear, const Vec3& angular) {
   Body& b = impl_->body(id);
+  refuseKinematic(b, "setVelocity");
   if (!finite(linear) || !finite(angular)) fail("setVelocity: velocities must be finite");
   validateVelocityLimits(linear, angular, "setVelocity");
   if (b.rep == Representation::Rigid) {

@@ -76,6 +76,10 @@ BodyId HybridWorld::createBody(const BodyDef& def) {
       fail("BodyDef.policies.rest.speed = ", p.rest.speed, " must be > 0");
     if (p.rest.frames < 1) fail("BodyDef.policies.rest.frames = ", p.rest.frames, " must be >= 1");
   }
+  if (def.motion == Motion::Kinematic && def.representation != Representation::Rigid)
+    fail("BodyDef.representation = Particles: a kinematic body (BodyDef.motion) is rigid");
+  if (def.motion != Motion::Dynamic && def.motion != Motion::Kinematic)
+    fail("BodyDef.motion = ", int(def.motion), " is not a Motion");
   if (p.fracture.enabled && !def.cluster.breakable && !def.clusterTemplate)
     fail("BodyDef.policies.fracture is enabled but BodyDef.cluster.breakable is false");
 
@@ -128,7 +132,11 @@ BodyId HybridWorld::createBody(const BodyDef& def) {
   b.def = def;
   b.def.pose = pose;
   b.rigid.lastFinite = pose;
-  btRigidBody::btRigidBodyConstructionInfo info(def.mass, nullptr, b.rigid.shape.get(), inertia);
+  // A kinematic body is Bullet's: mass 0, CF_KINEMATIC_OBJECT, never deactivated.
+  const bool kinematic = def.motion == Motion::Kinematic;
+  btRigidBody::btRigidBodyConstructionInfo info(kinematic ? 0.0f : def.mass, nullptr,
+                                                b.rigid.shape.get(),
+                                                kinematic ? btVector3(0, 0, 0) : inertia);
   // The orientation as given (Bullet's setRotation divides by its norm), as a plain program
   // would pass it.
   info.m_startWorldTransform =
@@ -139,6 +147,13 @@ BodyId HybridWorld::createBody(const BodyDef& def) {
   b.rigid.body->setLinearVelocity(detail::bt(def.linearVelocity));
   b.rigid.body->setAngularVelocity(detail::bt(def.angularVelocity));
   b.rigid.body->setUserIndex(int(index));
+  if (kinematic) {
+    b.rigid.body->setCollisionFlags(b.rigid.body->getCollisionFlags() |
+                                    btCollisionObject::CF_KINEMATIC_OBJECT);
+    b.rigid.body->setActivationState(DISABLE_DEACTIVATION);
+    b.rigid.body->setLinearVelocity(btVector3(0, 0, 0));
+    b.rigid.body->setAngularVelocity(btVector3(0, 0, 0));
+  }
   w.countPolicies(b, +1);
   if (b.rep == Representation::Rigid)
     detail::addToBullet(*w.world, *b.rigid.body, def.filter);

@@ -80,6 +80,10 @@ struct Body {
   // Force and torque (about the centre of mass) for the next step.
   Vec3 force = Vec3::Zero();
   Vec3 torque = Vec3::Zero();
+  // Kinematic: the pose setKinematicTarget asked for, applied at the next rigid step.
+  Pose kinematicTarget;
+  bool targetPending = false;
+  bool kinematic() const { return def.motion == Motion::Kinematic; }
   RigidPart rigid;
   std::shared_ptr<const bridge::ClusterTemplate> cluster;
   BodyDef def;

@@ -147,7 +147,7 @@ pbd::ProxyHandle HybridWorld::Impl::ensureProxy(Body& b) {
   if (b.proxy.shapes.empty()) return {};
   pbd::RigidProxyDef def;
   def.shapes = b.proxy.shapes;
-  def.mass = 1.0f / b.rigid.body->getInvMass();
+  def.mass = b.kinematic() ? 0.0f : 1.0f / b.rigid.body->getInvMass();  // 0: kinematic proxy
   def.inertia = b.rigid.localInertia;
   const btTransform& t = b.rigid.body->getWorldTransform();
   def.pose = {fromBt(t.getOrigin()), detail::fromBt(t.getRotation())};
@@ -330,6 +330,7 @@ void HybridWorld::Impl::stageWriteBack() {
     if (particleReport == nullptr) continue;
     const pbd::ProxyImpulse imp = particles.rigidProxyImpulse(b.proxy.handle);
     if (imp.linear.isZero(0.0f) && imp.angular.isZero(0.0f)) continue;
+    if (b.kinematic()) continue;  // never pushed
     if (!imp.linear.allFinite() || !imp.angular.allFinite()) continue;
     // Exact angular momentum about the origin: whatever pose the body ends in, its total
     // L = c x P + I omega changes by exactly what the particles exerted about the origin.

@@ -51,18 +51,26 @@ Vec3 HybridWorld::angularVelocity(BodyId id) const {
 float HybridWorld::mass(BodyId id) const {
   const Body& b = impl_->body(id);
   if (b.rep == Representation::Particles) return impl_->particles.mass(b.particle.group);
+  if (b.kinematic()) return b.def.mass;  // Bullet's is infinite: the nominal mass
   return 1.0f / b.rigid.body->getInvMass();
 }
 
 Vec3 HybridWorld::linearMomentum(BodyId id) const {
   const Body& b = impl_->body(id);
   if (b.rep == Representation::Particles) return impl_->particles.linearMomentum(b.particle.group);
+  if (b.kinematic()) return b.def.mass * fromBt(b.rigid.body->getLinearVelocity());
   return fromBt(b.rigid.body->getLinearVelocity()) / b.rigid.body->getInvMass();
 }
 
 Vec3 HybridWorld::angularMomentum(BodyId id) const {
   const Body& b = impl_->body(id);
   if (b.rep == Representation::Particles) return impl_->particles.angularMomentum(b.particle.group);
+  if (b.kinematic()) {  // the nominal inertia in the body's frame
+    const Eigen::Matrix3f rot =
+        fromBt(b.rigid.body->getWorldTransform().getRotation()).toRotationMatrix();
+    return rot * b.rigid.localInertia.asDiagonal() * rot.transpose() *
+           fromBt(b.rigid.body->getAngularVelocity());
+  }
   const btMatrix3x3& invI = b.rigid.body->getInvInertiaTensorWorld();
   return fromBt(invI.inverse() * b.rigid.body->getAngularVelocity());
 }
@@ -72,8 +80,7 @@ float HybridWorld::kineticEnergy(BodyId id) const {
   if (b.rep == Representation::Particles) return impl_->particles.kineticEnergy(b.particle.group);
   const Vec3 v = fromBt(b.rigid.body->getLinearVelocity());
   const Vec3 omega = fromBt(b.rigid.body->getAngularVelocity());
-  return 0.5f * v.squaredNorm() / b.rigid.body->getInvMass() +
-         0.5f * omega.dot(angularMomentum(id));
+  return 0.5f * v.squaredNorm() * mass(id) + 0.5f * omega.dot(angularMomentum(id));
 }
 
 Aabb HybridWorld::bounds(BodyId id) const {

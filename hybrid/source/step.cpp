@@ -73,6 +73,17 @@ const HybridStepReport& HybridWorld::step() {
 
 void HybridWorld::Impl::stageRigidStep() {
   if (anyForce) applyRigidForces();
+  // Kinematic targets: the body is placed at its target before Bullet's step, whose
+  // saveKinematicState gives it the velocity from its last pose (the interpolation transform)
+  // to the target over dt: contacts see that velocity, and the body ends the step at the target.
+  for (std::uint32_t k : pendingTargets) {
+    detail::Body& b = bodies[k];
+    if (!b.alive || !b.targetPending) continue;
+    b.targetPending = false;
+    b.rigid.body->setWorldTransform(btTransform(detail::bt(b.kinematicTarget.orientation),
+                                                detail::bt(b.kinematicTarget.position)));
+  }
+  pendingTargets.clear();
   // One Bullet step of exactly dt (no interpolation, no accumulator).
   world->stepSimulation(settings.fixedDt, 0);
 }

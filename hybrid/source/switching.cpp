@@ -94,6 +94,8 @@ void HybridWorld::requestSwitch(BodyId id, Representation to) {
   Impl& w = *impl_;
   const std::uint32_t index = w.indexOf(id);
   const Body& b = w.bodies[index];
+  if (b.kinematic())
+    fail("requestSwitch: body (index ", index, ") is kinematic; a kinematic body stays rigid");
   if (to == Representation::Particles && b.proxy.ropePins > 0)
     fail("requestSwitch: body (index ", index, ") has ", b.proxy.ropePins,
          " rope pins; a pinned body must stay rigid");
@@ -104,6 +106,7 @@ void HybridWorld::requestSwitch(BodyId id, Representation to) {
 
 void HybridWorld::Impl::queueSwitch(std::uint32_t index, Representation to, SwitchCause cause) {
   Body& b = bodies[index];
+  if (b.kinematic()) return;  // the policies skip kinematic bodies
   if (to == b.rep) {
     // Asking for the current representation cancels a queued switch.
     if (b.pending.queued) {

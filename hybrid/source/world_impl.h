@@ -172,6 +172,7 @@ struct HybridWorld::Impl {
   // Queues of the next step's stage 1 (body indices; sorted before use).
   std::vector<std::uint32_t> pendingSwitches;
   std::vector<std::uint32_t> pendingFractures;
+  std::vector<std::uint32_t> pendingTargets;  // kinematic bodies with a target for stage 2
 
   // Regions of interest.
   std::vector<Aabb> roiBoxes;

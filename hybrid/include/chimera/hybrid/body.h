@@ -39,6 +39,15 @@ enum class Representation : std::uint8_t {
   Particles  ///< A particle group (cluster) in the particle world.
 };
 
+/// How a body moves.
+enum class Motion : std::uint8_t {
+  Dynamic,  ///< Moved by forces and contacts.
+  /// Moved only by HybridWorld::setKinematicTarget (velocity from the motion over the step);
+  /// pushes rigid and particle bodies as if of infinite mass and is never pushed; always Rigid
+  /// (it cannot switch; the policies skip it).
+  Kinematic
+};
+
 /// Surface material, used by both representations. A pair of surfaces combines by Bullet's
 /// rules on both sides: friction is the product of the two coefficients (clamped to 10),
 /// restitution the product e_a e_b, so the same pair bounces and slides alike whichever
@@ -112,6 +121,9 @@ struct BodyDef {
   /// Which bodies, ropes and static geometry it collides with, whichever representation it or
   /// they are in; kept across switches and by its fragments. Any bits are valid.
   CollisionFilter filter;
+  /// Dynamic or Kinematic (then `representation` must be Rigid; `mass` is its nominal mass,
+  /// what mass() and the momentum queries report).
+  Motion motion = Motion::Dynamic;
 };
 
 }  // namespace chimera

@@ -143,9 +143,15 @@ class HybridWorld {
 
   /// Queues a change of representation, applied at the start of the next step (stage 1) in
   /// ascending body index; the last request for a body wins. A request for the current
-  /// representation cancels a queued one. Throws on a stale or unknown id, and for
-  /// Representation::Particles on a body a rope is pinned to.
+  /// representation cancels a queued one. Throws on a stale or unknown id, for a kinematic
+  /// body, and for Representation::Particles on a body a rope is pinned to.
   void requestSwitch(BodyId id, Representation to);
+  /// Moves a kinematic body to `pose` over the next step: Bullet gives it the velocity
+  /// (pose - current) / dt for that step's contacts, the particle world sweeps its proxy along
+  /// the same path, and it ends the step exactly at `pose`. Without a new target it stays put
+  /// (velocity zero). Throws chimera::Error on a stale id, a body that is not kinematic, or a
+  /// pose that is not finite and unit, world unchanged.
+  void setKinematicTarget(BodyId id, const Pose& pose);
   /// Replaces the region-of-interest regions (bodies with Policies::regionOfInterest whose
   /// centre of mass lies in any of them become particles, the others rigid). Throws on
   /// non-finite or empty regions.
