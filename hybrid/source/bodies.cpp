@@ -44,7 +44,10 @@ void HybridWorld::Impl::releaseSlot(std::uint32_t index) {
 void HybridWorld::Impl::insertParticleBody(std::uint32_t index) {
   particleBodies.insert(std::lower_bound(particleBodies.begin(), particleBodies.end(), index),
                         index);
-  bodies[index].particle.bounds = particles.bounds(bodies[index].particle.group);
+  detail::ParticlePart& p = bodies[index].particle;
+  p.bounds = particles.bounds(p.group);
+  p.maxRadius = 0.0f;
+  for (float r : particles.radii(p.group)) p.maxRadius = std::max(p.maxRadius, r);
 }
 
 void HybridWorld::Impl::eraseParticleBody(std::uint32_t index) {

@@ -38,6 +38,7 @@ struct ParticlePart {
   // Bounds of the particle spheres, refreshed whenever the positions change (entering
   // Particles, and each step's fit in stage 6): the spatial queries' per-group culling volume.
   Aabb bounds;
+  float maxRadius = 0.0f;  // largest particle radius (fixed for the group's life)
 };
 
 // The body's rigid proxy in the particle world: Rigid, near particles (or pinned by a rope).

@@ -129,6 +129,11 @@ Aabb shapeBounds(const bridge::ShapeDesc& shape, const Pose& pose) {
   return {c - extent, c + extent};
 }
 
+// The group's bounds as rays see its particles (spheres of kRayRadiusScale r).
+Aabb rayBounds(const detail::ParticlePart& p) {
+  return detail::inflate(p.bounds, (kRayRadiusScale - 1.0f) * p.maxRadius);
+}
+
 btTransform btPose(const Pose& p) {
   return btTransform(bt(p.orientation), bt(p.position));
 }
@@ -270,7 +275,7 @@ std::optional<QueryHit> HybridWorld::rayCast(const Vec3& origin, const Vec3& tra
   // Particle bodies: groups whose bounds the segment enters before the best hit so far.
   for (std::uint32_t k : w.particleBodies) {
     const Body& b = w.bodies[k];
-    if (segmentEntersBox(origin, translation, b.particle.bounds, limit) == kInf) continue;
+    if (segmentEntersBox(origin, translation, rayBounds(b.particle), limit) == kInf) continue;
     const QueryTarget t = ctx.particleTarget(k);
     if (!ctx.accept(t)) continue;
     const auto x = w.particles.positions(b.particle.group);
@@ -303,7 +308,7 @@ std::vector<QueryHit> HybridWorld::rayCastAll(const Vec3& origin, const Vec3& tr
   w.world->rayTest(rays.from, rays.to, rays);
   for (std::uint32_t k : w.particleBodies) {
     const Body& b = w.bodies[k];
-    if (segmentEntersBox(origin, translation, b.particle.bounds, 1.0f) == kInf) continue;
+    if (segmentEntersBox(origin, translation, rayBounds(b.particle), 1.0f) == kInf) continue;
     const QueryTarget t = ctx.particleTarget(k);
     if (!ctx.accept(t)) continue;
     const auto x = w.particles.positions(b.particle.group);

@@ -555,6 +555,18 @@ class Driver {
         (void)world_.switchPending(id);
         if (!world_.clusterTemplate(id) && world_.representation(id) == Representation::Particles)
           violation("clusterTemplate(" + str(id) + ") is null for a particle body");
+        // Spatial queries through the body: whatever they hit is finite and well formed.
+        const Vec3 top(world_.centerOfMass(id).x(), b.max.y() + 1.0f, world_.centerOfMass(id).z());
+        const Vec3 down(0.0f, b.min.y() - top.y() - 1.0f, 0.0f);
+        for (const QueryHit& h : world_.rayCastAll(top, down))
+          if (!finite(h.point) || !finite(h.normal) || !(h.fraction >= 0 && h.fraction <= 1) ||
+              std::fabs(h.normal.norm() - 1.0f) > 1e-3f ||
+              h.target.body.isSet() == h.target.staticGeometry.isSet())
+            bad("rayCastAll");
+        if (const auto h = world_.sphereCast(top, 0.1f, down))
+          if (!finite(h->point) || !finite(h->normal) || !(h->fraction >= 0 && h->fraction <= 1))
+            bad("sphereCast");
+        (void)world_.overlapAabb(b.empty() ? Aabb{top, top + Vec3::Ones()} : b);
       } catch (const Error& e) {
         violation("query of live body " + str(id) + " threw: " + e.what());
       }
