@@ -25,6 +25,9 @@ struct RigidPart {
   Pose lastFinite;
   bool quarantined = false;
   std::uint64_t supportMark = 0;  // == Impl::supportStamp: Bullet holds it up this step
+  std::uint64_t liftMark = 0;     // == Impl::liftStamp: lifted by this step's write-back
+  float lift = 0.0f;              // m along up, valid with liftMark
+  std::uint64_t stackMark = 0;    // == Impl::stackStamp: rests on (or is) a stack's root
 };
 
 // The particle side, meaningful while the body is Particles.
@@ -46,7 +49,13 @@ struct ProxyLink {
   float massScale = 1.0f;
   Vec3 loadCentre = Vec3::Zero();  // mass centre of the particle groups resting on it
   float impulse = 0.0f;            // |linear impulse| the particles gave it in the last step, N s
-  int ropePins = 0;                // rope ends attached to it
+  // The load of particles resting on it (shock propagation), handed to Bullet at the start of
+  // the next rigid step, where its support takes it (Impl::loaded lists the bodies).
+  Vec3 deferredImpulse = Vec3::Zero(), deferredTorque = Vec3::Zero();
+  // Mass of the rigid bodies resting on it in Bullet's world (it is not held up): the proxy
+  // carries them within the particle step (massScale = 1 + stackMass / mass).
+  float stackMass = 0.0f;
+  int ropePins = 0;  // rope ends attached to it
   // The body's shape as particle-world colliders in the body frame (built on first use).
   std::vector<pbd::Collider> shapes;
   bool shapesBuilt = false;

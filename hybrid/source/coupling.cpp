@@ -267,6 +267,68 @@ void HybridWorld::Impl::stageGather() {
     b.proxy.used = true;
     proxied.push_back(i);
   }
+  stackOnProxies();
+}
+
+// Rigid bodies resting, in Bullet's world, on a proxied body that Bullet does not hold up (it
+// rests on particles): the particles carry them too. Their mass joins the proxy's for the
+// particle step (a stack moves as one along up), and the write-back gives them the body's
+// velocity change. Without it the particles stopped the bottom box alone each step while the
+// boxes on it kept falling: the top box of a column resting on a cluster showed 0.33 m/s
+// while standing still.
+void HybridWorld::Impl::stackOnProxies() {
+  stacked.clear();
+  const float g = settings.gravity.norm();
+  if (g <= 0.0f || proxied.empty()) return;
+  const Vec3 up = -settings.gravity / g;
+  ++stackStamp;
+  bool any = false;
+  for (std::uint32_t i : proxied) {
+    Body& b = bodies[i];
+    b.proxy.stackMass = 0.0f;
+    if (b.proxy.massScale > 1.0f || supportedBody(i)) continue;
+    b.rigid.stackMark = stackStamp;
+    stacked.emplace_back(i, i);
+    any = true;
+  }
+  if (!any) return;
+  const int n = dispatcher->getNumManifolds();
+  for (std::size_t done = 0, size = stacked.size(); done != size;) {
+    done = size;
+    for (int m = 0; m < n; ++m) {
+      const btPersistentManifold* mf = dispatcher->getManifoldByIndexInternal(m);
+      const btCollisionObject* a = mf->getBody0();
+      const btCollisionObject* b = mf->getBody1();
+      if (a->getUserIndex() < 0 || b->getUserIndex() < 0) continue;
+      for (int c = 0; c < mf->getNumContacts(); ++c) {
+        const btManifoldPoint& cp = mf->getContactPoint(c);
+        if (cp.getDistance() > settings.contactSlop) continue;
+        const float along = up.dot(fromBt(cp.m_normalWorldOnB));  // from b toward a
+        const btCollisionObject* top = along > 0.5f ? a : along < -0.5f ? b : nullptr;
+        if (top == nullptr) continue;
+        const std::uint32_t u = std::uint32_t((top == a ? b : a)->getUserIndex());
+        const std::uint32_t t = std::uint32_t(top->getUserIndex());
+        Body& tb = bodies[t];
+        if (bodies[u].rigid.stackMark != stackStamp || tb.rigid.stackMark == stackStamp) continue;
+        if (!tb.alive || tb.rep != Representation::Rigid || tb.rigid.quarantined) continue;
+        std::uint32_t root = u;
+        for (const auto& [r, member] : stacked)
+          if (member == u) root = r;
+        tb.rigid.stackMark = stackStamp;
+        stacked.emplace_back(root, t);
+        bodies[root].proxy.stackMass += 1.0f / tb.rigid.body->getInvMass();
+        break;
+      }
+    }
+    size = stacked.size();
+  }
+  for (std::uint32_t i : proxied) {
+    Body& b = bodies[i];
+    if (b.proxy.stackMass <= 0.0f) continue;
+    const float scale = 1.0f + b.proxy.stackMass * b.rigid.body->getInvMass();
+    particles.setRigidProxyMassScale(b.proxy.handle, scale);
+    b.proxy.massScale = scale;
+  }
 }
 
 // A body Bullet holds up: a contact (within the slop) whose normal points up (against gravity)
@@ -314,13 +376,9 @@ bool HybridWorld::Impl::supportedBody(std::uint32_t index) {
 // ---- 5. write back --------------------------------------------------------------------------
 
 void HybridWorld::Impl::stageWriteBack() {
-  // The particle world's resting-speed rule, restitutionThresholdFactor |g| (hybrid/README.md,
-  // Coupling), over the interval the impulses were summed on: the whole step. A resting
-  // contact gives its body about |g| dt per step (its support cancels a step of gravity); the
-  // rule over one sub-step, h = dt / substeps, would let a box resting on a cluster take the
-  // proxy's end pose every step and sink (measured: 2 cm after 3 s, twice the contact slop).
-  const pbd::WorldSettings& ps = particles.settings();
-  const float resting = ps.restitutionThresholdFactor * ps.gravity.norm() * settings.fixedDt;
+  lifted.clear();
+  const float gNorm = settings.gravity.norm();
+  const Vec3 up = gNorm > 0.0f ? Vec3(-settings.gravity / gNorm) : Vec3::Zero();
   for (std::uint32_t i : proxied) {
     Body& b = bodies[i];
     b.proxy.used = false;
@@ -335,17 +393,18 @@ void HybridWorld::Impl::stageWriteBack() {
     const Vec3 p0 = fromBt(b.rigid.body->getLinearVelocity()) / b.rigid.body->getInvMass();
     const Vec3 omega0 = fromBt(b.rigid.body->getAngularVelocity());
     const Vec3 spin0 = worldInertia(b) * omega0;
-    // A free body takes the proxy's end pose: the particles moved it during the step, and the
-    // next step's proxy must start where this one ended, or the contact reopens with an overlap
-    // that the particle world resolves without momentum (moving the cluster by dx changes its
-    // angular momentum about the origin by dx x p). A supported body keeps Bullet's pose: its
-    // support holds it, and the impulse alone reaches Bullet's solver.
-    // Resting contacts (a velocity change below `resting`, the particle world's resting speed)
-    // keep Bullet's pose too: a box resting on a cluster would take the proxy's end pose with
-    // the overlap the cluster's shape matching reopens, and sink step after step.
-    if (imp.linear.norm() * b.rigid.body->getInvMass() > resting && !supportedBody(i)) {
+    // A body Bullet does not hold up takes the proxy's end pose: the particles moved it during
+    // the step, and the next step's proxy must start where this one ended. Otherwise the
+    // contact reopens with an overlap that the particle world resolves with a velocity: a box
+    // resting on a cluster sinks by g dt^2 in each Bullet step (the cluster is not in Bullet's
+    // world) and was pushed back out at up to 2.5 m/s (a settled pile with one body switched
+    // to particles); a free body hit by particles would lose momentum (moving the cluster by dx
+    // changes its angular momentum about the origin by dx x p). A supported body keeps
+    // Bullet's pose: its support holds it, and the impulse alone reaches Bullet's solver.
+    if (!supportedBody(i)) {
       const Pose end = particles.rigidProxyPose(b.proxy.handle);
       if (end.position.allFinite() && end.orientation.coeffs().allFinite()) {
+        if (up.squaredNorm() > 0.0f) lifted.emplace_back(i, up.dot(end.position - c0));
         b.rigid.body->setCenterOfMassTransform(
             btTransform(detail::bt(end.orientation), detail::bt(end.position)));
         b.rigid.body->updateInertiaTensor();
@@ -357,7 +416,22 @@ void HybridWorld::Impl::stageWriteBack() {
     // one it also absorbs the orbital term of the move, which cancels the lever-arm difference
     // to first order (the particles pushed the proxy at its moving centre).
     const Vec3 spin1 = spin0 + imp.angularAboutOrigin + c0.cross(p0) - c1.cross(p0 + imp.linear);
-    if (b.proxy.massScale > 1.0f) {
+    if (b.proxy.stackMass > 0.0f) {
+      // Bodies rest on it (stackOnProxies): the proxy stood for all of them, so each gets the
+      // proxy's velocity change J / (M + stack), and the moment of the impulse is shared the
+      // same way (the proxy's inertia was scaled with its mass).
+      const float scale = b.proxy.massScale;
+      const Vec3 dv = imp.linear / (scale / b.rigid.body->getInvMass());
+      b.rigid.body->applyCentralImpulse(detail::bt(Vec3(imp.linear / scale)));
+      b.rigid.body->applyTorqueImpulse(
+          detail::bt(Vec3((spin1 - worldInertia(b) * omega0) / scale)));
+      for (const auto& [root, member] : stacked) {
+        if (root != i || member == i) continue;
+        btRigidBody* on = bodies[member].rigid.body.get();
+        on->setLinearVelocity(on->getLinearVelocity() + detail::bt(dv));
+        on->activate(true);
+      }
+    } else if (b.proxy.massScale > 1.0f) {
       // Held up, with particles resting on it (shock propagation). The component along `up`
       // goes to Bullet whole: its support takes it. Sideways, the particles stood on a proxy
       // s times heavier than the body; handing the body the whole sideways impulse would make
@@ -368,18 +442,70 @@ void HybridWorld::Impl::stageWriteBack() {
       // would take it. The load of a resting cluster acts through its centre of mass (how it
       // spreads over the contacts of a nearly immovable proxy is undetermined, and whichever
       // edge took it would spin a light box).
-      const float g = settings.gravity.norm();
-      const Vec3 up = -settings.gravity / g;
+      // The load along `up` is handed to Bullet at the start of the next rigid step, where the
+      // support takes it within the solve: applied now, the resting body would end the step
+      // moving into its support at the load's velocity (0.49 m/s for a 1 kg box under 3 kg of
+      // bodies), which queries and the energy ledger would report until Bullet cancels it.
       const Vec3 normal = up.dot(imp.linear) * up;
-      const Vec3 j = normal + (imp.linear - normal) / b.proxy.massScale;
-      b.rigid.body->applyCentralImpulse(detail::bt(j));
-      b.rigid.body->applyTorqueImpulse(detail::bt(Vec3((b.proxy.loadCentre - c1).cross(j))));
+      const Vec3 side = (imp.linear - normal) / b.proxy.massScale;
+      const Vec3 arm = b.proxy.loadCentre - c1;
+      b.rigid.body->applyCentralImpulse(detail::bt(side));
+      b.rigid.body->applyTorqueImpulse(detail::bt(Vec3(arm.cross(side))));
+      if (b.proxy.deferredImpulse.isZero(0.0f)) loaded.push_back(i);
+      b.proxy.deferredImpulse += normal;
+      b.proxy.deferredTorque += arm.cross(normal);
     } else {
       b.rigid.body->applyCentralImpulse(detail::bt(imp.linear));
       b.rigid.body->applyTorqueImpulse(detail::bt(Vec3(spin1 - worldInertia(b) * omega0)));
     }
     b.rigid.body->activate(true);
     b.proxy.impulse = imp.linear.norm();
+  }
+  carryStack();
+}
+
+// Bodies stacked on a body that took its proxy's end pose (they rest on it in Bullet's world,
+// through stacks of any height) are moved by the same lift along up: Bullet moved the whole
+// stack by its step, the particles set the bottom of it back, and the rest follows instead of
+// opening an overlap that Bullet's split impulse closes only in part each step (measured: the
+// top box of a column resting on a cluster sank 5 cm into the box below in 40 steps).
+void HybridWorld::Impl::carryStack() {
+  if (lifted.empty()) return;
+  const float g = settings.gravity.norm();
+  const Vec3 up = -settings.gravity / g;
+  ++liftStamp;
+  for (const auto& [i, l] : lifted) {
+    bodies[i].rigid.liftMark = liftStamp;
+    bodies[i].rigid.lift = l;
+  }
+  const int n = dispatcher->getNumManifolds();
+  for (bool changed = true; changed;) {
+    changed = false;
+    for (int m = 0; m < n; ++m) {
+      const btPersistentManifold* mf = dispatcher->getManifoldByIndexInternal(m);
+      const btCollisionObject* a = mf->getBody0();
+      const btCollisionObject* b = mf->getBody1();
+      if (a->getUserIndex() < 0 || b->getUserIndex() < 0) continue;
+      for (int c = 0; c < mf->getNumContacts(); ++c) {
+        const btManifoldPoint& cp = mf->getContactPoint(c);
+        if (cp.getDistance() > settings.contactSlop) continue;
+        const float along = up.dot(fromBt(cp.m_normalWorldOnB));  // from b toward a
+        const btCollisionObject* top = along > 0.5f ? a : along < -0.5f ? b : nullptr;
+        if (top == nullptr) continue;
+        const btCollisionObject* under = top == a ? b : a;
+        const Body& u = bodies[std::size_t(under->getUserIndex())];
+        Body& t = bodies[std::size_t(top->getUserIndex())];
+        if (u.rigid.liftMark != liftStamp || t.rigid.liftMark == liftStamp) continue;
+        if (!t.alive || t.rep != Representation::Rigid || t.rigid.quarantined) continue;
+        t.rigid.liftMark = liftStamp;
+        t.rigid.lift = u.rigid.lift;
+        btTransform tr = t.rigid.body->getCenterOfMassTransform();
+        tr.setOrigin(tr.getOrigin() + detail::bt(Vec3(u.rigid.lift * up)));
+        t.rigid.body->setCenterOfMassTransform(tr);
+        changed = true;
+        break;
+      }
+    }
   }
 }
 

@@ -73,6 +73,18 @@ const HybridStepReport& HybridWorld::step() {
 
 void HybridWorld::Impl::stageRigidStep() {
   if (anyForce) applyRigidForces();
+  // Loads of particles resting on supported bodies, from the last write-back (coupling.cpp).
+  for (std::uint32_t i : loaded) {
+    detail::Body& b = bodies[i];
+    if (b.alive && b.rep == Representation::Rigid && !b.rigid.quarantined) {
+      b.rigid.body->applyCentralImpulse(detail::bt(b.proxy.deferredImpulse));
+      b.rigid.body->applyTorqueImpulse(detail::bt(b.proxy.deferredTorque));
+      b.rigid.body->activate(true);
+    }
+    b.proxy.deferredImpulse = Vec3::Zero();
+    b.proxy.deferredTorque = Vec3::Zero();
+  }
+  loaded.clear();
   // One Bullet step of exactly dt (no interpolation, no accumulator).
   world->stepSimulation(settings.fixedDt, 0);
 }

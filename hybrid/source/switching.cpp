@@ -212,6 +212,13 @@ bool HybridWorld::Impl::toRigid(std::uint32_t index, SwitchCause cause) {
   }
   particles.removeGroup(b.particle.group);
   b.particle.group = {};
+  // The loads the last write-back deferred to this rigid step (coupling.cpp) may include this
+  // body's weight, which Bullet now carries itself: dropped, not counted twice.
+  for (std::uint32_t k : loaded) {
+    bodies[k].proxy.deferredImpulse = Vec3::Zero();
+    bodies[k].proxy.deferredTorque = Vec3::Zero();
+  }
+  loaded.clear();
   {
     const btTransform& t = b.rigid.body->getWorldTransform();
     b.rigid.lastFinite = {fromBt(t.getOrigin()), detail::fromBt(t.getRotation())};

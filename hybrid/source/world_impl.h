@@ -151,6 +151,14 @@ struct HybridWorld::Impl {
   std::uint64_t supportStamp = 0, supportStep = 0;
   std::vector<std::uint32_t> scratch;
   std::vector<std::uint32_t> proxied;  // bodies whose proxy took part in this step
+  // Write-back: the lift (m, along up) of each body that took its proxy's end pose this step,
+  // and the bodies stacked on them that are carried by the same lift (carryStack).
+  std::vector<std::pair<std::uint32_t, float>> lifted;
+  std::uint64_t liftStamp = 0;
+  std::vector<std::uint32_t> loaded;
+  // Gather: bodies resting on a proxied body that is not held up, as (root, member) pairs.
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> stacked;
+  std::uint64_t stackStamp = 0;  // bodies with a deferred load (ProxyLink::deferredImpulse)
   bool anyForce = false;
   // Live bodies with these policies (their stages are skipped when none has them).
   std::size_t impactBodies = 0, roiBodies = 0;
@@ -206,6 +214,8 @@ struct HybridWorld::Impl {
   void removeProxy(detail::Body& b);
   void parkProxy(detail::Body& b);
   bool supportedBody(std::uint32_t index);
+  void carryStack();
+  void stackOnProxies();
   pbd::ProxyHandle ensureProxy(detail::Body& b);
   void refreshProxy(detail::Body& b, float dt);
 

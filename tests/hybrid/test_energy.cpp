@@ -258,6 +258,7 @@ class SettledPile : public testing::Test {
       for (BodyId id : ids)
         fastest = std::max({fastest, w.linearVelocity(id).norm(), test::maxParticleSpeed(w, id)});
     }
+    std::printf("[ pile ] %s: fastest %.4f m/s, energy rise %.4f J\n", what, fastest, worst);
     EXPECT_LT(fastest, 0.1f) << what;
     EXPECT_LT(worst, 1.0) << what;
   }
@@ -265,10 +266,19 @@ class SettledPile : public testing::Test {
   std::vector<BodyId> ids;
 };
 
-// OPEN (energy issue, point 3): one particle body among rigid neighbours is squeezed between
-// their proxies and pops (2.5 m/s, +4.3 J; back to rigid 0.3 m/s); the whole pile switching
-// meets the bounds. Enable when it holds.
-TEST_F(SettledPile, DISABLED_OneBodyInTheMiddleSwitchesBothWaysWithoutAPop) {
+// One body in the middle of a column of the pile (rigid boxes below and above it) switched to
+// particles: the boxes above ride on its particles (their proxies take the end pose, the stack
+// on them is carried; hybrid/README.md, Coupling). Before, they sank into the cluster by
+// g dt^2 a step and were pushed out at 2.5 m/s (+4.3 J).
+TEST_F(SettledPile, OneBodyInTheMiddleSwitchesToParticlesWithoutAPop) {
+  const BodyId middle = ids[(2 * 5 + 2) * 4 + 1];
+  switchAndWatch({middle}, Representation::Particles, "to particles");
+}
+
+// OPEN (energy issue, point 3): back to rigid, the boxes above it drop 1.4 mm in the first step
+// (0.13 m/s): Bullet's box-box narrow phase makes no contact for the new body in its first
+// step, although the cluster's spheres leave it touching its neighbours. Enable when it holds.
+TEST_F(SettledPile, DISABLED_OneBodyInTheMiddleSwitchesBackToRigidWithoutAPop) {
   const BodyId middle = ids[(2 * 5 + 2) * 4 + 1];
   switchAndWatch({middle}, Representation::Particles, "to particles");
   switchAndWatch({middle}, Representation::Rigid, "back to rigid");

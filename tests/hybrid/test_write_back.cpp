@@ -31,24 +31,20 @@ Nudge firstNudge(const HybridSettings& s) {
   return {};
 }
 
-// Stage 5's resting speed is the particle world's rule, restitutionThresholdFactor |g| dt over
-// the step. The nudge's dv lies between 0.2 |g| dt (3.3 cm/s) and 2 |g| dt (33 cm/s). With the
-// default factor 2 it is a resting contact: the box keeps Bullet's pose (dx = 0 exactly). With
-// factor 0.2 it is an impact: the box takes the proxy's end pose, displaced along dv by at most
-// |dv| dt (the proxy moves with its changed velocity for at most the whole step; 2 % for
+// A body Bullet does not hold up takes its proxy's end pose at every write-back, a gentle nudge
+// (here between 0.2 |g| dt and 2 |g| dt, 3.3 to 33 cm/s, what the release before this one kept
+// Bullet's pose for) as much as an impact: the next step's proxy starts where the particles left
+// it, so a resting contact does not reopen with an overlap. The box is displaced along dv by at
+// most |dv| dt (the proxy moves with its changed velocity for at most the whole step; 2 % for
 // rounding and the position-level part of the contact).
-TEST(WriteBack, RestingSpeedFollowsTheParticleWorldsRestitutionThresholdFactor) {
+TEST(WriteBack, FreeBodyTakesTheProxysEndPoseEvenForAGentleNudge) {
   HybridSettings s;
   const float g = s.gravity.norm();
   const Nudge soft = firstNudge(s);
   ASSERT_GT(soft.dv.norm(), 0.2f * g * s.fixedDt);
   ASSERT_LT(soft.dv.norm(), 2.0f * g * s.fixedDt);
-  EXPECT_TRUE(soft.dx.isZero(0.0f));
-  s.particles.restitutionThresholdFactor = 0.2f;
-  const Nudge hard = firstNudge(s);
-  ASSERT_GT(hard.dv.norm(), 0.2f * g * s.fixedDt);
-  EXPECT_GT(hard.dx.dot(hard.dv), 0.0f);
-  EXPECT_LE(hard.dx.norm(), 1.02f * hard.dv.norm() * s.fixedDt);
+  EXPECT_GT(soft.dx.dot(soft.dv), 0.0f);
+  EXPECT_LE(soft.dx.norm(), 1.02f * soft.dv.norm() * s.fixedDt);
 }
 
 }  // namespace
