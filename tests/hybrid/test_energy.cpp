@@ -276,8 +276,10 @@ TEST_F(SettledPile, OneBodyInTheMiddleSwitchesToParticlesWithoutAPop) {
 }
 
 // OPEN (energy issue, point 3): back to rigid, the boxes above it drop 1.4 mm in the first step
-// (0.13 m/s): Bullet's box-box narrow phase makes no contact for the new body in its first
-// step, although the cluster's spheres leave it touching its neighbours. Enable when it holds.
+// (0.13 m/s; the energy does not rise). Measured: the rigid body fitted to the squeezed cluster
+// is tilted by 0.002 rad, its top face meets the box above at one edge (2 contacts, not 4), and
+// the boxes above settle onto the face; eight times the solver iterations in that step change
+// it by 5 %. Enable when a body switched back to rigid inside a stack keeps its neighbours still.
 TEST_F(SettledPile, DISABLED_OneBodyInTheMiddleSwitchesBackToRigidWithoutAPop) {
   const BodyId middle = ids[(2 * 5 + 2) * 4 + 1];
   switchAndWatch({middle}, Representation::Particles, "to particles");
