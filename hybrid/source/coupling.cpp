@@ -286,7 +286,8 @@ void HybridWorld::Impl::stackOnProxies() {
   for (std::uint32_t i : proxied) {
     Body& b = bodies[i];
     b.proxy.stackMass = 0.0f;
-    if (b.proxy.massScale > 1.0f || supportedBody(i)) continue;
+    if (b.proxy.massScale > 1.0f || b.rigid.body->isStaticOrKinematicObject() || supportedBody(i))
+      continue;
     b.rigid.stackMark = stackStamp;
     stacked.emplace_back(i, i);
     any = true;
@@ -305,7 +306,7 @@ void HybridWorld::Impl::stackOnProxies() {
         if (cp.getDistance() > settings.contactSlop) continue;
         const float along = up.dot(fromBt(cp.m_normalWorldOnB));  // from b toward a
         const btCollisionObject* top = along > 0.5f ? a : along < -0.5f ? b : nullptr;
-        if (top == nullptr) continue;
+        if (top == nullptr || top->isStaticOrKinematicObject()) continue;
         const std::uint32_t u = std::uint32_t((top == a ? b : a)->getUserIndex());
         const std::uint32_t t = std::uint32_t(top->getUserIndex());
         Body& tb = bodies[t];
@@ -491,7 +492,7 @@ void HybridWorld::Impl::carryStack() {
         if (cp.getDistance() > settings.contactSlop) continue;
         const float along = up.dot(fromBt(cp.m_normalWorldOnB));  // from b toward a
         const btCollisionObject* top = along > 0.5f ? a : along < -0.5f ? b : nullptr;
-        if (top == nullptr) continue;
+        if (top == nullptr || top->isStaticOrKinematicObject()) continue;
         const btCollisionObject* under = top == a ? b : a;
         const Body& u = bodies[std::size_t(under->getUserIndex())];
         Body& t = bodies[std::size_t(top->getUserIndex())];
