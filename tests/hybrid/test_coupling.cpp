@@ -94,6 +94,35 @@ TEST(Coupling, HeavyClusterOnRigidBoxSettlesWithoutSinking) {
   EXPECT_GT(w.centerOfMass(cluster).y(), 0.8f);
 }
 
+// Two rigid boxes stacked on a cluster that rests on the ground. The lower box rides on the
+// particles (it takes its proxy's end pose), the upper one on it: the proxy carries the stack's
+// mass and both get its velocity change, so neither sinks nor reports a velocity it does not
+// have. Before, the upper box read 0.33 m/s standing still, or sank 5 cm into the lower one in
+// 40 steps. Bounds: 2 cm/s (the particle world's resting jitter is below 1 cm/s; Bullet's own
+// 3-box stack settles to about 1 cm/s) and 2 mm of overlap (Bullet's resting penetration is
+// below 1 mm).
+TEST(Coupling, BoxesStackedOnAClusterRestWithoutSinkingOrPhantomVelocity) {
+  HybridWorld w;
+  w.addStaticPlane(Vec3::UnitY(), 0.0f);
+  const BodyId cluster = w.createBody(
+      boxDef(Vec3::Constant(0.15f), 1.0f, Vec3(0, 0.15f, 0), Representation::Particles));
+  const BodyId lower = w.createBody(boxDef(Vec3::Constant(0.15f), 1.0f, Vec3(0, 0.455f, 0)));
+  const BodyId upper = w.createBody(boxDef(Vec3::Constant(0.15f), 1.0f, Vec3(0, 0.76f, 0)));
+  simulate(w, 60);
+  float fastest = 0.0f, deepest = 0.0f;
+  for (int s = 0; s < 120; ++s) {
+    w.step();
+    fastest = std::max({fastest, w.linearVelocity(lower).norm(), w.linearVelocity(upper).norm(),
+                        maxParticleSpeed(w, cluster)});
+    deepest = std::max(deepest, penetration(w, upper, lower));
+  }
+  std::printf("stack on cluster: fastest %.4f m/s, upper into lower %.4f m, upper y %.4f\n",
+              fastest, deepest, w.centerOfMass(upper).y());
+  EXPECT_LT(fastest, 0.02f);
+  EXPECT_LT(deepest, 0.002f);
+  EXPECT_GT(w.centerOfMass(upper).y(), 0.74f);
+}
+
 TEST(Coupling, RopePinnedToASwingingBoxPullsOnIt) {
   HybridSettings s;
   HybridWorld w(s);
