@@ -275,11 +275,13 @@ TEST_F(SettledPile, OneBodyInTheMiddleSwitchesToParticlesWithoutAPop) {
   switchAndWatch({middle}, Representation::Particles, "to particles");
 }
 
-// OPEN (energy issue, point 3): back to rigid, the boxes above it drop 1.4 mm in the first step
-// (0.13 m/s; the energy does not rise). Measured: the rigid body fitted to the squeezed cluster
-// is tilted by 0.002 rad, its top face meets the box above at one edge (2 contacts, not 4), and
-// the boxes above settle onto the face; eight times the solver iterations in that step change
-// it by 5 %. Enable when a body switched back to rigid inside a stack keeps its neighbours still.
+// OPEN (energy issue, point 3): back to rigid, the boxes above it settle 1.4 mm in the first step
+// (0.13 m/s; the energy does not rise). Measured: while they ride on the particles the boxes
+// keep the angular velocity the particle world's resting contacts leave on their proxies (0.02
+// to 0.06 rad/s; the end pose resets their orientation each step, so it does not show), and the
+// new rigid body gets the cluster's internal jitter as spin; once Bullet alone moves them they
+// turn by 0.002-0.007 rad and meet at edges. Eight times the solver iterations in that step
+// change it by 5 %. Enable when a body switched back to rigid inside a stack keeps it still.
 TEST_F(SettledPile, DISABLED_OneBodyInTheMiddleSwitchesBackToRigidWithoutAPop) {
   const BodyId middle = ids[(2 * 5 + 2) * 4 + 1];
   switchAndWatch({middle}, Representation::Particles, "to particles");
