@@ -7,6 +7,16 @@ option(CHIMERA_BUILD_BENCHMARKS "Build Chimera's benchmarks (tests/bench)" ${PRO
 option(CHIMERA_BUILD_DEMOS "Build Chimera's demos" ${PROJECT_IS_TOP_LEVEL})
 option(CHIMERA_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(CHIMERA_WERROR "Treat warnings as errors in Chimera's own targets (CI; off for users)" OFF)
+# The Python package (hybrid/python/README.md) needs the demos' scene and comparison libraries,
+# and is not built under the sanitizers (an ASan extension would need the runtime preloaded
+# into the interpreter).
+if(CHIMERA_SANITIZE)
+  set(_chimera_python_default OFF)
+else()
+  set(_chimera_python_default ${PROJECT_IS_TOP_LEVEL})
+endif()
+option(CHIMERA_BUILD_PYTHON "Build the chimera Python package (pybind11; needs CHIMERA_BUILD_DEMOS)"
+       ${_chimera_python_default})
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -73,6 +83,32 @@ write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/ChimeraConfigVersio
                                  COMPATIBILITY SameMinorVersion)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/ChimeraConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/ChimeraConfigVersion.cmake
               .cmake/ChimeraBullet.cmake DESTINATION ${CHIMERA_CMAKE_DIR})
+
+
+# ---- the Python package ----
+# Debian's interpreter (/usr/bin/python3, with python3-numpy, -pytest, -matplotlib) unless
+# Python3_EXECUTABLE is given: an interpreter earlier on PATH (pyenv, a venv) may lack numpy.
+set(CHIMERA_PYTHON_ENABLED OFF)
+if(CHIMERA_BUILD_PYTHON AND CHIMERA_SANITIZE)
+  message(STATUS "chimera Python package: not built under CHIMERA_SANITIZE")
+elseif(CHIMERA_BUILD_PYTHON AND NOT CHIMERA_BUILD_DEMOS)
+  message(STATUS "chimera Python package: not built (needs CHIMERA_BUILD_DEMOS)")
+elseif(CHIMERA_BUILD_PYTHON)
+  if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python3_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "Python interpreter of the chimera package")
+  endif()
+  find_package(Python3 COMPONENTS Interpreter Development.Module NumPy)
+  if(Python3_FOUND)
+    find_package(pybind11 2.10 CONFIG)
+  endif()
+  if(Python3_FOUND AND pybind11_FOUND)
+    set(CHIMERA_PYTHON_ENABLED ON)
+    add_subdirectory(hybrid/python)
+  else()
+    message(STATUS "chimera Python package: not built (needs python3-dev, python3-numpy and "
+                   "pybind11-dev: .ci/install-deps)")
+  endif()
+endif()
 
 if(CHIMERA_BUILD_TESTS OR CHIMERA_BUILD_BENCHMARKS)
   enable_testing()

@@ -10,6 +10,8 @@
 
 #include <cstdio>
 #include <fstream>
+#include <iterator>
+#include <string>
 
 namespace chimera::compare {
 namespace {
@@ -101,14 +103,14 @@ const std::vector<std::string>& timelineColumns() {
   return columns;
 }
 
-std::vector<std::filesystem::path> writeReport(const Comparison& c,
-                                               const std::filesystem::path& dir) {
-  std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  if (ec) throw Error(dir.string() + ": cannot create the folder (" + ec.message() + ")");
-  std::vector<std::filesystem::path> files;
+double timelineValue(std::size_t column, const StepSample& s) {
+  if (column < 1 || column > std::size(kTimeline))
+    throw Error("timelineValue: column = " + std::to_string(column) + " must be in [1, " +
+                std::to_string(std::size(kTimeline)) + "] (0 is the run's name)");
+  return kTimeline[column - 1].value(s);
+}
 
-  // summary.json
+std::string summaryJson(const Comparison& c) {
   ordered_json summary;
   summary["scene"] = c.scene.name;
   summary["description"] = c.scene.description;
@@ -178,8 +180,18 @@ std::vector<std::filesystem::path> writeReport(const Comparison& c,
     runs[scenes::toString(r.mode)] = j;
   }
   summary["runs"] = runs;
+  return summary.dump(2) + "\n";
+}
+
+std::vector<std::filesystem::path> writeReport(const Comparison& c,
+                                               const std::filesystem::path& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) throw Error(dir.string() + ": cannot create the folder (" + ec.message() + ")");
+  std::vector<std::filesystem::path> files;
+
   files.push_back(dir / "summary.json");
-  writeText(files.back(), summary.dump(2) + "\n");
+  writeText(files.back(), summaryJson(c));
 
   // timeline.csv
   {

@@ -107,6 +107,7 @@ BodyId HybridWorld::createBody(const BodyDef& def) {
   // Commit: from here on nothing throws. The btRigidBody is built exactly as a plain Bullet
   // program builds one (construction info, then velocities, then addRigidBody).
   const std::uint32_t index = w.allocateSlot();
+  ++w.structureVersion;
   Body& b = w.bodies[index];
   b.alive = true;
   b.rep = def.representation;
@@ -143,6 +144,7 @@ void HybridWorld::destroyBody(BodyId id) {
   const std::uint32_t index = w.indexOf(id);
   Body& b = w.bodies[index];
   w.layoutChanged = true;
+  ++w.structureVersion;
   if (b.proxy.handle.isSet()) w.removeProxy(b);
   for (detail::Rope& r : w.ropes) {
     if (r.startBody == index) r.startBody = kNone;

@@ -153,6 +153,10 @@ const HybridStepReport& HybridWorld::lastReport() const {
   return impl_->report;
 }
 
+std::uint64_t HybridWorld::structureVersion() const {
+  return impl_->structureVersion;
+}
+
 std::uint64_t HybridWorld::stepCount() const {
   return impl_->steps;
 }

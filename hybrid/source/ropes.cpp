@@ -48,6 +48,9 @@ RopeId HybridWorld::createRope(const RopeDef& def) {
   g.material = particleMaterial(def.material);
   const pbd::GroupHandle group = w.particles.addGroup(g);
   w.layoutChanged = true;
+  // Also when the pins below are refused: the group was added and removed again, which may
+  // have moved the particle storage.
+  ++w.structureVersion;
   const std::uint32_t particleOf[2] = {0, std::uint32_t(def.points.size() - 1)};
   const Vec3 locals[2] = {def.startLocal, def.endLocal};
   try {
@@ -80,6 +83,7 @@ void HybridWorld::destroyRope(RopeId id) {
     if (end != kNone) --w.bodies[end].proxy.ropePins;
   w.particles.removeGroup(r.group);  // and its pins to the proxies
   w.layoutChanged = true;
+  ++w.structureVersion;
   r = detail::Rope{};
   w.ropeSlots.release(id.index);
 }

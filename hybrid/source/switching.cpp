@@ -176,6 +176,7 @@ bool HybridWorld::Impl::toParticles(std::uint32_t index, SwitchCause cause) {
   b.policy.framesInRep = 0;
   b.policy.restFrames = 0;
   insertParticleBody(index);
+  ++structureVersion;
   switchEvents.push_back(e);
   return true;
 }
@@ -212,6 +213,7 @@ bool HybridWorld::Impl::toRigid(std::uint32_t index, SwitchCause cause) {
   }
   particles.removeGroup(b.particle.group);
   b.particle.group = {};
+  ++structureVersion;
   {
     const btTransform& t = b.rigid.body->getWorldTransform();
     b.rigid.lastFinite = {fromBt(t.getOrigin()), detail::fromBt(t.getRotation())};
@@ -257,6 +259,7 @@ void HybridWorld::Impl::fracture(std::uint32_t index) {
   const pbd::GroupHandle parentGroup = parent.particle.group;
   if (parent.proxy.handle.isSet()) removeProxy(parent);
   particles.removeGroup(parentGroup);
+  ++structureVersion;
   eraseParticleBody(index);
   releaseSlot(index);
   --liveBodies;

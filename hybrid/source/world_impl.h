@@ -147,6 +147,9 @@ struct HybridWorld::Impl {
   // A group was added or removed since the last step (the particle world's contact counts no
   // longer describe it).
   bool layoutChanged = false;
+  // HybridWorld::structureVersion(): advanced by every structural change (creations,
+  // destructions, switches, fractures), so spans into the particle storage can be checked.
+  std::uint64_t structureVersion = 0;
   std::size_t proxyCount = 0;  // bodies with a proxy (active or parked)
   std::uint64_t supportStamp = 0, supportStep = 0;
   std::vector<std::uint32_t> scratch;

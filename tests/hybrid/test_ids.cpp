@@ -115,5 +115,44 @@ TEST(Ids, NonFiniteRopeIsReportedAsQuarantined) {
   for (const Vec3& x : w.ropePositions(rope)) EXPECT_TRUE(x.allFinite());
 }
 
+// structureVersion() advances exactly at structural changes (the Python bindings trust it to
+// decide whether a particle view still points at live storage): creation, destruction, ropes,
+// and a step that switched a body; it stays put through steps that change no structure,
+// through static geometry and through refused calls.
+TEST(Ids, StructureVersionAdvancesAtStructuralChangesOnly) {
+  HybridWorld w;
+  std::uint64_t v = w.structureVersion();
+  EXPECT_EQ(v, 0u);
+  w.addStaticPlane(Vec3::UnitY(), 0.0f);
+  EXPECT_EQ(w.structureVersion(), v);
+  const BodyId a = w.createBody(boxDef(Vec3::Constant(0.2f), 1.0f, Vec3(0, 1.5f, 0)));
+  EXPECT_GT(w.structureVersion(), v);
+  v = w.structureVersion();
+  simulate(w, 5);  // nothing switches
+  EXPECT_EQ(w.structureVersion(), v);
+  EXPECT_THROW(w.createBody(boxDef(Vec3::Constant(-1.0f), 1.0f, Vec3(0, 1, 0))), Error);
+  EXPECT_THROW(w.destroyBody(BodyId{}), Error);
+  EXPECT_EQ(w.structureVersion(), v);
+  w.requestSwitch(a, Representation::Particles);
+  EXPECT_EQ(w.structureVersion(), v);  // queued, not applied
+  w.step();
+  ASSERT_EQ(w.representation(a), Representation::Particles);
+  EXPECT_GT(w.structureVersion(), v);
+  v = w.structureVersion();
+  w.requestSwitch(a, Representation::Rigid);
+  w.step();
+  ASSERT_EQ(w.representation(a), Representation::Rigid);
+  EXPECT_GT(w.structureVersion(), v);
+  v = w.structureVersion();
+  const RopeId r = w.createRope(ropeAt(1.0f));
+  EXPECT_GT(w.structureVersion(), v);
+  v = w.structureVersion();
+  w.destroyRope(r);
+  EXPECT_GT(w.structureVersion(), v);
+  v = w.structureVersion();
+  w.destroyBody(a);
+  EXPECT_GT(w.structureVersion(), v);
+}
+
 }  // namespace
 }  // namespace chimera::test

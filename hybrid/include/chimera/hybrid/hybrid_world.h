@@ -156,6 +156,13 @@ class HybridWorld {
   const HybridStepReport& lastReport() const;
   /// Steps taken so far.
   std::uint64_t stepCount() const;
+  /// A counter that advances with every structural change: createBody, destroyBody, createRope
+  /// (also one refused after its particles were added), destroyRope, and each switch and
+  /// fracture applied in a step's stage 1. While it is unchanged, spans returned by
+  /// particlePositions() and ropePositions() stay valid (the Python bindings check it before
+  /// every access to a particle view). Static geometry and failed calls that changed nothing
+  /// leave it as it is.
+  std::uint64_t structureVersion() const;
 
   // ---- queries (both representations; throw on a stale or unknown id) ----
 
