@@ -24,13 +24,20 @@ foreach(f IN LISTS _chimera_python_files)
   configure_file(${f} ${CMAKE_CURRENT_BINARY_DIR}/${f} COPYONLY)
 endforeach()
 
-# Default: the interpreter's site-packages, relative to the install prefix when it lies under
-# it (/usr/local/lib/python3.11/dist-packages -> lib/python3.11/dist-packages for the default
-# prefix /usr/local), so `cmake --install build --prefix P` puts the package under P instead.
-# A relative value is under the prefix, an absolute one is used as it is.
-file(RELATIVE_PATH _chimera_site ${CMAKE_INSTALL_PREFIX} ${Python3_SITEARCH})
-if(_chimera_site MATCHES "^\\.\\.")
+# Default: the interpreter's own site-packages (sysconfig's default scheme, where pip installs:
+# /usr/local/lib/python3.11/dist-packages for Debian's python3; FindPython's Python3_SITEARCH is
+# the distribution's /usr/lib/python3/dist-packages there), relative to the install prefix when
+# it lies under it (lib/python3.11/dist-packages for the default prefix /usr/local), so
+# `cmake --install build --prefix P` puts the package under P instead. A relative value is
+# under the prefix, an absolute one is used as it is.
+execute_process(COMMAND ${Python3_EXECUTABLE} -c "import sysconfig; print(sysconfig.get_paths()['platlib'])"
+                OUTPUT_VARIABLE _chimera_site OUTPUT_STRIP_TRAILING_WHITESPACE RESULT_VARIABLE _rc)
+if(NOT _rc EQUAL 0 OR _chimera_site STREQUAL "")
   set(_chimera_site ${Python3_SITEARCH})
+endif()
+file(RELATIVE_PATH _chimera_relative ${CMAKE_INSTALL_PREFIX} ${_chimera_site})
+if(NOT _chimera_relative MATCHES "^\\.\\.")
+  set(_chimera_site ${_chimera_relative})
 endif()
 set(CHIMERA_PYTHON_INSTALL_DIR "${_chimera_site}" CACHE PATH
     "Where cmake --install puts the chimera Python package (relative: under the prefix)")
