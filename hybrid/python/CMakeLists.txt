@@ -14,7 +14,7 @@ target_link_libraries(chimera_python PRIVATE chimera::hybrid chimera_compare)
 chimera_target_options(chimera_python)
 # GCC 12 reports a false maybe-uninitialized inside pybind11 2.10's Eigen caster
 # (pybind11/eigen/matrix.h: `value = Type(rows, cols)` for a fixed-size vector).
-target_compile_options(chimera_python PRIVATE -Wno-maybe-uninitialized)
+target_compile_options(chimera_python PRIVATE $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
 set(CHIMERA_PYTHON_PACKAGE_DIR ${CMAKE_CURRENT_BINARY_DIR}/chimera)
 set_target_properties(chimera_python PROPERTIES
   OUTPUT_NAME _chimera
