@@ -285,6 +285,9 @@ raises chimera.Error). Deterministic.)doc")
              return std::const_pointer_cast<bridge::ClusterTemplate>(w.get().clusterTemplate(id));
            })
       .def(
+          "particle_group", [](const W& w, BodyId id) { return w.get().particleGroup(id); },
+          "The particle group of a body in Particles (an unset handle in Rigid).")
+      .def(
           "particle_positions",
           [](py::object self, BodyId id) {
             const W& w = self.cast<const W&>();

@@ -65,8 +65,9 @@ view.copy(), the result of view[...]) are copies, safe to keep forever.)doc")
           [](py::object self, py::object key) {
             const ParticleView& v = self.cast<const ParticleView&>();
             py::object item = v.borrowed(self).attr("__getitem__")(key);
-            // A slice of the borrowed array would still point into the world: copy it.
-            return py::module_::import("numpy").attr("array")(item, py::arg("copy") = true);
+            // A slice of the borrowed array would still point into the world: copy it (a
+            // numpy scalar is a value already).
+            return py::isinstance<py::array>(item) ? item.attr("copy")() : item;
           },
           "numpy indexing on the live data; returns a copy. Raises chimera.Error when stale.")
       .def(

@@ -34,6 +34,8 @@ def test_view_reads_live_positions_until_a_switch_then_raises():
     com = (masses[:, None] * x).sum(axis=0) / masses.sum()
     np.testing.assert_allclose(com, world.center_of_mass(body), atol=1e-5)
     assert view[0].shape == (3,) and view[:, 1].shape == (len(masses),)
+    assert view[:2].flags.owndata and isinstance(view[0, 1], np.float32)  # no alias escapes
+    assert world.particle_group(body).is_set()
     # Handed-out arrays are copies: writing to one leaves the world alone.
     copy = view.copy()
     copy[:] = 0.0
@@ -49,6 +51,7 @@ def test_view_reads_live_positions_until_a_switch_then_raises():
         with pytest.raises(chimera.Error, match="stale"):
             access()
     assert copy.shape == (len(masses), 3)  # copies stay usable
+    assert not world.particle_group(body).is_set()
     # A new view of the (now rigid) body is empty.
     assert world.particle_positions(body).shape == (0, 3)
 
