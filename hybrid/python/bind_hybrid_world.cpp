@@ -155,6 +155,13 @@ sampled at the stage boundaries. commands + rigid_step + particle_step + write_b
 
   // ---- the world ----
   using W = PyHybridWorld;
+  static constexpr auto structureVersion = [](const W& w) { return w.world->structureVersion(); };
+  static constexpr auto ropePositions = [](const W& w, RopeId id) {
+    return w.get().ropePositions(id);
+  };
+  static constexpr auto bodyPositions = [](const W& w, BodyId id) {
+    return w.get().particlePositions(id);
+  };
   py::class_<W>(m, "HybridWorld", R"doc(
 One world in which each body is a Bullet rigid body or an XPBD particle cluster, touching
 both ways, switching representation at step boundaries and keeping its id. Calls that reject
@@ -230,12 +237,7 @@ raises chimera.Error). Deterministic.)doc")
       .def(
           "rope_positions",
           [](py::object self, RopeId id) {
-            const W& w = self.cast<const W&>();
-            w.get().ropePositions(id);  // refuses a stale id now
-            const W* p = &w;
-            return ParticleView(
-                self, [p, id] { return p->get().ropePositions(id); },
-                [p] { return p->world->structureVersion(); }, "a rope");
+            return makeView<W>(self, id, ropePositions, structureVersion, "a rope");
           },
           py::arg("id"), "Particle positions of a rope (m), a ParticleView.")
       .def(
@@ -290,12 +292,7 @@ raises chimera.Error). Deterministic.)doc")
       .def(
           "particle_positions",
           [](py::object self, BodyId id) {
-            const W& w = self.cast<const W&>();
-            w.get().particlePositions(id);  // refuses a stale id now
-            const W* p = &w;
-            return ParticleView(
-                self, [p, id] { return p->get().particlePositions(id); },
-                [p] { return p->world->structureVersion(); }, "a body");
+            return makeView<W>(self, id, bodyPositions, structureVersion, "a body");
           },
           py::arg("id"),
           "Particle positions (m) of a body, a ParticleView (empty while Rigid); it raises "

@@ -159,6 +159,11 @@ void bindParticleWorld(py::module_& m) {
       .def_readonly("energy_guarded_islands", &PyParticleStepReport::energyGuardedIslands);
 
   using W = PyParticleWorld;
+  static constexpr auto version = [](const W& w) { return w.version; };
+  static constexpr auto positions = [](const W& w, GroupHandle g) { return w.get().positions(g); };
+  static constexpr auto velocities = [](const W& w, GroupHandle g) {
+    return w.get().velocities(g);
+  };
   py::class_<W>(m, "ParticleWorld", R"doc(
 The XPBD particle world: particles in groups, constraints inside groups, static colliders,
 particle contacts between groups, sub-stepping (Macklin et al. 2019). Deterministic; not
@@ -220,23 +225,15 @@ thread-safe (a call from another thread while step() runs raises chimera.Error).
       .def(
           "positions",
           [](py::object self, GroupHandle g) {
-            const W& w = self.cast<const W&>();
-            w.get().positions(g);  // refuses a stale handle now
-            const W* p = &w;
-            return ParticleView(
-                self, [p, g] { return p->get().positions(g); }, [p] { return p->version; },
-                "the positions of a ParticleWorld group");
+            return makeView<W>(self, g, positions, version,
+                               "the positions of a ParticleWorld group");
           },
           py::arg("group"), "Positions (m) of the group's particles, a ParticleView.")
       .def(
           "velocities",
           [](py::object self, GroupHandle g) {
-            const W& w = self.cast<const W&>();
-            w.get().velocities(g);
-            const W* p = &w;
-            return ParticleView(
-                self, [p, g] { return p->get().velocities(g); }, [p] { return p->version; },
-                "the velocities of a ParticleWorld group");
+            return makeView<W>(self, g, velocities, version,
+                               "the velocities of a ParticleWorld group");
           },
           py::arg("group"), "Velocities (m/s), a ParticleView.")
       .def("masses",

@@ -104,6 +104,17 @@ class ParticleView {
   std::string what_;
 };
 
+/// A ParticleView of `self` (a Python object holding the world wrapper W) over the span
+/// `fetch(w, id)` returns, checked against `version(w)`. Fetches once now, so a stale id is
+/// refused when the view is asked for.
+template <class W, class Id, class Fetch, class Version>
+ParticleView makeView(py::object self, Id id, Fetch fetch, Version version, const char* what) {
+  const W* w = &self.cast<const W&>();
+  fetch(*w, id);
+  return ParticleView(
+      self, [w, id, fetch] { return fetch(*w, id); }, [w, version] { return version(*w); }, what);
+}
+
 void bindTypes(py::module_& m);
 void bindParticleView(py::module_& m);
 void bindParticleWorld(py::module_& m);
