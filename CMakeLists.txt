@@ -89,8 +89,8 @@ install(FILES ${CMAKE_CURRENT_BINARY_DIR}/ChimeraConfig.cmake ${CMAKE_CURRENT_BI
 # Debian's interpreter (/usr/bin/python3, with python3-numpy, -pytest, -matplotlib) unless
 # Python3_EXECUTABLE is given: an interpreter earlier on PATH (pyenv, a venv) may lack numpy.
 set(CHIMERA_PYTHON_ENABLED OFF)
-if(CHIMERA_BUILD_PYTHON AND CHIMERA_SANITIZE)
-  message(STATUS "chimera Python package: not built under CHIMERA_SANITIZE")
+if(CHIMERA_SANITIZE)
+  message(STATUS "chimera Python package and tests/python: skipped under CHIMERA_SANITIZE")
 elseif(CHIMERA_BUILD_PYTHON AND NOT CHIMERA_BUILD_DEMOS)
   message(STATUS "chimera Python package: not built (needs CHIMERA_BUILD_DEMOS)")
 elseif(CHIMERA_BUILD_PYTHON)
