@@ -7,6 +7,7 @@ adds in Python.
         hybrid/python/chimera/__init__.pyi            # regenerate
     ... make_stubs.py --check hybrid/python/chimera/__init__.pyi   # ctest: fails when stale
 """
+import ast
 import inspect
 import os
 import re
@@ -79,6 +80,9 @@ def clean_signature(sig):
     for a in split_args(args):
         if a in ("*args", "**kwargs"):
             cleaned.append(a)
+            continue
+        if a.startswith("self:"):
+            cleaned.append("self")  # pybind11 names the bound class (or `object`)
             continue
         has_default = " = " in a
         head = a.split(" = ")[0] if has_default else a
@@ -199,7 +203,9 @@ def make():
         if name.startswith("_") or inspect.isclass(value) or not callable(value):
             continue
         out += emit_function(value, "") + "\n"
-    return out.rstrip() + "\n" + PYTHON_PART
+    out = out.rstrip() + "\n" + PYTHON_PART
+    ast.parse(out)  # a signature pybind11 could not name (a C++ type) would not parse
+    return out
 
 
 def main():

@@ -11,10 +11,10 @@ class Error(ValueError):
 class Aabb:
     """Axis-aligned bounding box in world space (m). Empty when min > max."""
     @overload
-    def __init__(self: Aabb) -> None:
+    def __init__(self) -> None:
         ...
     @overload
-    def __init__(self: Aabb, min: numpy.typing.NDArray[Any], max: numpy.typing.NDArray[Any]) -> None:
+    def __init__(self, min: numpy.typing.NDArray[Any], max: numpy.typing.NDArray[Any]) -> None:
         ...
     @property
     def min(self) -> numpy.typing.NDArray[Any]:
@@ -26,15 +26,15 @@ class Aabb:
         ...
     @max.setter
     def max(self, value: numpy.typing.NDArray[Any]) -> None: ...
-    def empty(self: Aabb) -> bool:
+    def empty(self) -> bool:
         """True when the box contains no point."""
         ...
-    def __repr__(self: Aabb) -> str:
+    def __repr__(self) -> str:
         ...
 
 class Pose:
     """A rigid placement: world position (m) and orientation, a unit quaternion given as a numpy array (w, x, y, z)."""
-    def __init__(self: Pose, position: numpy.typing.NDArray[Any] = ..., orientation: numpy.typing.NDArray[Any] = ...) -> None:
+    def __init__(self, position: numpy.typing.NDArray[Any] = ..., orientation: numpy.typing.NDArray[Any] = ...) -> None:
         ...
     @property
     def position(self) -> numpy.typing.NDArray[Any]:
@@ -48,15 +48,15 @@ class Pose:
         ...
     @orientation.setter
     def orientation(self, value: numpy.typing.NDArray[Any]) -> None: ...
-    def matrix(self: Pose) -> numpy.typing.NDArray[Any]:
+    def matrix(self) -> numpy.typing.NDArray[Any]:
         """The 4 x 4 homogeneous matrix (body to world)."""
         ...
-    def __repr__(self: Pose) -> str:
+    def __repr__(self) -> str:
         ...
 
 class BodyId:
     """Identity of a body for its whole life (index + generation): valid across switches, stale once the body is destroyed."""
-    def __init__(self: BodyId) -> None:
+    def __init__(self) -> None:
         """An unset id (refused by every call that takes one)."""
         ...
     @property
@@ -65,19 +65,19 @@ class BodyId:
     @property
     def generation(self) -> int:
         ...
-    def is_set(self: BodyId) -> bool:
+    def is_set(self) -> bool:
         """False for a default-constructed id (says nothing about staleness: ask the world)."""
         ...
-    def __eq__(self: BodyId, arg0: BodyId) -> bool:
+    def __eq__(self, arg0: BodyId) -> bool:
         ...
-    def __hash__(self: BodyId) -> int:
+    def __hash__(self) -> int:
         ...
-    def __repr__(self: BodyId) -> str:
+    def __repr__(self) -> str:
         ...
 
 class StaticId:
     """Identity of a piece of static geometry (stale once removed)."""
-    def __init__(self: StaticId) -> None:
+    def __init__(self) -> None:
         """An unset id (refused by every call that takes one)."""
         ...
     @property
@@ -86,19 +86,19 @@ class StaticId:
     @property
     def generation(self) -> int:
         ...
-    def is_set(self: StaticId) -> bool:
+    def is_set(self) -> bool:
         """False for a default-constructed id (says nothing about staleness: ask the world)."""
         ...
-    def __eq__(self: StaticId, arg0: StaticId) -> bool:
+    def __eq__(self, arg0: StaticId) -> bool:
         ...
-    def __hash__(self: StaticId) -> int:
+    def __hash__(self) -> int:
         ...
-    def __repr__(self: StaticId) -> str:
+    def __repr__(self) -> str:
         ...
 
 class RopeId:
     """Identity of a rope (stale once destroyed)."""
-    def __init__(self: RopeId) -> None:
+    def __init__(self) -> None:
         """An unset id (refused by every call that takes one)."""
         ...
     @property
@@ -107,19 +107,19 @@ class RopeId:
     @property
     def generation(self) -> int:
         ...
-    def is_set(self: RopeId) -> bool:
+    def is_set(self) -> bool:
         """False for a default-constructed id (says nothing about staleness: ask the world)."""
         ...
-    def __eq__(self: RopeId, arg0: RopeId) -> bool:
+    def __eq__(self, arg0: RopeId) -> bool:
         ...
-    def __hash__(self: RopeId) -> int:
+    def __hash__(self) -> int:
         ...
-    def __repr__(self: RopeId) -> str:
+    def __repr__(self) -> str:
         ...
 
 class GroupHandle:
     """A particle group of a ParticleWorld."""
-    def __init__(self: GroupHandle) -> None:
+    def __init__(self) -> None:
         """An unset id (refused by every call that takes one)."""
         ...
     @property
@@ -128,19 +128,19 @@ class GroupHandle:
     @property
     def generation(self) -> int:
         ...
-    def is_set(self: GroupHandle) -> bool:
+    def is_set(self) -> bool:
         """False for a default-constructed id (says nothing about staleness: ask the world)."""
         ...
-    def __eq__(self: GroupHandle, arg0: GroupHandle) -> bool:
+    def __eq__(self, arg0: GroupHandle) -> bool:
         ...
-    def __hash__(self: GroupHandle) -> int:
+    def __hash__(self) -> int:
         ...
-    def __repr__(self: GroupHandle) -> str:
+    def __repr__(self) -> str:
         ...
 
 class ColliderHandle:
     """A static collider of a ParticleWorld."""
-    def __init__(self: ColliderHandle) -> None:
+    def __init__(self) -> None:
         """An unset id (refused by every call that takes one)."""
         ...
     @property
@@ -149,14 +149,14 @@ class ColliderHandle:
     @property
     def generation(self) -> int:
         ...
-    def is_set(self: ColliderHandle) -> bool:
+    def is_set(self) -> bool:
         """False for a default-constructed id (says nothing about staleness: ask the world)."""
         ...
-    def __eq__(self: ColliderHandle, arg0: ColliderHandle) -> bool:
+    def __eq__(self, arg0: ColliderHandle) -> bool:
         ...
-    def __hash__(self: ColliderHandle) -> int:
+    def __hash__(self) -> int:
         ...
-    def __repr__(self: ColliderHandle) -> str:
+    def __repr__(self) -> str:
         ...
 
 class Representation:
@@ -178,7 +178,7 @@ class Representation:
 
 class Material:
     """Surface material of bodies, statics and ropes, used by both representations; a pair combines by product (Bullet's rules)."""
-    def __init__(self: Material, friction: float = ..., restitution: float = ...) -> None:
+    def __init__(self, friction: float = ..., restitution: float = ...) -> None:
         ...
     @property
     def friction(self) -> float:
@@ -195,7 +195,7 @@ class Material:
 
 class ParticleMaterial:
     """The particle solver's material (ParticleWorld groups and colliders)."""
-    def __init__(self: ParticleMaterial, static_friction: float = ..., kinetic_friction: float = ..., restitution: float = ...) -> None:
+    def __init__(self, static_friction: float = ..., kinetic_friction: float = ..., restitution: float = ...) -> None:
         ...
     @property
     def static_friction(self) -> float:
@@ -218,7 +218,7 @@ class ParticleMaterial:
 
 class ImpactPolicy:
     """A Bullet contact whose applied impulse exceeds `threshold` turns the rigid body into particles at the next step boundary."""
-    def __init__(self: ImpactPolicy) -> None:
+    def __init__(self) -> None:
         ...
     @property
     def enabled(self) -> bool:
@@ -234,7 +234,7 @@ class ImpactPolicy:
 
 class RestPolicy:
     """A particle body that moved rigidly and slowly for `frames` steps turns rigid (residual m, strain_rate m/s, speed m/s; hysteresis)."""
-    def __init__(self: RestPolicy) -> None:
+    def __init__(self) -> None:
         ...
     @property
     def enabled(self) -> bool:
@@ -268,7 +268,7 @@ class RestPolicy:
 
 class FracturePolicy:
     """When links of a particle body break, its connected components become new rigid bodies (a FractureEvent names them)."""
-    def __init__(self: FracturePolicy) -> None:
+    def __init__(self) -> None:
         ...
     @property
     def enabled(self) -> bool:
@@ -284,7 +284,7 @@ class FracturePolicy:
 
 class Policies:
     """Which policies act on a body; they compose."""
-    def __init__(self: Policies) -> None:
+    def __init__(self) -> None:
         ...
     @property
     def impact(self) -> ImpactPolicy:
@@ -349,7 +349,7 @@ class ShapeType:
 
 class ShapeChild:
     """A convex child of a compound, placed in its frame."""
-    def __init__(self: ShapeChild, pose: Pose, shape: ShapeDesc) -> None:
+    def __init__(self, pose: Pose, shape: ShapeDesc) -> None:
         ...
     @property
     def pose(self) -> Pose:
@@ -367,7 +367,7 @@ class ShapeDesc:
     fields of its `type` are read. Box and Cylinder dimensions are the outer size; Sphere and Capsule
     are all margin; Cone and ConvexHull are the core geometry, the collision surface `margin`
     further out. Build one with the static constructors (ShapeDesc.box(...), ...)."""
-    def __init__(self: ShapeDesc) -> None:
+    def __init__(self) -> None:
         ...
     @property
     def type(self) -> ShapeType:
@@ -454,10 +454,10 @@ class ShapeDesc:
     def triangle_mesh(vertices: numpy.typing.NDArray[Any], triangles: List[List[int]]) -> ShapeDesc:
         """A closed triangle mesh."""
         ...
-    def validate(self: ShapeDesc) -> None:
+    def validate(self) -> None:
         """Raises chimera.Error naming the field unless the shape is well formed."""
         ...
-    def local_bounds(self: ShapeDesc) -> Aabb:
+    def local_bounds(self) -> Aabb:
         """Bounds of the collision surface in the shape's frame."""
         ...
 
@@ -503,7 +503,7 @@ class SamplingPath:
 
 class ClusterSettings:
     """How a body is sampled into particles and connected (defaults: a rigid shape-matching cluster of 5 cm particles)."""
-    def __init__(self: ClusterSettings) -> None:
+    def __init__(self) -> None:
         ...
     @property
     def particle_radius(self) -> float:
@@ -565,7 +565,7 @@ class ClusterSettings:
 
 class MassProperties:
     """Mass (kg) and principal inertia (kg m^2)."""
-    def __init__(self: MassProperties) -> None:
+    def __init__(self) -> None:
         ...
     @property
     def mass(self) -> float:
@@ -607,7 +607,7 @@ class ClusterTemplate:
     def surface_overshoot(self) -> float:
         """m."""
         ...
-    def __len__(self: ClusterTemplate) -> int:
+    def __len__(self) -> int:
         ...
 
 class ConversionReport:
@@ -677,23 +677,23 @@ class ParticleView:
     @property
     def ndim(self) -> int:
         ...
-    def __len__(self: ParticleView) -> int:
+    def __len__(self) -> int:
         ...
-    def __getitem__(self: object, arg0: object) -> object:
+    def __getitem__(self, arg0: object) -> object:
         """numpy indexing on the live data; returns a copy. Raises chimera.Error when stale."""
         ...
-    def copy(self: object) -> object:
+    def copy(self) -> object:
         """The data now, as a new (n, 3) float32 array. Raises chimera.Error when stale."""
         ...
-    def __array__(self: object, dtype: object = ..., copy: object = ...) -> object:
+    def __array__(self, dtype: object = ..., copy: object = ...) -> object:
         """numpy.asarray(view): a copy of the data now. Raises chimera.Error when stale."""
         ...
-    def __repr__(self: ParticleView) -> str:
+    def __repr__(self) -> str:
         ...
 
 class WorldSettings:
     """ParticleWorld configuration."""
-    def __init__(self: WorldSettings) -> None:
+    def __init__(self) -> None:
         ...
     @property
     def gravity(self) -> numpy.typing.NDArray[Any]:
@@ -772,7 +772,7 @@ class ColliderType:
 
 class Collider:
     """A static shape particles collide with (m). Build one with the static constructors; capsule, cylinder and cone lie along local Y."""
-    def __init__(self: Collider) -> None:
+    def __init__(self) -> None:
         ...
     @property
     def type(self) -> ColliderType:
@@ -836,7 +836,7 @@ class Collider:
 
 class ParticleDef:
     """One particle of a group definition."""
-    def __init__(self: ParticleDef, position: numpy.typing.NDArray[Any] = ..., velocity: numpy.typing.NDArray[Any] = ..., mass: float = ..., radius: float = ..., pinned: bool = ...) -> None:
+    def __init__(self, position: numpy.typing.NDArray[Any] = ..., velocity: numpy.typing.NDArray[Any] = ..., mass: float = ..., radius: float = ..., pinned: bool = ...) -> None:
         ...
     @property
     def position(self) -> numpy.typing.NDArray[Any]:
@@ -889,7 +889,7 @@ class DistanceKind:
 
 class DistanceDef:
     """A distance constraint between particles a and b."""
-    def __init__(self: DistanceDef, a: int = ..., b: int = ..., rest_length: float = ..., kind: DistanceKind = ..., compliance: float = ...) -> None:
+    def __init__(self, a: int = ..., b: int = ..., rest_length: float = ..., kind: DistanceKind = ..., compliance: float = ...) -> None:
         ...
     @property
     def a(self) -> int:
@@ -933,7 +933,7 @@ class DistanceDef:
 
 class ShapeMatchDef:
     """A shape-matching cluster over some particles (all when empty)."""
-    def __init__(self: ShapeMatchDef, particles: List[int] = ..., stiffness: float = ...) -> None:
+    def __init__(self, particles: List[int] = ..., stiffness: float = ...) -> None:
         ...
     @property
     def particles(self) -> List[int]:
@@ -949,7 +949,7 @@ class ShapeMatchDef:
 
 class VolumeDef:
     """Tetrahedral volume constraint over four particles."""
-    def __init__(self: VolumeDef) -> None:
+    def __init__(self) -> None:
         ...
     @property
     def particles(self) -> List[int]:
@@ -970,7 +970,7 @@ class VolumeDef:
 
 class AttachmentDef:
     """Attaches a particle to a kinematic world target."""
-    def __init__(self: AttachmentDef, particle: int = ..., target: numpy.typing.NDArray[Any] = ..., compliance: float = ...) -> None:
+    def __init__(self, particle: int = ..., target: numpy.typing.NDArray[Any] = ..., compliance: float = ...) -> None:
         ...
     @property
     def particle(self) -> int:
@@ -991,7 +991,7 @@ class AttachmentDef:
 
 class GroupDef:
     """Everything that makes a group; constraint indices refer to `particles`. List fields are copies on read: assign whole lists."""
-    def __init__(self: GroupDef) -> None:
+    def __init__(self) -> None:
         ...
     @property
     def particles(self) -> List[ParticleDef]:
@@ -1084,7 +1084,7 @@ class ParticleWorld:
     """The XPBD particle world: particles in groups, constraints inside groups, static colliders,
     particle contacts between groups, sub-stepping (Macklin et al. 2019). Deterministic; not
     thread-safe (a call from another thread while step() runs raises chimera.Error)."""
-    def __init__(self: ParticleWorld, settings: WorldSettings = ...) -> None:
+    def __init__(self, settings: WorldSettings = ...) -> None:
         """Raises chimera.Error on invalid settings."""
         ...
     @property
@@ -1094,96 +1094,96 @@ class ParticleWorld:
     def structure_version(self) -> int:
         """Advances with every add_group / remove_group (views turn stale)."""
         ...
-    def add_group(self: ParticleWorld, definition: GroupDef) -> GroupHandle:
+    def add_group(self, definition: GroupDef) -> GroupHandle:
         """Adds a group; raises chimera.Error naming the field and value, world unchanged."""
         ...
-    def remove_group(self: ParticleWorld, group: GroupHandle) -> None:
+    def remove_group(self, group: GroupHandle) -> None:
         """Removes a group. Views of any group turn stale."""
         ...
-    def contains(self: ParticleWorld, arg0: GroupHandle) -> bool:
+    def contains(self, arg0: GroupHandle) -> bool:
         ...
-    def groups(self: ParticleWorld) -> List[GroupHandle]:
+    def groups(self) -> List[GroupHandle]:
         """Live groups in creation order."""
         ...
-    def add_collider(self: ParticleWorld, collider: Collider) -> ColliderHandle:
+    def add_collider(self, collider: Collider) -> ColliderHandle:
         ...
-    def remove_collider(self: ParticleWorld, arg0: ColliderHandle) -> None:
+    def remove_collider(self, arg0: ColliderHandle) -> None:
         ...
-    def set_collider_pose(self: ParticleWorld, arg0: ColliderHandle, arg1: Pose) -> None:
+    def set_collider_pose(self, arg0: ColliderHandle, arg1: Pose) -> None:
         ...
-    def step(self: ParticleWorld, dt: float) -> ParticleStepReport:
+    def step(self, dt: float) -> ParticleStepReport:
         """Advances by dt s (finite, >= 1e-6, else chimera.Error). The GIL is released."""
         ...
     @overload
-    def particle_count(self: ParticleWorld) -> int:
+    def particle_count(self) -> int:
         """Total live particles."""
         ...
     @overload
-    def particle_count(self: ParticleWorld, arg0: GroupHandle) -> int:
+    def particle_count(self, arg0: GroupHandle) -> int:
         """Total live particles."""
         ...
-    def positions(self: object, group: GroupHandle) -> ParticleView:
+    def positions(self, group: GroupHandle) -> ParticleView:
         """Positions (m) of the group's particles, a ParticleView."""
         ...
-    def velocities(self: object, group: GroupHandle) -> ParticleView:
+    def velocities(self, group: GroupHandle) -> ParticleView:
         """Velocities (m/s), a ParticleView."""
         ...
-    def masses(self: ParticleWorld, arg0: GroupHandle) -> List[float]:
+    def masses(self, arg0: GroupHandle) -> List[float]:
         ...
-    def inverse_masses(self: ParticleWorld, arg0: GroupHandle) -> List[float]:
+    def inverse_masses(self, arg0: GroupHandle) -> List[float]:
         ...
-    def radii(self: ParticleWorld, arg0: GroupHandle) -> List[float]:
+    def radii(self, arg0: GroupHandle) -> List[float]:
         ...
-    def set_positions(self: ParticleWorld, group: GroupHandle, positions: numpy.typing.NDArray[Any]) -> None:
+    def set_positions(self, group: GroupHandle, positions: numpy.typing.NDArray[Any]) -> None:
         """n x 3; sizes must match, values finite."""
         ...
-    def set_velocities(self: ParticleWorld, group: GroupHandle, velocities: numpy.typing.NDArray[Any]) -> None:
+    def set_velocities(self, group: GroupHandle, velocities: numpy.typing.NDArray[Any]) -> None:
         ...
-    def apply_impulse(self: ParticleWorld, group: GroupHandle, particle: int, impulse: numpy.typing.NDArray[Any]) -> None:
+    def apply_impulse(self, group: GroupHandle, particle: int, impulse: numpy.typing.NDArray[Any]) -> None:
         """N s to one particle."""
         ...
-    def set_attachment_target(self: ParticleWorld, arg0: GroupHandle, arg1: int, arg2: numpy.typing.NDArray[Any]) -> None:
+    def set_attachment_target(self, arg0: GroupHandle, arg1: int, arg2: numpy.typing.NDArray[Any]) -> None:
         ...
-    def contact_count(self: ParticleWorld, arg0: GroupHandle) -> int:
+    def contact_count(self, arg0: GroupHandle) -> int:
         """Contacts in the last sub-step of the last step (0: free flight)."""
         ...
-    def is_quarantined(self: ParticleWorld, arg0: GroupHandle) -> bool:
+    def is_quarantined(self, arg0: GroupHandle) -> bool:
         ...
-    def mass(self: ParticleWorld, arg0: GroupHandle) -> float:
+    def mass(self, arg0: GroupHandle) -> float:
         """kg."""
         ...
-    def center_of_mass(self: ParticleWorld, arg0: GroupHandle) -> numpy.typing.NDArray[Any]:
+    def center_of_mass(self, arg0: GroupHandle) -> numpy.typing.NDArray[Any]:
         """m."""
         ...
-    def linear_momentum(self: ParticleWorld, arg0: GroupHandle) -> numpy.typing.NDArray[Any]:
+    def linear_momentum(self, arg0: GroupHandle) -> numpy.typing.NDArray[Any]:
         """kg m/s."""
         ...
-    def angular_momentum(self: ParticleWorld, group: GroupHandle, about: Optional[numpy.typing.NDArray[Any]] = ...) -> numpy.typing.NDArray[Any]:
+    def angular_momentum(self, group: GroupHandle, about: Optional[numpy.typing.NDArray[Any]] = ...) -> numpy.typing.NDArray[Any]:
         """kg m^2/s about `about` (default: the group's centre of mass)."""
         ...
-    def kinetic_energy(self: ParticleWorld, arg0: GroupHandle) -> float:
+    def kinetic_energy(self, arg0: GroupHandle) -> float:
         """J."""
         ...
-    def elastic_energy(self: ParticleWorld, arg0: GroupHandle) -> float:
+    def elastic_energy(self, arg0: GroupHandle) -> float:
         """J in the compliant links."""
         ...
-    def bounds(self: ParticleWorld, arg0: GroupHandle) -> Aabb:
+    def bounds(self, arg0: GroupHandle) -> Aabb:
         ...
-    def distance_force(self: ParticleWorld, arg0: GroupHandle, arg1: int) -> float:
+    def distance_force(self, arg0: GroupHandle, arg1: int) -> float:
         """N."""
         ...
-    def is_broken(self: ParticleWorld, arg0: GroupHandle, arg1: int) -> bool:
+    def is_broken(self, arg0: GroupHandle, arg1: int) -> bool:
         ...
-    def shape_match_rotation(self: ParticleWorld, arg0: GroupHandle, arg1: int) -> numpy.typing.NDArray[Any]:
+    def shape_match_rotation(self, arg0: GroupHandle, arg1: int) -> numpy.typing.NDArray[Any]:
         """(w, x, y, z)."""
         ...
-    def shape_match_residual(self: ParticleWorld, arg0: GroupHandle, arg1: int) -> float:
+    def shape_match_residual(self, arg0: GroupHandle, arg1: int) -> float:
         """kg m^2."""
         ...
 
 class BodyDef:
     """Everything that makes a body; validated by HybridWorld.create_body."""
-    def __init__(self: BodyDef) -> None:
+    def __init__(self) -> None:
         ...
     @property
     def shape(self) -> ShapeDesc:
@@ -1245,7 +1245,7 @@ class BodyDef:
 
 class HybridSettings:
     """World configuration; validated by the HybridWorld constructor."""
-    def __init__(self: HybridSettings) -> None:
+    def __init__(self) -> None:
         ...
     @property
     def gravity(self) -> numpy.typing.NDArray[Any]:
@@ -1313,7 +1313,7 @@ class HybridSettings:
 
 class RopeDef:
     """A chain of particles joined by distance constraints, optionally pinned two-way to rigid bodies at its ends."""
-    def __init__(self: RopeDef) -> None:
+    def __init__(self) -> None:
         ...
     @property
     def points(self) -> numpy.typing.NDArray[Any]:
@@ -1536,53 +1536,53 @@ class HybridWorld:
     their input raise chimera.Error naming the field and value, world unchanged; step() never
     raises for what the simulation does (it releases the GIL; a call from another thread meanwhile
     raises chimera.Error). Deterministic."""
-    def __init__(self: HybridWorld, settings: HybridSettings = ...) -> None:
+    def __init__(self, settings: HybridSettings = ...) -> None:
         """Raises chimera.Error on invalid settings."""
         ...
     @property
     def settings(self) -> HybridSettings:
         ...
-    def add_static_plane(self: HybridWorld, normal: numpy.typing.NDArray[Any], offset: float, material: Material = ...) -> StaticId:
+    def add_static_plane(self, normal: numpy.typing.NDArray[Any], offset: float, material: Material = ...) -> StaticId:
         """The half-space below normal . x = offset."""
         ...
-    def add_static_box(self: HybridWorld, half: numpy.typing.NDArray[Any], pose: Pose, material: Material = ...) -> StaticId:
+    def add_static_box(self, half: numpy.typing.NDArray[Any], pose: Pose, material: Material = ...) -> StaticId:
         """A static box of half extents `half` placed at `pose`."""
         ...
-    def add_static_mesh(self: HybridWorld, vertices: numpy.typing.NDArray[Any], triangles: List[List[int]], material: Material = ...) -> StaticId:
+    def add_static_mesh(self, vertices: numpy.typing.NDArray[Any], triangles: List[List[int]], material: Material = ...) -> StaticId:
         """A static triangle mesh (need not be closed; counter-clockwise side out)."""
         ...
-    def remove_static(self: HybridWorld, id: StaticId) -> None:
+    def remove_static(self, id: StaticId) -> None:
         ...
-    def create_body(self: HybridWorld, definition: BodyDef) -> BodyId:
+    def create_body(self, definition: BodyDef) -> BodyId:
         """Creates a body now; raises chimera.Error naming the field, world unchanged."""
         ...
-    def destroy_body(self: HybridWorld, id: BodyId) -> None:
+    def destroy_body(self, id: BodyId) -> None:
         """Destroys a body (and cancels its queued switch); ropes pinned to it lose that pin."""
         ...
-    def contains(self: HybridWorld, arg0: BodyId) -> bool:
+    def contains(self, arg0: BodyId) -> bool:
         ...
-    def bodies(self: HybridWorld) -> List[BodyId]:
+    def bodies(self) -> List[BodyId]:
         """Live bodies in index order."""
         ...
-    def body_count(self: HybridWorld) -> int:
+    def body_count(self) -> int:
         ...
-    def request_switch(self: HybridWorld, id: BodyId, to: Representation) -> None:
+    def request_switch(self, id: BodyId, to: Representation) -> None:
         """Queues a change of representation, applied at the start of the next step."""
         ...
-    def set_regions_of_interest(self: HybridWorld, boxes: List[Aabb], sphere_centres: numpy.typing.NDArray[Any] = ..., sphere_radii: List[float] = ...) -> None:
+    def set_regions_of_interest(self, boxes: List[Aabb], sphere_centres: numpy.typing.NDArray[Any] = ..., sphere_radii: List[float] = ...) -> None:
         """Replaces the region-of-interest regions (boxes, and spheres: n x 3 centres, n radii)."""
         ...
-    def create_rope(self: HybridWorld, definition: RopeDef) -> RopeId:
+    def create_rope(self, definition: RopeDef) -> RopeId:
         ...
-    def rope_positions(self: object, id: RopeId) -> ParticleView:
+    def rope_positions(self, id: RopeId) -> ParticleView:
         """Particle positions of a rope (m), a ParticleView."""
         ...
-    def destroy_rope(self: HybridWorld, id: RopeId) -> None:
+    def destroy_rope(self, id: RopeId) -> None:
         ...
-    def step(self: HybridWorld) -> StepReport:
+    def step(self) -> StepReport:
         """Advances by settings.fixed_dt through the seven stages; the GIL is released."""
         ...
-    def last_report(self: HybridWorld) -> StepReport:
+    def last_report(self) -> StepReport:
         ...
     @property
     def step_count(self) -> int:
@@ -1591,54 +1591,54 @@ class HybridWorld:
     def structure_version(self) -> int:
         """Advances with every creation, destruction, switch and fracture."""
         ...
-    def representation(self: HybridWorld, arg0: BodyId) -> Representation:
+    def representation(self, arg0: BodyId) -> Representation:
         ...
-    def switch_pending(self: HybridWorld, arg0: BodyId) -> bool:
+    def switch_pending(self, arg0: BodyId) -> bool:
         ...
-    def transform(self: HybridWorld, arg0: BodyId) -> Pose:
+    def transform(self, arg0: BodyId) -> Pose:
         """Centre of mass and orientation of the body frame (what a renderer draws)."""
         ...
-    def center_of_mass(self: HybridWorld, arg0: BodyId) -> numpy.typing.NDArray[Any]:
+    def center_of_mass(self, arg0: BodyId) -> numpy.typing.NDArray[Any]:
         """m."""
         ...
-    def linear_velocity(self: HybridWorld, arg0: BodyId) -> numpy.typing.NDArray[Any]:
+    def linear_velocity(self, arg0: BodyId) -> numpy.typing.NDArray[Any]:
         """m/s, in the representation's convention (Rigid: Bullet's, lagging by g dt / 2)."""
         ...
-    def angular_velocity(self: HybridWorld, arg0: BodyId) -> numpy.typing.NDArray[Any]:
+    def angular_velocity(self, arg0: BodyId) -> numpy.typing.NDArray[Any]:
         """rad/s, world frame."""
         ...
-    def mass(self: HybridWorld, arg0: BodyId) -> float:
+    def mass(self, arg0: BodyId) -> float:
         """kg."""
         ...
-    def linear_momentum(self: HybridWorld, arg0: BodyId) -> numpy.typing.NDArray[Any]:
+    def linear_momentum(self, arg0: BodyId) -> numpy.typing.NDArray[Any]:
         """kg m/s."""
         ...
-    def angular_momentum(self: HybridWorld, arg0: BodyId) -> numpy.typing.NDArray[Any]:
+    def angular_momentum(self, arg0: BodyId) -> numpy.typing.NDArray[Any]:
         """kg m^2/s about the centre of mass, world frame."""
         ...
-    def kinetic_energy(self: HybridWorld, arg0: BodyId) -> float:
+    def kinetic_energy(self, arg0: BodyId) -> float:
         """J (Particles: including vibration and deformation)."""
         ...
-    def bounds(self: HybridWorld, arg0: BodyId) -> Aabb:
+    def bounds(self, arg0: BodyId) -> Aabb:
         ...
-    def cluster_template(self: HybridWorld, arg0: BodyId) -> ClusterTemplate:
+    def cluster_template(self, arg0: BodyId) -> ClusterTemplate:
         ...
-    def particle_group(self: HybridWorld, arg0: BodyId) -> GroupHandle:
+    def particle_group(self, arg0: BodyId) -> GroupHandle:
         """The particle group of a body in Particles (an unset handle in Rigid)."""
         ...
-    def particle_positions(self: object, id: BodyId) -> ParticleView:
+    def particle_positions(self, id: BodyId) -> ParticleView:
         """Particle positions (m) of a body, a ParticleView (empty while Rigid); it raises chimera.Error after any structural change."""
         ...
-    def apply_impulse(self: HybridWorld, id: BodyId, impulse: numpy.typing.NDArray[Any], world_point: numpy.typing.NDArray[Any]) -> None:
+    def apply_impulse(self, id: BodyId, impulse: numpy.typing.NDArray[Any], world_point: numpy.typing.NDArray[Any]) -> None:
         """Adds an impulse (N s) at a world point, now."""
         ...
-    def apply_force(self: HybridWorld, id: BodyId, force: numpy.typing.NDArray[Any], world_point: numpy.typing.NDArray[Any]) -> None:
+    def apply_force(self, id: BodyId, force: numpy.typing.NDArray[Any], world_point: numpy.typing.NDArray[Any]) -> None:
         """Adds a force (N) at a world point for the next step only."""
         ...
-    def set_velocity(self: HybridWorld, id: BodyId, linear: numpy.typing.NDArray[Any], angular: numpy.typing.NDArray[Any]) -> None:
+    def set_velocity(self, id: BodyId, linear: numpy.typing.NDArray[Any], angular: numpy.typing.NDArray[Any]) -> None:
         """Sets the velocities (Rigid: Bullet's convention), keeping the pose."""
         ...
-    def state_hash(self: HybridWorld) -> int:
+    def state_hash(self) -> int:
         """FNV-1a hash of every body's and particle's state: equal = bit-identical."""
         ...
 
@@ -1696,13 +1696,13 @@ class Measures:
     @property
     def particle_bodies(self) -> int:
         ...
-    def energy(self: Measures) -> float:
+    def energy(self) -> float:
         """kinetic + potential, J."""
         ...
 
 class StaticDesc:
     """Static geometry of a scene: a plane or a box."""
-    def __init__(self: StaticDesc) -> None:
+    def __init__(self) -> None:
         ...
     class Type:
         """Members:
@@ -1751,7 +1751,7 @@ class StaticDesc:
 
 class BodyDesc:
     """A body (or a grid of identical bodies) of a scene."""
-    def __init__(self: BodyDesc) -> None:
+    def __init__(self) -> None:
         ...
     @property
     def name(self) -> str:
@@ -1787,7 +1787,7 @@ class BodyDesc:
 
 class RopeDesc:
     """A rope of a scene between two points."""
-    def __init__(self: RopeDesc) -> None:
+    def __init__(self) -> None:
         ...
     @property
     def start(self) -> numpy.typing.NDArray[Any]:
@@ -1837,7 +1837,7 @@ class RopeDesc:
 
 class RegionDesc:
     """A region of interest moving from `start` to `end`."""
-    def __init__(self: RegionDesc) -> None:
+    def __init__(self) -> None:
         ...
     @property
     def start(self) -> numpy.typing.NDArray[Any]:
@@ -1856,7 +1856,7 @@ class RegionDesc:
     def radius(self, value: float) -> None: ...
 
 class CameraDesc:
-    def __init__(self: CameraDesc) -> None:
+    def __init__(self) -> None:
         ...
     @property
     def eye(self) -> numpy.typing.NDArray[Any]:
@@ -1876,7 +1876,7 @@ class CameraDesc:
 
 class Scene:
     """A scene: one description from which every representation is built. List fields are copies on read: assign whole lists."""
-    def __init__(self: Scene) -> None:
+    def __init__(self) -> None:
         ...
     @property
     def name(self) -> str:
@@ -1934,10 +1934,10 @@ class SceneWorld:
     """A scene built into a HybridWorld in one mode, stepped with its moving region of interest and
     measured. `world` is its HybridWorld (all queries; step through SceneWorld.step so the region
     moves)."""
-    def __init__(self: SceneWorld, scene: Scene, mode: Mode) -> None:
+    def __init__(self, scene: Scene, mode: Mode) -> None:
         """Builds the world; chimera.Error 'bodies[i] (name): reason' when refused."""
         ...
-    def step(self: SceneWorld) -> None:
+    def step(self) -> None:
         """Moves the region to the current time, then steps the world once (GIL released). The report: world.last_report()."""
         ...
     @property
@@ -1954,11 +1954,11 @@ class SceneWorld:
     def time(self) -> float:
         """Simulated time, s."""
         ...
-    def ropes(self: SceneWorld) -> List[RopeId]:
+    def ropes(self) -> List[RopeId]:
         ...
-    def color(self: SceneWorld, arg0: BodyId) -> List[float]:
+    def color(self, arg0: BodyId) -> List[float]:
         ...
-    def measure(self: SceneWorld) -> Measures:
+    def measure(self) -> Measures:
         """Totals now."""
         ...
 
@@ -2000,7 +2000,7 @@ class Comparison:
     @property
     def table(self) -> str:
         ...
-    def write_report(self: Comparison, directory: str) -> List[str]:
+    def write_report(self, directory: str) -> List[str]:
         """Writes summary.json, timeline.csv, plots and frames, as chimera-demo compare does."""
         ...
 
