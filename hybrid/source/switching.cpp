@@ -176,6 +176,7 @@ bool HybridWorld::Impl::toParticles(std::uint32_t index, SwitchCause cause) {
   b.policy.framesInRep = 0;
   b.policy.restFrames = 0;
   insertParticleBody(index);
+  ++structureVersion;
   switchEvents.push_back(e);
   return true;
 }
@@ -212,6 +213,7 @@ bool HybridWorld::Impl::toRigid(std::uint32_t index, SwitchCause cause) {
   }
   particles.removeGroup(b.particle.group);
   b.particle.group = {};
+  ++structureVersion;
   // The loads the last write-back deferred to this rigid step (coupling.cpp) may include this
   // body's weight, which Bullet now carries itself: dropped, not counted twice.
   for (std::uint32_t k : loaded) {
@@ -264,6 +266,7 @@ void HybridWorld::Impl::fracture(std::uint32_t index) {
   const pbd::GroupHandle parentGroup = parent.particle.group;
   if (parent.proxy.handle.isSet()) removeProxy(parent);
   particles.removeGroup(parentGroup);
+  ++structureVersion;
   eraseParticleBody(index);
   releaseSlot(index);
   --liveBodies;
