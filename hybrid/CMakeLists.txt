@@ -3,6 +3,7 @@
 chimera_add_module(hybrid
   source/limits.cpp
   source/hybrid_world.cpp
+  source/ccd_world.cpp
   source/bodies.cpp
   source/static_geometry.cpp
   source/template_cache.cpp

@@ -118,6 +118,44 @@ std::vector<Fragment> splitFragments(const ClusterTemplate& t, std::span<const V
     const std::uint32_t a = findRoot(parent, t.links[l].a), b = findRoot(parent, t.links[l].b);
     if (a != b) parent[std::max(a, b)] = std::min(a, b);  // smallest index is the root
   }
+  // Pieces below the minimum size join their largest linked neighbour, smallest piece first;
+  // the broken links between merged pieces are restored. Deterministic: sizes and first
+  // particles decide, ties by first particle.
+  const std::uint32_t minSize = t.settings.minFragmentParticles;
+  if (minSize > 1) {
+    std::vector<std::uint32_t> size(t.size(), 0);
+    for (std::uint32_t i = 0; i < t.size(); ++i) ++size[findRoot(parent, i)];
+    std::vector<std::uint32_t> best(t.size());
+    for (;;) {
+      // Each piece's largest linked neighbour (roots are first particles), in one pass.
+      std::fill(best.begin(), best.end(), ~0u);
+      for (std::size_t l = 0; l < t.links.size(); ++l) {
+        if (!broken[l]) continue;
+        const std::uint32_t a = findRoot(parent, t.links[l].a), b = findRoot(parent, t.links[l].b);
+        if (a == b) continue;
+        for (const auto& [self, other] : {std::pair{a, b}, std::pair{b, a}}) {
+          std::uint32_t& k = best[self];
+          if (k == ~0u || size[other] > size[k] || (size[other] == size[k] && other < k)) k = other;
+        }
+      }
+      // The smallest piece below minSize that has one.
+      std::uint32_t piece = ~0u;
+      for (std::uint32_t i = 0; i < t.size(); ++i)
+        if (findRoot(parent, i) == i && size[i] < minSize && best[i] != ~0u &&
+            (piece == ~0u || size[i] < size[piece]))
+          piece = i;
+      if (piece == ~0u) break;
+      const std::uint32_t into = best[piece];
+      for (std::size_t l = 0; l < t.links.size(); ++l) {
+        if (!broken[l]) continue;
+        const std::uint32_t a = findRoot(parent, t.links[l].a), b = findRoot(parent, t.links[l].b);
+        if ((a == piece && b == into) || (a == into && b == piece)) broken[l] = false;
+      }
+      const std::uint32_t r = std::min(piece, into);
+      parent[std::max(piece, into)] = r;
+      size[r] = size[piece] + size[into];
+    }
+  }
   // Components in order of their smallest particle index (deterministic).
   std::vector<std::int64_t> slot(t.size(), -1);
   std::vector<std::vector<std::uint32_t>> comps;

@@ -129,6 +129,7 @@ BodyId HybridWorld::createBody(const BodyDef& def) {
   b.rigid.body->setLinearVelocity(detail::bt(def.linearVelocity));
   b.rigid.body->setAngularVelocity(detail::bt(def.angularVelocity));
   b.rigid.body->setUserIndex(int(index));
+  detail::configureCcd(*b.rigid.body, def.ccd, w.settings.autoCcd, w.settings.ccdMotion);
   w.countPolicies(b, +1);
   if (b.rep == Representation::Rigid)
     w.world->addRigidBody(b.rigid.body.get());

@@ -58,8 +58,10 @@ HybridWorld::Impl::Impl(const HybridSettings& s) : settings(s), particles(partic
   btGImpactCollisionAlgorithm::registerAlgorithm(dispatcher.get());
   broadphase = std::make_unique<btDbvtBroadphase>();
   solver = std::make_unique<btSequentialImpulseConstraintSolver>();
-  world = std::make_unique<btDiscreteDynamicsWorld>(dispatcher.get(), broadphase.get(),
-                                                    solver.get(), config.get());
+  // Bullet's world with time-of-impact CCD (ccd_world.h): bodies without a ccd threshold
+  // integrate exactly as in btDiscreteDynamicsWorld.
+  world = std::make_unique<detail::CcdDynamicsWorld>(dispatcher.get(), broadphase.get(),
+                                                     solver.get(), config.get());
   world->setGravity(detail::bt(s.gravity));
   world->getSolverInfo().m_numIterations = s.solverIterations;
   if (s.rigidSplitImpulse) {

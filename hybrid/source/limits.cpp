@@ -108,6 +108,7 @@ void validateSettingsLimits(const HybridSettings& s) {
   inRange(s.solverIterations, 1, kMaxSolverIterations, "solverIterations", "",
           "limits::kMaxSolverIterations");
   inRange(s.contactSlop, 0.0, kMaxSize, "contactSlop", "m", "limits::kMaxSize");
+  inRange(s.ccdMotion, kMinSize, kMaxSize, "ccdMotion", "m", "limits::kMinSize, kMaxSize");
 }
 
 void validateRopeDefLimits(const RopeDef& def) {

@@ -279,6 +279,7 @@ void HybridWorld::Impl::fracture(std::uint32_t index) {
     b.def.representation = Representation::Rigid;
     b.def.clusterTemplate = f.cluster;
     b.def.policies.fracture.enabled = false;
+    b.def.ccd = true;  // fragments are small and fast: always swept
     b.cluster = f.cluster;
     if (!b.cluster) {
       b.def.policies.impact.enabled = false;
@@ -299,6 +300,7 @@ void HybridWorld::Impl::fracture(std::uint32_t index) {
     info.m_restitution = parentDef.material.restitution;
     b.rigid.body = std::make_unique<btRigidBody>(info);
     b.rigid.body->setUserIndex(int(k));
+    detail::configureCcd(*b.rigid.body, true, settings.autoCcd, settings.ccdMotion);
     countPolicies(b, +1);
     b.rigid.body->setAngularVelocity(detail::bt(s.angularVelocity));
     const bool freeFlight = !rigidTouching(*b.rigid.body, k);

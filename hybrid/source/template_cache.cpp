@@ -50,6 +50,7 @@ struct KeyWriter {
     raw(c.breakForce);
     raw(c.breakStrain);
     raw(c.maxParticles);
+    raw(c.minFragmentParticles);
     raw(c.material.staticFriction);
     raw(c.material.kineticFriction);
     raw(c.material.restitution);

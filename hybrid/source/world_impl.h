@@ -11,6 +11,7 @@
 #include <chimera/pbd/detail/validate.h>
 
 #include "body_record.h"
+#include "ccd_world.h"
 
 #include <btBulletDynamicsCommon.h>
 

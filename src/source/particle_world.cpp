@@ -27,6 +27,7 @@ ParticleWorld::ParticleWorld(const WorldSettings& s) : impl_(std::make_unique<Im
   requireNonNegative("WorldSettings.restitutionThresholdFactor", s.restitutionThresholdFactor);
   requireNonNegative("WorldSettings.contactMargin", s.contactMargin);
   requireNonNegative("WorldSettings.preStabilizationTolerance", s.preStabilizationTolerance);
+  requireNonNegative("WorldSettings.maxSubstepTravel", s.maxSubstepTravel);
   if (s.preStabilizationIterations < 0)
     fail("WorldSettings.preStabilizationIterations must be >= 0, got ",
          s.preStabilizationIterations);

@@ -1,6 +1,7 @@
 // The step: candidate search, pre-stabilisation, sub-steps (predict ... velocity pass), quarantine.
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "world_state.h"
 
@@ -56,6 +57,16 @@ void ParticleWorld::Impl::substep(float h) {
 void ParticleWorld::Impl::predict(float h) {
   advanceProxies(h);
   const Vec3 dg = (0.5f * h * h) * settings.gravity;
+  const float travel = settings.maxSubstepTravel;
+  if (travel > 0.0f) {
+    // Speed clamp of free particles (rigid clusters below): |v| h <= travel r.
+    const float perH = travel / h;
+    for (std::size_t i = 0; i < x.size(); ++i) {
+      if (!(w[i] > 0.0f) || rigidOf[i] != kNone) continue;
+      const float lim = perH * radius[i], s2 = v[i].squaredNorm();
+      if (s2 > lim * lim) v[i] *= lim / std::sqrt(s2);
+    }
+  }
   for (std::uint32_t k = 0; k < shapes.size(); ++k)
     if (isLiveBody(k)) measureBody(k);  // at the positions before the move
   // vSub and xHome serve contacts only: a step without contact candidates skips them.
@@ -77,6 +88,18 @@ void ParticleWorld::Impl::predict(float h) {
     if (!isLiveBody(k)) continue;
     RigidBodyState& b = bodies[k];
     b.v = b.momentum * b.invMass;
+    if (travel > 0.0f) {
+      float rMin = std::numeric_limits<float>::infinity();
+      const ShapeC& sc = shapes[k];
+      for (std::uint32_t j = sc.members.first; j < sc.members.end(); ++j)
+        if (rigidOf[shapeIdx[j]] == k) rMin = std::min(rMin, radius[shapeIdx[j]]);
+      const float lim = travel * rMin / h, s2 = b.v.squaredNorm();
+      if (s2 > lim * lim) {
+        const float f = lim / std::sqrt(s2);
+        b.v *= f;
+        b.momentum *= f;
+      }
+    }
     b.omega = b.invInertia * b.angularMomentum;
     b.vStart = b.v;
     b.omegaStart = b.omega;

@@ -1,6 +1,9 @@
 // Fracture: fragments of a cluster whose links broke.
 #include "bridge_fixtures.h"
 
+#include <algorithm>
+#include <numeric>
+
 namespace chimera::bridge::test {
 namespace {
 
@@ -93,6 +96,63 @@ TEST(Fragments, SingleParticleFragmentsAreSpheres) {
     EXPECT_TRUE(f.state.angularVelocity.allFinite());
     EXPECT_LE((f.state.linearVelocity - bar.v[f.particles[0]]).norm(), 1e-6f);
   }
+}
+
+// Minimum fragment size: the bar cut in two at x = 0.1 and, on top, every link of the three
+// particles nearest the +x end broken (powder: three single-particle pieces). Kept as they are
+// (minFragmentParticles 1): 5 fragments. With a minimum of 4 each single particle joins the
+// largest piece it had a link to, the +x half (the only piece it touched), so 2 fragments
+// remain, of the same particles as the plain cut into halves (exactly), each >= 4 particles,
+// with exact mass and momenta (1e-5 relative, as above), and the merged half keeps the restored
+// links in its template (more links than the half of the plain cut minus the broken ones).
+// Every link broken with a minimum of 4 (powder everywhere): each single particle joins its
+// largest linked neighbour, so the first merged pair grows and takes in the rest: one fragment
+// of every particle (a body ground to powder stays whole rather than fly apart as spheres).
+TEST(Fragments, PiecesBelowTheMinimumSizeJoinTheirLargestNeighbour) {
+  SpinningBar bar;
+  std::vector<std::uint32_t> order(bar.t->size());
+  std::iota(order.begin(), order.end(), 0u);
+  std::sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
+    return bar.t->restOffsets[a].x() > bar.t->restOffsets[b].x() ||
+           (bar.t->restOffsets[a].x() == bar.t->restOffsets[b].x() && a < b);
+  });
+  const std::vector<std::uint32_t> powder(order.begin(), order.begin() + 3);
+  std::vector<std::uint32_t> broken = bar.linksCrossing(0.1f);
+  const std::vector<std::uint32_t> halves = broken;
+  for (std::uint32_t l = 0; l < bar.t->links.size(); ++l)
+    for (std::uint32_t p : powder)
+      if (bar.t->links[l].a == p || bar.t->links[l].b == p) broken.push_back(l);
+  std::sort(broken.begin(), broken.end());
+  broken.erase(std::unique(broken.begin(), broken.end()), broken.end());
+
+  const auto powdered = splitFragments(*bar.t, bar.x, bar.v, broken);
+  EXPECT_EQ(powdered.size(), 5u) << "two halves and three single particles";
+
+  auto settings = bar.t->settings;
+  settings.minFragmentParticles = 4;
+  auto t4 = std::make_shared<ClusterTemplate>(*bar.t);
+  t4->settings = settings;
+  const auto merged = splitFragments(*t4, bar.x, bar.v, broken);
+  const auto cut = splitFragments(*bar.t, bar.x, bar.v, halves);
+  ASSERT_EQ(merged.size(), 2u);
+  ASSERT_EQ(cut.size(), 2u);
+  for (std::size_t k = 0; k < 2; ++k) {
+    EXPECT_EQ(merged[k].particles, cut[k].particles) << k;
+    EXPECT_GE(merged[k].particles.size(), 4u);
+    EXPECT_LE(relErr(double(merged[k].state.mass), double(cut[k].state.mass)), 1e-6);
+    EXPECT_LE(relErr(merged[k].report.linearMomentumAfter, merged[k].report.linearMomentumBefore),
+              1e-5);
+    EXPECT_LE(relErr(merged[k].report.angularMomentumAfter, merged[k].report.angularMomentumBefore),
+              1e-5);
+    ASSERT_NE(merged[k].cluster, nullptr);
+    EXPECT_EQ(merged[k].cluster->links.size(), cut[k].cluster->links.size()) << "links restored";
+  }
+
+  std::vector<std::uint32_t> all(bar.t->links.size());
+  std::iota(all.begin(), all.end(), 0u);
+  const auto chunks = splitFragments(*t4, bar.x, bar.v, all);
+  ASSERT_EQ(chunks.size(), 1u);
+  EXPECT_EQ(chunks[0].particles.size(), bar.t->size());
 }
 
 }  // namespace

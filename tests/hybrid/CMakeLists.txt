@@ -11,7 +11,8 @@ add_executable(chimera_hybrid_tests
   test_settings.cpp
   test_write_back.cpp
   test_ropes.cpp
-  test_ids.cpp)
+  test_ids.cpp
+  test_ccd.cpp)
 target_link_libraries(chimera_hybrid_tests PRIVATE chimera::hybrid GTest::gtest_main)
 chimera_target_options(chimera_hybrid_tests)
 gtest_discover_tests(chimera_hybrid_tests DISCOVERY_TIMEOUT 60)

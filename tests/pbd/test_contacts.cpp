@@ -240,3 +240,65 @@ TEST(Energy, FallingClusterDoesNotGainEnergyOnImpact) {
 
 }  // namespace
 }  // namespace chimera::pbd
+
+namespace chimera::pbd::test {
+namespace {
+
+// Tunnelling: a particle of radius 2 cm at 100 m/s (17 cm per sub-step at 60 Hz / 10 sub-steps,
+// 4x its radius) at a static plate 1 cm thick, zero gravity. With the speed clamp off
+// (maxSubstepTravel 0) it passes through in one sub-step and ends behind the plate; with the
+// default clamp (one radius per sub-step: 12 m/s) it reaches the plate at that speed and stays in
+// front: its centre never gets past the plate's face minus its radius by more than 2 mm (the
+// contact's projection resolves it within the sub-step; 10 % of the radius). The clamp only
+// slows: the speed never exceeds r / h. The same for a rigid cluster (a 27-particle cube).
+struct Shot {
+  float finalZ = 0, deepest = -1, fastest = 0;
+};
+Shot shoot(float travel, bool cluster) {
+  WorldSettings s;
+  s.gravity = Vec3::Zero();
+  s.maxSubstepTravel = travel;
+  ParticleWorld world(s);
+  Pose plate;
+  plate.position = Vec3(0, 0, 1.0f);
+  world.addCollider(Collider::box(Vec3(0.5f, 0.5f, 0.005f), plate));
+  GroupDef def;
+  if (cluster) {
+    def = cube(3, 0.02f, Vec3(0, 0, 0), 0.1f, 1.0f, Vec3(0, 0, 100.0f));
+  } else {
+    ParticleDef p;
+    p.radius = 0.02f;
+    p.mass = 0.01f;
+    p.velocity = Vec3(0, 0, 100.0f);
+    def.particles.push_back(p);
+  }
+  const GroupHandle g = world.addGroup(def);
+  Shot r;
+  for (int i = 0; i < 30; ++i) {
+    world.step(1.0f / 60.0f);
+    float front = -1e9f;
+    for (const Vec3& x : world.positions(g)) front = std::max(front, x.z());
+    r.deepest = std::max(r.deepest, front - (0.995f - 0.02f));
+    for (const Vec3& v : world.velocities(g)) r.fastest = std::max(r.fastest, v.norm());
+  }
+  r.finalZ = world.centerOfMass(g).z();
+  return r;
+}
+
+TEST(Tunnelling, FastParticleDoesNotPassThroughAThinStaticBox) {
+  EXPECT_GT(shoot(0.0f, false).finalZ, 1.005f) << "without the clamp the particle tunnels";
+  const Shot clamped = shoot(1.0f, false);
+  EXPECT_LT(clamped.finalZ, 0.995f);
+  EXPECT_LT(clamped.deepest, 0.002f);
+  EXPECT_LE(clamped.fastest, 0.02f * 600.0f * (1.0f + 1e-5f));
+}
+
+TEST(Tunnelling, FastRigidClusterDoesNotPassThroughAThinStaticBox) {
+  EXPECT_GT(shoot(0.0f, true).finalZ, 1.005f) << "without the clamp the cube tunnels";
+  const Shot clamped = shoot(1.0f, true);
+  EXPECT_LT(clamped.finalZ, 0.995f);
+  EXPECT_LT(clamped.deepest, 0.002f);
+}
+
+}  // namespace
+}  // namespace chimera::pbd::test

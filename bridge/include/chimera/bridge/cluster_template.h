@@ -38,7 +38,11 @@ struct ClusterSettings {
   float breakForce = std::numeric_limits<float>::infinity();   ///< N, > 0.
   float breakStrain = std::numeric_limits<float>::infinity();  ///< Dimensionless, > 0.
   std::uint32_t maxParticles = 200000;  ///< Sampling beyond this throws (radius too small).
-  pbd::Material material;               ///< Surface material of the particle group.
+  /// Fracture (splitFragments): a piece of fewer particles than this is merged into the largest
+  /// piece it had links to (bridge/README.md, "Fragments"), so no single-particle fragments
+  /// fly off. 0 and 1: every piece is kept.
+  std::uint32_t minFragmentParticles = 1;
+  pbd::Material material;  ///< Surface material of the particle group.
 };
 
 /// A distance link of the cluster's lattice. Rest length in metres (after the inertia map).

@@ -27,9 +27,14 @@ struct Fragment {
 
 /// Splits a cluster along its broken links: union of the particles joined by unbroken links of
 /// t.links (those whose index is not in `brokenLinks`), one fragment per component, ordered by
-/// their smallest particle index. Per fragment linear and angular momentum are exact (so the
-/// total linear momentum is too, and the total angular momentum about any point).
-/// Throws chimera::Error on size mismatch, non-finite input or a link index out of range.
+/// their smallest particle index. Pieces of fewer than t.settings.minFragmentParticles particles
+/// are merged first: the smallest piece (ties: smallest first particle) joins the largest piece
+/// it had a link to (ties: smallest first particle), the broken links between the two count as
+/// unbroken again (the fragment's template keeps them, rest length = length at the split), and
+/// so on until every piece is large enough or has no linked neighbour. Per fragment linear and
+/// angular momentum are exact (so the total linear momentum is too, and the total angular momentum
+/// about any point). Throws chimera::Error on size mismatch, non-finite input or a link index out
+/// of range.
 std::vector<Fragment> splitFragments(const ClusterTemplate& t, std::span<const pbd::Vec3> x,
                                      std::span<const pbd::Vec3> v,
                                      std::span<const std::uint32_t> brokenLinks);

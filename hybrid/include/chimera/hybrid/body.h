@@ -105,6 +105,10 @@ struct BodyDef {
   std::shared_ptr<const bridge::ClusterTemplate> clusterTemplate;
   Representation representation = Representation::Rigid;
   Policies policies;
+  /// Continuous collision detection always (HybridSettings::ccdMotion): the body is swept with
+  /// its shape whenever it moves more than ccdMotion in a step, not only when it is fast for
+  /// its size (HybridSettings::autoCcd). Fracture fragments get it automatically.
+  bool ccd = false;
 };
 
 }  // namespace chimera

@@ -66,6 +66,16 @@ struct HybridSettings {
   /// Measure the energy ledger (HybridStepReport::energy) each step: O(bodies + particles)
   /// per stage that changes state; off, the ledger stays zero.
   bool energyLedger = true;
+  /// Continuous collision detection (hybrid/README.md, "Continuous collision detection"): a
+  /// rigid body with BodyDef::ccd, and every fracture fragment, that moves more than
+  /// min(ccdMotion, half its smallest extent) in a step is swept with its shape and stopped at
+  /// the first time of impact (velocity kept; the next step's contact gives its restitution).
+  /// m, > 0.
+  float ccdMotion = 0.005f;
+  /// The same for every rigid body that moves more than half its smallest extent in a step (a
+  /// small fast body, which would otherwise sink that deep or pass through thin geometry).
+  /// Off: only ccd bodies and fragments are swept.
+  bool autoCcd = true;
 };
 
 /// A rope (chain of particles joined by distance constraints), optionally pinned two-way to

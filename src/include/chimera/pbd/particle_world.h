@@ -143,6 +143,12 @@ struct WorldSettings {
   int preStabilizationIterations = 32;
   /// m: overlap depth at which pre-stabilisation stops (resting contacts sit below it).
   float preStabilizationTolerance = 1e-4f;
+  /// Speed clamp against tunnelling, in particle radii per sub-step, >= 0 (0: off): at the start
+  /// of each sub-step a free particle faster than maxSubstepTravel r / h, and a rigid cluster
+  /// whose centre is faster than maxSubstepTravel (its smallest radius) / h, are slowed to that
+  /// speed, so no particle moves more than its radius into a static shape or a proxy before the
+  /// sub-step's contacts see it (src/README.md, "Tunnelling"). Only removes kinetic energy.
+  float maxSubstepTravel = 1.0f;
 };
 
 /// A distance constraint that broke during the last step.
