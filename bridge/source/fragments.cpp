@@ -125,12 +125,20 @@ std::vector<Fragment> splitFragments(const ClusterTemplate& t, std::span<const V
   if (minSize > 1) {
     std::vector<std::uint32_t> size(t.size(), 0);
     for (std::uint32_t i = 0; i < t.size(); ++i) ++size[findRoot(parent, i)];
+    // Only pieces still side by side merge: a broken link joins them while its length exceeds
+    // its rest length by at most a particle diameter (pieces that flew apart stay apart; a hull
+    // across the gap would cover whatever lies between).
+    const float gap = 2.0f * t.settings.particleRadius;
+    std::vector<char> near(t.links.size(), 0);
+    for (std::size_t l = 0; l < t.links.size(); ++l)
+      near[l] =
+          broken[l] && (x[t.links[l].a] - x[t.links[l].b]).norm() <= t.links[l].restLength + gap;
     std::vector<std::uint32_t> best(t.size());
     for (;;) {
       // Each piece's largest linked neighbour (roots are first particles), in one pass.
       std::fill(best.begin(), best.end(), ~0u);
       for (std::size_t l = 0; l < t.links.size(); ++l) {
-        if (!broken[l]) continue;
+        if (!broken[l] || !near[l]) continue;
         const std::uint32_t a = findRoot(parent, t.links[l].a), b = findRoot(parent, t.links[l].b);
         if (a == b) continue;
         for (const auto& [self, other] : {std::pair{a, b}, std::pair{b, a}}) {
@@ -149,7 +157,7 @@ std::vector<Fragment> splitFragments(const ClusterTemplate& t, std::span<const V
       for (std::size_t l = 0; l < t.links.size(); ++l) {
         if (!broken[l]) continue;
         const std::uint32_t a = findRoot(parent, t.links[l].a), b = findRoot(parent, t.links[l].b);
-        if ((a == piece && b == into) || (a == into && b == piece)) broken[l] = false;
+        if (near[l] && ((a == piece && b == into) || (a == into && b == piece))) broken[l] = false;
       }
       const std::uint32_t r = std::min(piece, into);
       parent[std::max(piece, into)] = r;

@@ -330,7 +330,7 @@ bridge::ClusterSettings readCluster(const Reader& parent) {
   if (!parent.has("cluster")) return c;
   const Reader r(parent.raw("cluster"), parent.at("cluster"),
                  {"radius", "model", "stiffness", "diagonalLinks", "compliance", "breakable",
-                  "breakForce", "breakStrain"});
+                  "breakForce", "breakStrain", "minFragment"});
   c.particleRadius = r.positive("radius", c.particleRadius);
   sizeLimit(r.at("radius"), c.particleRadius);
   c.model =
@@ -345,6 +345,8 @@ bridge::ClusterSettings readCluster(const Reader& parent) {
   c.breakable = r.boolean("breakable", c.breakable);
   if (r.has("breakForce")) c.breakForce = r.positive("breakForce");
   if (r.has("breakStrain")) c.breakStrain = r.positive("breakStrain");
+  c.minFragmentParticles =
+      std::uint32_t(r.integer("minFragment", int(c.minFragmentParticles), 1, 1000000));
   if (c.breakable && !std::isfinite(c.breakForce) && !std::isfinite(c.breakStrain))
     fail(r.at("breakable"), "a breakable cluster needs breakForce or breakStrain");
   return c;
@@ -375,9 +377,10 @@ Policies readPolicies(const Reader& parent) {
 }
 
 BodyDesc readBody(const json& j, const std::string& path) {
-  const Reader r(j, path,
-                 {"name", "shape", "mass", "material", "position", "rotation", "velocity",
-                  "angularVelocity", "cluster", "representation", "policies", "grid", "color"});
+  const Reader r(
+      j, path,
+      {"name", "shape", "mass", "material", "position", "rotation", "velocity", "angularVelocity",
+       "cluster", "representation", "policies", "grid", "color", "ccd"});
   BodyDesc b;
   b.name = r.string("name");
   if (b.name.empty()) fail(r.at("name"), "must not be empty");
@@ -399,6 +402,7 @@ BodyDesc readBody(const json& j, const std::string& path) {
       "representation", Representation::Rigid,
       {{"rigid", Representation::Rigid}, {"particles", Representation::Particles}});
   b.def.policies = readPolicies(r);
+  b.def.ccd = r.boolean("ccd", b.def.ccd);
   if (b.def.policies.fracture.enabled && !b.def.cluster.breakable)
     fail(r.at("policies.fracture"), "needs cluster.breakable = true");
   if (r.has("grid")) {

@@ -27,6 +27,9 @@ struct SweepCallback final : btCollisionWorld::ClosestConvexResultCallback {
         normalInWorld ? r.m_hitNormalLocal
                       : r.m_hitCollisionObject->getWorldTransform().getBasis() * r.m_hitNormalLocal;
     if (n.dot(m_convexToWorld - m_convexFromWorld) >= -allowed) return btScalar(1);
+    // Deeper than allowed at the start: the narrow phase has that contact already, and
+    // stopping there would hold the body still every step (a box resting on a corner froze).
+    if (r.m_hitFraction <= btScalar(1e-3)) return btScalar(1);
     return ClosestConvexResultCallback::addSingleResult(r, normalInWorld);
   }
   bool needsCollision(btBroadphaseProxy* proxy) const override {
@@ -59,16 +62,20 @@ void CcdDynamicsWorld::integrateTransforms(btScalar timeStep) {
       // With the step's rotation (Bullet's conservative advancement bounds it), so a corner
       // swinging down is caught as well as a falling centre.
       const btTransform& to = predicted;
+      // The sweep stops where the shape is `allowed` deep: a body resting or sliding on a
+      // surface moves on, a corner swinging into it stops 2 mm deep (or 0.4 x the threshold).
+      const btScalar allowed = std::min(btScalar(0.002), btScalar(0.4) * btSqrt(threshold2));
       SweepCallback hit(body, body->getWorldTransform().getOrigin(), to.getOrigin(),
                         getDispatcher(), btScalar(0.1) * btSqrt(threshold2));
       hit.m_collisionFilterGroup = body->getBroadphaseProxy()->m_collisionFilterGroup;
       hit.m_collisionFilterMask = body->getBroadphaseProxy()->m_collisionFilterMask;
       btCollisionShape* shape = body->getCollisionShape();
       if (shape->isConvex()) {
-        convexSweepTest(static_cast<btConvexShape*>(shape), body->getWorldTransform(), to, hit);
+        convexSweepTest(static_cast<btConvexShape*>(shape), body->getWorldTransform(), to, hit,
+                        allowed);
       } else {
         btSphereShape sphere(body->getCcdSweptSphereRadius());
-        convexSweepTest(&sphere, body->getWorldTransform(), to, hit);
+        convexSweepTest(&sphere, body->getWorldTransform(), to, hit, allowed);
       }
       if (hit.hasHit() && hit.m_closestHitFraction < btScalar(1)) {
         const btScalar f = hit.m_closestHitFraction;

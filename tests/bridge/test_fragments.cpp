@@ -105,9 +105,10 @@ TEST(Fragments, SingleParticleFragmentsAreSpheres) {
 // remain, of the same particles as the plain cut into halves (exactly), each >= 4 particles,
 // with exact mass and momenta (1e-5 relative, as above), and the merged half keeps the restored
 // links in its template (more links than the half of the plain cut minus the broken ones).
-// Every link broken with a minimum of 4 (powder everywhere): each single particle joins its
-// largest linked neighbour, so the first merged pair grows and takes in the rest: one fragment
-// of every particle (a body ground to powder stays whole rather than fly apart as spheres).
+// Every link broken with a minimum of 4 (powder everywhere, nothing moved): each single particle
+// joins its largest linked neighbour, so the first merged pair grows and takes in the rest: one
+// fragment of every particle (a body ground to powder stays whole rather than fly apart as
+// spheres).
 TEST(Fragments, PiecesBelowTheMinimumSizeJoinTheirLargestNeighbour) {
   SpinningBar bar;
   std::vector<std::uint32_t> order(bar.t->size());
@@ -150,6 +151,18 @@ TEST(Fragments, PiecesBelowTheMinimumSizeJoinTheirLargestNeighbour) {
 
   std::vector<std::uint32_t> all(bar.t->links.size());
   std::iota(all.begin(), all.end(), 0u);
+  // Pieces that flew apart stay apart: the three powder particles moved together 0.3 m off the
+  // bar (more than a particle diameter beyond their links' rest lengths) join each other (still
+  // side by side) but not the bar: 3 fragments, the third exactly the three.
+  std::vector<Vec3> flown = bar.x;
+  for (std::uint32_t p : powder) flown[p] += Vec3(0.3f, 0.0f, 0.0f);
+  const auto apart = splitFragments(*t4, flown, bar.v, broken);
+  ASSERT_EQ(apart.size(), 3u);
+  std::vector<std::uint32_t> three = powder;
+  std::sort(three.begin(), three.end());
+  EXPECT_TRUE(apart[0].particles == three || apart[1].particles == three ||
+              apart[2].particles == three);
+
   const auto chunks = splitFragments(*t4, bar.x, bar.v, all);
   ASSERT_EQ(chunks.size(), 1u);
   EXPECT_EQ(chunks[0].particles.size(), bar.t->size());

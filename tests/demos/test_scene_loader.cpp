@@ -28,7 +28,7 @@ std::filesystem::path writeTemp(const std::string& name, const std::string& text
 
 TEST(Scenes, EveryBundledSceneLoadsAndBuildsInEveryMode) {
   const std::vector<std::string> names = bundledSceneNames();
-  for (const char* expected : {"drop", "lod", "pile", "rope", "wall"})
+  for (const char* expected : {"drop", "lod", "pile", "rope", "showcase", "wall"})
     EXPECT_NE(std::find(names.begin(), names.end(), expected), names.end()) << expected;
   for (const std::string& name : names) {
     SCOPED_TRACE(name);

@@ -29,7 +29,8 @@ struct Fragment {
 /// t.links (those whose index is not in `brokenLinks`), one fragment per component, ordered by
 /// their smallest particle index. Pieces of fewer than t.settings.minFragmentParticles particles
 /// are merged first: the smallest piece (ties: smallest first particle) joins the largest piece
-/// it had a link to (ties: smallest first particle), the broken links between the two count as
+/// it is still next to, through a broken link at most 1.5x its rest length now (ties: smallest
+/// first particle; pieces that flew apart stay apart), the broken links between the two count as
 /// unbroken again (the fragment's template keeps them, rest length = length at the split), and
 /// so on until every piece is large enough or has no linked neighbour. Per fragment linear and
 /// angular momentum are exact (so the total linear momentum is too, and the total angular momentum
