@@ -6,7 +6,7 @@
 //
 // Measured on this branch (mm, rigid / particles / hybrid; every scene body has "ccd": true):
 //   drop 13.4 / 0 / 0.20   lod 16.7 / 0 / 0.08   pile 63.7 / 0 / 63.7   rope 1.3 / 0 / 8.7
-//   showcase 58.6 / 0 / 24.8   wall 97.4 / 0 / 75.3
+//   showcase 43.9 / 0 / 35.8   wall 97.4 / 0 / 101.6
 // (before: drop 112 / 0 / 0.2, lod 17.5 / 0 / 0.1, pile 64.6 / 0 / 64.6, rope 61.2 / 0 / 8.7,
 // wall 97.3 / 0 / 66.7). The time-of-impact sweep (hybrid/README.md, "Continuous collision
 // detection") removes the sinking of a landing body (drop 112 -> 13 mm, rope 61 -> 1.3 mm); what
