@@ -62,13 +62,13 @@ TEST(Ccd, SmallFastBallDoesNotPassThroughAThinWall) {
 // The drop scene's box (0.5 m, tilted 25 degrees, 2 m up) lands on a corner at 5.6 m/s and tips
 // onto a face. Without CCD the face slaps down 35 mm into the ground (the swinging corner moves
 // faster than Bullet's 2 cm contact threshold per step; measured 35.2 mm); with BodyDef::ccd the
-// sweep (with the step's rotation) stops it at the time of impact: measured 0.0 mm, bound 1 cm
-// (issue 9). Restitution is kept: with e = 0.6 it rebounds at least as high as without CCD
-// (measured 0.406 vs 0.350 m above its resting height: the slap becomes a contact with the box's
-// restitution instead of the split impulse's push-out) and below e^2 h = 0.63 m (a flat Newton
-// impact's apex: no energy made). An untilted 0.4 m box dropped 1 m (SameMaterial's) rebounds
-// with CCD to its apex without within 5 % at e = 0.6 and 0.9 (measured 0.362 vs 0.349 and 0.802
-// vs 0.802 m; e^2 h = 0.36 and 0.81): a swept landing keeps e, the lesson of the lost attempt
+// sweep (with the step's rotation) stops it at the time of impact, 2 mm deep: measured 1.5 mm,
+// bound 1 cm (issue 9). Restitution is kept: with e = 0.6 it rebounds at least as high as without
+// CCD (measured 0.408 vs 0.350 m above its resting height: the slap becomes a contact with the
+// box's restitution instead of the split impulse's push-out) and below e^2 h = 0.63 m (a flat
+// Newton impact's apex: no energy made). An untilted 0.4 m box dropped 1 m (SameMaterial's)
+// rebounds with CCD to its apex without within 5 % at e = 0.6 and 0.9 (measured 0.361 vs 0.349 and
+// 0.802 vs 0.802 m; e^2 h = 0.36 and 0.81): a swept landing keeps e, the lesson of the lost attempt
 // (predictive contacts took the rebound to 0.14 / 0.30 m).
 struct Drop {
   float worstDepth = 0, apex = 0;
