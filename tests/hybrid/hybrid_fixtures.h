@@ -21,6 +21,17 @@ inline BodyDef boxDef(const Vec3& half, float m, const Vec3& at,
   return d;
 }
 
+/// A breakable slab in particles (distance network, links break at 2 % strain, fracture policy
+/// on): half extents 0.3 x 0.3 x 0.1 m, mass `m`, at `at`.
+inline BodyDef breakableSlab(float m, const Vec3& at) {
+  BodyDef d = boxDef(Vec3(0.3f, 0.3f, 0.1f), m, at, Representation::Particles);
+  d.cluster.model = bridge::ClusterModel::DistanceNetwork;
+  d.cluster.breakable = true;
+  d.cluster.breakStrain = 0.02f;
+  d.policies.fracture.enabled = true;
+  return d;
+}
+
 /// Steps the world n times.
 inline void simulate(HybridWorld& w, int n) {
   for (int i = 0; i < n; ++i) w.step();

@@ -35,12 +35,7 @@ TEST(Policies, FastProjectileFracturesABreakableBodyFragmentMomentaAddUp) {
   HybridSettings s;
   s.gravity = Vec3::Zero();
   HybridWorld w(s);
-  BodyDef t = boxDef(Vec3(0.3f, 0.3f, 0.1f), 4.0f, Vec3::Zero(), Representation::Particles);
-  t.cluster.model = bridge::ClusterModel::DistanceNetwork;
-  t.cluster.breakable = true;
-  t.cluster.breakStrain = 0.02f;
-  t.policies.fracture.enabled = true;
-  const BodyId target = w.createBody(t);
+  const BodyId target = w.createBody(breakableSlab(4.0f, Vec3::Zero()));
   BodyDef p = boxDef(Vec3::Constant(0.1f), 2.0f, Vec3(0.05f, 0.05f, -1.0f));
   p.shape = bridge::ShapeDesc::sphere(0.1f);
   p.linearVelocity = Vec3(0, 0, 20.0f);
