@@ -124,6 +124,7 @@ BodyId HybridWorld::createBody(const BodyDef& def) {
   // Commit: from here on nothing throws. The btRigidBody is built exactly as a plain Bullet
   // program builds one (construction info, then velocities, then addRigidBody).
   const std::uint32_t index = w.allocateSlot();
+  ++w.structureVersion;
   Body& b = w.bodies[index];
   b.alive = true;
   b.rep = def.representation;
@@ -157,6 +158,7 @@ BodyId HybridWorld::createBody(const BodyDef& def) {
     b.rigid.body->setLinearVelocity(btVector3(0, 0, 0));
     b.rigid.body->setAngularVelocity(btVector3(0, 0, 0));
   }
+  detail::configureCcd(*b.rigid.body, def.ccd, w.settings.autoCcd, w.settings.ccdMotion);
   w.countPolicies(b, +1);
   if (b.rep == Representation::Rigid)
     detail::addToBullet(*w.world, *b.rigid.body, def.filter);
@@ -171,6 +173,7 @@ void HybridWorld::destroyBody(BodyId id) {
   const std::uint32_t index = w.indexOf(id);
   Body& b = w.bodies[index];
   w.layoutChanged = true;
+  ++w.structureVersion;
   if (b.proxy.handle.isSet()) w.removeProxy(b);
   for (detail::Rope& r : w.ropes) {
     if (r.startBody == index) r.startBody = kNone;

@@ -187,6 +187,7 @@ bool HybridWorld::Impl::toParticles(std::uint32_t index, SwitchCause cause) {
   b.policy.framesInRep = 0;
   b.policy.restFrames = 0;
   insertParticleBody(index);
+  ++structureVersion;
   switchEvents.push_back(e);
   return true;
 }
@@ -223,6 +224,14 @@ bool HybridWorld::Impl::toRigid(std::uint32_t index, SwitchCause cause) {
   }
   particles.removeGroup(b.particle.group);
   b.particle.group = {};
+  ++structureVersion;
+  // The loads the last write-back deferred to this rigid step (coupling.cpp) may include this
+  // body's weight, which Bullet now carries itself: dropped, not counted twice.
+  for (std::uint32_t k : loaded) {
+    bodies[k].proxy.deferredImpulse = Vec3::Zero();
+    bodies[k].proxy.deferredTorque = Vec3::Zero();
+  }
+  loaded.clear();
   {
     const btTransform& t = b.rigid.body->getWorldTransform();
     b.rigid.lastFinite = {fromBt(t.getOrigin()), detail::fromBt(t.getRotation())};
@@ -268,6 +277,7 @@ void HybridWorld::Impl::fracture(std::uint32_t index) {
   const pbd::GroupHandle parentGroup = parent.particle.group;
   if (parent.proxy.handle.isSet()) removeProxy(parent);
   particles.removeGroup(parentGroup);
+  ++structureVersion;
   eraseParticleBody(index);
   releaseSlot(index);
   --liveBodies;
@@ -290,6 +300,7 @@ void HybridWorld::Impl::fracture(std::uint32_t index) {
     b.def.representation = Representation::Rigid;
     b.def.clusterTemplate = f.cluster;
     b.def.policies.fracture.enabled = false;
+    b.def.ccd = true;  // fragments are small and fast: always swept
     b.cluster = f.cluster;
     if (!b.cluster) {
       b.def.policies.impact.enabled = false;
@@ -310,6 +321,7 @@ void HybridWorld::Impl::fracture(std::uint32_t index) {
     info.m_restitution = parentDef.material.restitution;
     b.rigid.body = std::make_unique<btRigidBody>(info);
     b.rigid.body->setUserIndex(int(k));
+    detail::configureCcd(*b.rigid.body, true, settings.autoCcd, settings.ccdMotion);
     countPolicies(b, +1);
     b.rigid.body->setAngularVelocity(detail::bt(s.angularVelocity));
     const bool freeFlight = !rigidTouching(*b.rigid.body, k);

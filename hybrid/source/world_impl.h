@@ -11,6 +11,7 @@
 #include <chimera/pbd/detail/validate.h>
 
 #include "body_record.h"
+#include "ccd_world.h"
 
 #include <btBulletDynamicsCommon.h>
 
@@ -187,10 +188,21 @@ struct HybridWorld::Impl {
   // A group was added or removed since the last step (the particle world's contact counts no
   // longer describe it).
   bool layoutChanged = false;
+  // HybridWorld::structureVersion(): advanced by every structural change (creations,
+  // destructions, switches, fractures), so spans into the particle storage can be checked.
+  std::uint64_t structureVersion = 0;
   std::size_t proxyCount = 0;  // bodies with a proxy (active or parked)
   std::uint64_t supportStamp = 0, supportStep = 0;
   std::vector<std::uint32_t> scratch;
   std::vector<std::uint32_t> proxied;  // bodies whose proxy took part in this step
+  // Write-back: the lift (m, along up) of each body that took its proxy's end pose this step,
+  // and the bodies stacked on them that are carried by the same lift (carryStack).
+  std::vector<std::pair<std::uint32_t, float>> lifted;
+  std::uint64_t liftStamp = 0;
+  std::vector<std::uint32_t> loaded;
+  // Gather: bodies resting on a proxied body that is not held up, as (root, member) pairs.
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> stacked;
+  std::uint64_t stackStamp = 0;  // bodies with a deferred load (ProxyLink::deferredImpulse)
   bool anyForce = false;
   // Live bodies with these policies (their stages are skipped when none has them).
   std::size_t impactBodies = 0, roiBodies = 0;
@@ -247,6 +259,8 @@ struct HybridWorld::Impl {
   void removeProxy(detail::Body& b);
   void parkProxy(detail::Body& b);
   bool supportedBody(std::uint32_t index);
+  void carryStack();
+  void stackOnProxies();
   pbd::ProxyHandle ensureProxy(detail::Body& b);
   void refreshProxy(detail::Body& b, float dt);
 

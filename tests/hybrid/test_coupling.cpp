@@ -57,10 +57,10 @@ float penetration(const HybridWorld& w, BodyId top, BodyId bottom) {
   return w.bounds(bottom).max.y() - w.bounds(top).min.y();
 }
 
-// OPEN (regression of this release, energy issue): since clusters are sampled inside the body's
-// surface with moment-matched masses, the 20 kg box on the 1 kg cluster does not settle: it
-// sinks 1.7 cm (slop 1 cm) and still moves at 0.32 m/s after 3 s (before: 7.5 mm, at rest).
-// Enable when the heavy-on-light coupling settles again.
+// OPEN (energy issue): the 20 kg box on the 1 kg cluster sinks 1.2 cm into it (slop 1 cm) and
+// moves at 0.055 m/s after 3 s. Since the box takes its proxy's end pose at every write-back
+// it no longer rocks (it sank 1.7 cm at 0.32 m/s); what is left is the cluster's compliance
+// under a 20:1 mass ratio within 10 sub-steps. Enable when the heavy-on-light coupling holds.
 TEST(Coupling, DISABLED_HeavyRigidBoxOnClusterSettlesWithoutSinking) {
   HybridWorld w;
   w.addStaticPlane(Vec3::UnitY(), 0.0f);
@@ -92,6 +92,35 @@ TEST(Coupling, HeavyClusterOnRigidBoxSettlesWithoutSinking) {
   EXPECT_LT(pen, w.settings().contactSlop);
   EXPECT_LT(maxParticleSpeed(w, cluster), 0.05f);
   EXPECT_GT(w.centerOfMass(cluster).y(), 0.8f);
+}
+
+// Two rigid boxes stacked on a cluster that rests on the ground. The lower box rides on the
+// particles (it takes its proxy's end pose), the upper one on it: the proxy carries the stack's
+// mass and both get its velocity change, so neither sinks nor reports a velocity it does not
+// have. Before, the upper box read 0.33 m/s standing still, or sank 5 cm into the lower one in
+// 40 steps. Bounds: 2 cm/s (the particle world's resting jitter is below 1 cm/s; Bullet's own
+// 3-box stack settles to about 1 cm/s) and 2 mm of overlap (Bullet's resting penetration is
+// below 1 mm).
+TEST(Coupling, BoxesStackedOnAClusterRestWithoutSinkingOrPhantomVelocity) {
+  HybridWorld w;
+  w.addStaticPlane(Vec3::UnitY(), 0.0f);
+  const BodyId cluster = w.createBody(
+      boxDef(Vec3::Constant(0.15f), 1.0f, Vec3(0, 0.15f, 0), Representation::Particles));
+  const BodyId lower = w.createBody(boxDef(Vec3::Constant(0.15f), 1.0f, Vec3(0, 0.455f, 0)));
+  const BodyId upper = w.createBody(boxDef(Vec3::Constant(0.15f), 1.0f, Vec3(0, 0.76f, 0)));
+  simulate(w, 60);
+  float fastest = 0.0f, deepest = 0.0f;
+  for (int s = 0; s < 120; ++s) {
+    w.step();
+    fastest = std::max({fastest, w.linearVelocity(lower).norm(), w.linearVelocity(upper).norm(),
+                        maxParticleSpeed(w, cluster)});
+    deepest = std::max(deepest, penetration(w, upper, lower));
+  }
+  std::printf("stack on cluster: fastest %.4f m/s, upper into lower %.4f m, upper y %.4f\n",
+              fastest, deepest, w.centerOfMass(upper).y());
+  EXPECT_LT(fastest, 0.02f);
+  EXPECT_LT(deepest, 0.002f);
+  EXPECT_GT(w.centerOfMass(upper).y(), 0.74f);
 }
 
 TEST(Coupling, RopePinnedToASwingingBoxPullsOnIt) {

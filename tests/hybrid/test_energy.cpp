@@ -258,6 +258,7 @@ class SettledPile : public testing::Test {
       for (BodyId id : ids)
         fastest = std::max({fastest, w.linearVelocity(id).norm(), test::maxParticleSpeed(w, id)});
     }
+    std::printf("[ pile ] %s: fastest %.4f m/s, energy rise %.4f J\n", what, fastest, worst);
     EXPECT_LT(fastest, 0.1f) << what;
     EXPECT_LT(worst, 1.0) << what;
   }
@@ -265,10 +266,23 @@ class SettledPile : public testing::Test {
   std::vector<BodyId> ids;
 };
 
-// OPEN (energy issue, point 3): one particle body among rigid neighbours is squeezed between
-// their proxies and pops (2.5 m/s, +4.3 J; back to rigid 0.3 m/s); the whole pile switching
-// meets the bounds. Enable when it holds.
-TEST_F(SettledPile, DISABLED_OneBodyInTheMiddleSwitchesBothWaysWithoutAPop) {
+// One body in the middle of a column of the pile (rigid boxes below and above it) switched to
+// particles: the boxes above ride on its particles (their proxies take the end pose, the stack
+// on them is carried; hybrid/README.md, Coupling). Before, they sank into the cluster by
+// g dt^2 a step and were pushed out at 2.5 m/s (+4.3 J).
+TEST_F(SettledPile, OneBodyInTheMiddleSwitchesToParticlesWithoutAPop) {
+  const BodyId middle = ids[(2 * 5 + 2) * 4 + 1];
+  switchAndWatch({middle}, Representation::Particles, "to particles");
+}
+
+// OPEN (energy issue, point 3): back to rigid, the boxes above it settle 1.4 mm in the first step
+// (0.13 m/s; the energy does not rise). Measured: while they ride on the particles the boxes
+// keep the angular velocity the particle world's resting contacts leave on their proxies (0.02
+// to 0.06 rad/s; the end pose resets their orientation each step, so it does not show), and the
+// new rigid body gets the cluster's internal jitter as spin; once Bullet alone moves them they
+// turn by 0.002-0.007 rad and meet at edges. Eight times the solver iterations in that step
+// change it by 5 %. Enable when a body switched back to rigid inside a stack keeps it still.
+TEST_F(SettledPile, DISABLED_OneBodyInTheMiddleSwitchesBackToRigidWithoutAPop) {
   const BodyId middle = ids[(2 * 5 + 2) * 4 + 1];
   switchAndWatch({middle}, Representation::Particles, "to particles");
   switchAndWatch({middle}, Representation::Rigid, "back to rigid");

@@ -118,6 +118,10 @@ struct BodyDef {
   std::shared_ptr<const bridge::ClusterTemplate> clusterTemplate;
   Representation representation = Representation::Rigid;
   Policies policies;
+  /// Continuous collision detection always (HybridSettings::ccdMotion): the body is swept with
+  /// its shape whenever it moves more than ccdMotion in a step, not only when it is fast for
+  /// its size (HybridSettings::autoCcd). Fracture fragments get it automatically.
+  bool ccd = false;
   /// Which bodies, ropes and static geometry it collides with, whichever representation it or
   /// they are in; kept across switches and by its fragments. Any bits are valid.
   CollisionFilter filter;

@@ -68,6 +68,16 @@ struct HybridSettings {
   /// Measure the energy ledger (HybridStepReport::energy) each step: O(bodies + particles)
   /// per stage that changes state; off, the ledger stays zero.
   bool energyLedger = true;
+  /// Continuous collision detection (hybrid/README.md, "Continuous collision detection"): a
+  /// rigid body with BodyDef::ccd, and every fracture fragment, that moves more than
+  /// min(ccdMotion, half its smallest extent) in a step is swept with its shape and stopped at
+  /// the first time of impact (velocity kept; the next step's contact gives its restitution).
+  /// m, > 0.
+  float ccdMotion = 0.005f;
+  /// The same for every rigid body that moves more than half its smallest extent in a step (a
+  /// small fast body, which would otherwise sink that deep or pass through thin geometry).
+  /// Off: only ccd bodies and fragments are swept.
+  bool autoCcd = true;
 };
 
 /// A rope (chain of particles joined by distance constraints), optionally pinned two-way to
@@ -177,6 +187,13 @@ class HybridWorld {
   const HybridStepReport& lastReport() const;
   /// Steps taken so far.
   std::uint64_t stepCount() const;
+  /// A counter that advances with every structural change: createBody, destroyBody, createRope
+  /// (also one refused after its particles were added), destroyRope, and each switch and
+  /// fracture applied in a step's stage 1. While it is unchanged, spans returned by
+  /// particlePositions() and ropePositions() stay valid (the Python bindings check it before
+  /// every access to a particle view). Static geometry and failed calls that changed nothing
+  /// leave it as it is.
+  std::uint64_t structureVersion() const;
 
   // ---- queries (both representations; throw on a stale or unknown id) ----
 
