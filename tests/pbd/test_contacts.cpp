@@ -247,7 +247,7 @@ namespace {
 // Tunnelling: a particle of radius 2 cm at 100 m/s (17 cm per sub-step at 60 Hz / 10 sub-steps,
 // 4x its radius) at a static plate 1 cm thick, zero gravity. With the speed clamp off
 // (maxSubstepTravel 0) it passes through in one sub-step and ends behind the plate; with the
-// default clamp (one radius per sub-step: 12 m/s) it reaches the plate at that speed and stays in
+// clamp at one radius per sub-step (12 m/s) it reaches the plate at that speed and stays in
 // front: its centre never gets past the plate's face minus its radius by more than 2 mm (the
 // contact's projection resolves it within the sub-step; 10 % of the radius). The clamp only
 // slows: the speed never exceeds r / h. The same for a rigid cluster (a 27-particle cube).
@@ -283,6 +283,21 @@ Shot shoot(float travel, bool cluster) {
   }
   r.finalZ = world.centerOfMass(g).z();
   return r;
+}
+
+// With default settings nothing slows a fast body that hits nothing: a 27-particle cube of 2 cm
+// particles at 16 m/s (the showcase's ball speed; one radius per sub-step would clamp it to
+// 12 m/s) keeps its momentum in free flight to rounding (1e-5 relative, float sums over 27
+// particles and 10 steps).
+TEST(Tunnelling, DefaultSettingsKeepAFastBodysMomentum) {
+  WorldSettings s;
+  s.gravity = Vec3::Zero();
+  ParticleWorld world(s);
+  const GroupHandle g =
+      world.addGroup(cube(3, 0.02f, Vec3(0, 0, 0), 0.1f, 1.0f, Vec3(0, 0, 16.0f)));
+  const Vec3 p0 = world.linearMomentum(g);
+  for (int i = 0; i < 10; ++i) world.step(1.0f / 60.0f);
+  EXPECT_LT((world.linearMomentum(g) - p0).norm(), 1e-5f * p0.norm());
 }
 
 TEST(Tunnelling, FastParticleDoesNotPassThroughAThinStaticBox) {

@@ -156,8 +156,11 @@ struct WorldSettings {
   /// of each sub-step a free particle faster than maxSubstepTravel r / h, and a rigid cluster
   /// whose centre is faster than maxSubstepTravel (its smallest radius) / h, are slowed to that
   /// speed, so no particle moves more than its radius into a static shape or a proxy before the
-  /// sub-step's contacts see it (src/README.md, "Tunnelling"). Only removes kinetic energy.
-  float maxSubstepTravel = 1.0f;
+  /// sub-step's contacts see it (src/README.md, "Tunnelling"). Only removes kinetic energy, and
+  /// also from bodies that hit nothing: off by default (a 10 kg ball of 2.2 cm particles
+  /// thrown at 16 m/s lost 397 J in its first step at 1 radius per sub-step); 1 is the value
+  /// that stops a particle before a thin plate.
+  float maxSubstepTravel = 0.0f;
 };
 
 /// A distance constraint that broke during the last step.
