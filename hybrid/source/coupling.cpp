@@ -105,6 +105,36 @@ void appendColliders(const bridge::ShapeDesc& s, const Pose& pose, const pbd::Ma
   }
 }
 
+// Climbs the stacks of Bullet's world: for a contact (within `slop`) of two of our bodies whose
+// normal points along `up` (within 60 degrees), `climb(top, under)` is offered the pair, with top
+// a dynamic body (user indices); it returns true when it took it. Passes repeat until none takes
+// a pair, so a stack of any height is climbed, one level at least per pass.
+template <class Climb>
+void climbStacks(btDispatcher& dispatcher, float slop, const Vec3& up, Climb&& climb) {
+  const int n = dispatcher.getNumManifolds();
+  for (bool changed = true; changed;) {
+    changed = false;
+    for (int m = 0; m < n; ++m) {
+      const btPersistentManifold* mf = dispatcher.getManifoldByIndexInternal(m);
+      const btCollisionObject* a = mf->getBody0();
+      const btCollisionObject* b = mf->getBody1();
+      if (a->getUserIndex() < 0 || b->getUserIndex() < 0) continue;
+      for (int c = 0; c < mf->getNumContacts(); ++c) {
+        const btManifoldPoint& cp = mf->getContactPoint(c);
+        if (cp.getDistance() > slop) continue;
+        const float along = up.dot(fromBt(cp.m_normalWorldOnB));  // from b toward a
+        const btCollisionObject* top = along > 0.5f ? a : along < -0.5f ? b : nullptr;
+        if (top == nullptr || top->isStaticOrKinematicObject()) continue;
+        const btCollisionObject* under = top == a ? b : a;
+        if (climb(std::uint32_t(top->getUserIndex()), std::uint32_t(under->getUserIndex()))) {
+          changed = true;
+          break;
+        }
+      }
+    }
+  }
+}
+
 }  // namespace
 
 void HybridWorld::Impl::removeProxy(Body& b) {
@@ -295,36 +325,18 @@ void HybridWorld::Impl::stackOnProxies() {
     any = true;
   }
   if (!any) return;
-  const int n = dispatcher->getNumManifolds();
-  for (std::size_t done = 0, size = stacked.size(); done != size;) {
-    done = size;
-    for (int m = 0; m < n; ++m) {
-      const btPersistentManifold* mf = dispatcher->getManifoldByIndexInternal(m);
-      const btCollisionObject* a = mf->getBody0();
-      const btCollisionObject* b = mf->getBody1();
-      if (a->getUserIndex() < 0 || b->getUserIndex() < 0) continue;
-      for (int c = 0; c < mf->getNumContacts(); ++c) {
-        const btManifoldPoint& cp = mf->getContactPoint(c);
-        if (cp.getDistance() > settings.contactSlop) continue;
-        const float along = up.dot(fromBt(cp.m_normalWorldOnB));  // from b toward a
-        const btCollisionObject* top = along > 0.5f ? a : along < -0.5f ? b : nullptr;
-        if (top == nullptr || top->isStaticOrKinematicObject()) continue;
-        const std::uint32_t u = std::uint32_t((top == a ? b : a)->getUserIndex());
-        const std::uint32_t t = std::uint32_t(top->getUserIndex());
-        Body& tb = bodies[t];
-        if (bodies[u].rigid.stackMark != stackStamp || tb.rigid.stackMark == stackStamp) continue;
-        if (!tb.alive || tb.rep != Representation::Rigid || tb.rigid.quarantined) continue;
-        std::uint32_t root = u;
-        for (const auto& [r, member] : stacked)
-          if (member == u) root = r;
-        tb.rigid.stackMark = stackStamp;
-        stacked.emplace_back(root, t);
-        bodies[root].proxy.stackMass += 1.0f / tb.rigid.body->getInvMass();
-        break;
-      }
-    }
-    size = stacked.size();
-  }
+  climbStacks(*dispatcher, settings.contactSlop, up, [&](std::uint32_t t, std::uint32_t u) {
+    Body& tb = bodies[t];
+    if (bodies[u].rigid.stackMark != stackStamp || tb.rigid.stackMark == stackStamp) return false;
+    if (!tb.alive || tb.rep != Representation::Rigid || tb.rigid.quarantined) return false;
+    std::uint32_t root = u;
+    for (const auto& [r, member] : stacked)
+      if (member == u) root = r;
+    tb.rigid.stackMark = stackStamp;
+    stacked.emplace_back(root, t);
+    bodies[root].proxy.stackMass += 1.0f / tb.rigid.body->getInvMass();
+    return true;
+  });
   for (std::uint32_t i : proxied) {
     Body& b = bodies[i];
     if (b.proxy.stackMass <= 0.0f) continue;
@@ -482,35 +494,18 @@ void HybridWorld::Impl::carryStack() {
     bodies[i].rigid.liftMark = liftStamp;
     bodies[i].rigid.lift = l;
   }
-  const int n = dispatcher->getNumManifolds();
-  for (bool changed = true; changed;) {
-    changed = false;
-    for (int m = 0; m < n; ++m) {
-      const btPersistentManifold* mf = dispatcher->getManifoldByIndexInternal(m);
-      const btCollisionObject* a = mf->getBody0();
-      const btCollisionObject* b = mf->getBody1();
-      if (a->getUserIndex() < 0 || b->getUserIndex() < 0) continue;
-      for (int c = 0; c < mf->getNumContacts(); ++c) {
-        const btManifoldPoint& cp = mf->getContactPoint(c);
-        if (cp.getDistance() > settings.contactSlop) continue;
-        const float along = up.dot(fromBt(cp.m_normalWorldOnB));  // from b toward a
-        const btCollisionObject* top = along > 0.5f ? a : along < -0.5f ? b : nullptr;
-        if (top == nullptr || top->isStaticOrKinematicObject()) continue;
-        const btCollisionObject* under = top == a ? b : a;
-        const Body& u = bodies[std::size_t(under->getUserIndex())];
-        Body& t = bodies[std::size_t(top->getUserIndex())];
-        if (u.rigid.liftMark != liftStamp || t.rigid.liftMark == liftStamp) continue;
-        if (!t.alive || t.rep != Representation::Rigid || t.rigid.quarantined) continue;
-        t.rigid.liftMark = liftStamp;
-        t.rigid.lift = u.rigid.lift;
-        btTransform tr = t.rigid.body->getCenterOfMassTransform();
-        tr.setOrigin(tr.getOrigin() + detail::bt(Vec3(u.rigid.lift * up)));
-        t.rigid.body->setCenterOfMassTransform(tr);
-        changed = true;
-        break;
-      }
-    }
-  }
+  climbStacks(*dispatcher, settings.contactSlop, up, [&](std::uint32_t ti, std::uint32_t ui) {
+    const Body& u = bodies[ui];
+    Body& t = bodies[ti];
+    if (u.rigid.liftMark != liftStamp || t.rigid.liftMark == liftStamp) return false;
+    if (!t.alive || t.rep != Representation::Rigid || t.rigid.quarantined) return false;
+    t.rigid.liftMark = liftStamp;
+    t.rigid.lift = u.rigid.lift;
+    btTransform tr = t.rigid.body->getCenterOfMassTransform();
+    tr.setOrigin(tr.getOrigin() + detail::bt(Vec3(u.rigid.lift * up)));
+    t.rigid.body->setCenterOfMassTransform(tr);
+    return true;
+  });
 }
 
 }  // namespace chimera
