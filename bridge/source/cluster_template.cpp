@@ -406,6 +406,11 @@ MassSolution solveMasses(const std::vector<Vec3d>& q, const Vec10& target) {
     }
     return f;
   };
+  // If positive masses p meeting the moments exist, Fenchel-Young (e^e / n >= p e - p ln(n p) + p
+  // for each point) gives F(c) >= 1 - KL(p || uniform) >= 1 - ln n for every c. F below that
+  // proves there are none: stop instead of following F down for the remaining iterations (an
+  // infeasible lattice of 10^4 points took 200 iterations and ~10^3 evaluations of F).
+  const double infeasible = 1.0 - std::log(double(n)) - 1e-6;
   std::vector<double> trial(n);
   double f = masses(lambda, m);
   for (int it = 0; it < 200; ++it) {
@@ -431,7 +436,7 @@ MassSolution solveMasses(const std::vector<Vec3d>& q, const Vec10& target) {
         ft = masses(lambda + s * step, trial);
       }
     if (!(ft <= f + 1e-4 * s * slope) && gnorm > 1e-6) break;  // no descent
-    if (!std::isfinite(ft) || ft < -1e6) break;  // F unbounded below: no positive masses
+    if (!std::isfinite(ft) || ft < infeasible) break;  // below F's floor: no positive masses
     lambda += s * step;
     f = ft;
     m.swap(trial);
