@@ -504,6 +504,15 @@ void HybridWorld::Impl::carryStack() {
     btTransform tr = t.rigid.body->getCenterOfMassTransform();
     tr.setOrigin(tr.getOrigin() + detail::bt(Vec3(u.rigid.lift * up)));
     t.rigid.body->setCenterOfMassTransform(tr);
+    // A body resting on one that rides on particles does not drift away from it: each Bullet
+    // step left the two separating slowly (2-3 mm/s measured in a settled column), the end pose
+    // set the lower one back and the lift carried the gap along, so it grew to 2.4 mm in a
+    // second. When the cluster below became rigid again, the stack fell through the gap at up
+    // to 0.13 m/s. A separation slower than a quarter of g dt is that drift, not a bounce.
+    const Vec3 vt = fromBt(t.rigid.body->getLinearVelocity());
+    const float apart = up.dot(vt - fromBt(u.rigid.body->getLinearVelocity()));
+    if (apart > 0.0f && apart < 0.25f * g * settings.fixedDt)
+      t.rigid.body->setLinearVelocity(detail::bt(Vec3(vt - apart * up)));
     return true;
   });
 }

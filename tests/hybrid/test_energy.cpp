@@ -275,14 +275,12 @@ TEST_F(SettledPile, OneBodyInTheMiddleSwitchesToParticlesWithoutAPop) {
   switchAndWatch({middle}, Representation::Particles, "to particles");
 }
 
-// OPEN (energy issue, point 3): back to rigid, the boxes above it settle 1.4 mm in the first step
-// (0.13 m/s; the energy does not rise). Measured: while they ride on the particles the boxes
-// keep the angular velocity the particle world's resting contacts leave on their proxies (0.02
-// to 0.06 rad/s; the end pose resets their orientation each step, so it does not show), and the
-// new rigid body gets the cluster's internal jitter as spin; once Bullet alone moves them they
-// turn by 0.002-0.007 rad and meet at edges. Eight times the solver iterations in that step
-// change it by 5 %. Enable when a body switched back to rigid inside a stack keeps it still.
-TEST_F(SettledPile, DISABLED_OneBodyInTheMiddleSwitchesBackToRigidWithoutAPop) {
+// And back to rigid. The box on top of the column used to fall 2 mm when the cluster under its
+// neighbour became rigid again (0.13 m/s): while the column rode on the particles it drifted
+// away from the box below it at 2-3 mm/s, a gap the stack's lift carried along (carryStack now
+// removes such a slow drift). Measured since: 0.097 m/s at the switch back (the bound is
+// 0.1 m/s), the energy does not rise.
+TEST_F(SettledPile, OneBodyInTheMiddleSwitchesBackToRigidWithoutAPop) {
   const BodyId middle = ids[(2 * 5 + 2) * 4 + 1];
   switchAndWatch({middle}, Representation::Particles, "to particles");
   switchAndWatch({middle}, Representation::Rigid, "back to rigid");
