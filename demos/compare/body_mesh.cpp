@@ -1,5 +1,7 @@
 #include "body_mesh.h"
 
+#include <LinearMath/btConvexHullComputer.h>
+
 #include <algorithm>
 #include <cmath>
 #include <numbers>
@@ -76,6 +78,48 @@ void box(const Vec3& half, TriangleMesh& m, int n = 4) {
     }
 }
 
+// The convex hull of `points` grown by `margin`, flat faces fanned into triangles facing out.
+// The growth is the Minkowski sum with the 26 directions of a cube's corners, edges and faces
+// at distance `margin` (a polytope inside the sphere of that radius, so the drawn surface lies
+// between the hull and its true margin, at most margin (1 - cos 27.4 deg) = 0.11 margin inside).
+// The hull is Bullet's btConvexHullComputer; a flat or degenerate set gives no faces.
+void hull(const std::vector<Vec3>& points, float margin, TriangleMesh& m) {
+  std::vector<btVector3> cloud;
+  std::vector<Vec3> directions;
+  if (margin > 0.0f)
+    for (int i = -1; i <= 1; ++i)
+      for (int j = -1; j <= 1; ++j)
+        for (int k = -1; k <= 1; ++k)
+          if (i != 0 || j != 0 || k != 0)
+            directions.push_back(Vec3(float(i), float(j), float(k)).normalized() * margin);
+  if (directions.empty()) directions.push_back(Vec3::Zero());
+  for (const Vec3& p : points)
+    for (const Vec3& d : directions)
+      cloud.emplace_back(p.x() + d.x(), p.y() + d.y(), p.z() + d.z());
+  if (cloud.size() < 4) return;
+  btConvexHullComputer hc;
+  if (hc.compute(&cloud[0].x(), sizeof(btVector3), int(cloud.size()), 0.0f, 0.0f) < 0.0f) return;
+  Vec3 centre = Vec3::Zero();
+  for (int i = 0; i < hc.vertices.size(); ++i)
+    centre += Vec3(hc.vertices[i].x(), hc.vertices[i].y(), hc.vertices[i].z());
+  centre /= float(std::max(1, hc.vertices.size()));
+  const auto base = std::uint32_t(m.vertices.size());
+  for (int i = 0; i < hc.vertices.size(); ++i)
+    m.vertices.emplace_back(hc.vertices[i].x(), hc.vertices[i].y(), hc.vertices[i].z());
+  for (int f = 0; f < hc.faces.size(); ++f) {
+    const btConvexHullComputer::Edge* first = &hc.edges[hc.faces[f]];
+    const std::uint32_t a = base + std::uint32_t(first->getSourceVertex());
+    for (const btConvexHullComputer::Edge* e = first->getNextEdgeOfFace();
+         e->getTargetVertex() != first->getSourceVertex(); e = e->getNextEdgeOfFace()) {
+      Tri t = {a, base + std::uint32_t(e->getSourceVertex()),
+               base + std::uint32_t(e->getTargetVertex())};
+      const Vec3 &p0 = m.vertices[t[0]], &p1 = m.vertices[t[1]], &p2 = m.vertices[t[2]];
+      if ((p1 - p0).cross(p2 - p0).dot(p0 - centre) < 0.0f) std::swap(t[1], t[2]);
+      m.triangles.push_back(t);
+    }
+  }
+}
+
 void append(const bridge::ShapeDesc& s, const Pose& pose, TriangleMesh& m) {
   using bridge::ShapeType;
   const auto first = m.vertices.size();
@@ -117,6 +161,7 @@ void append(const bridge::ShapeDesc& s, const Pose& pose, TriangleMesh& m) {
       break;
     }
     case ShapeType::ConvexHull:
+      hull(s.points, s.margin, m);
       break;
     case ShapeType::Compound:
       for (const bridge::ShapeChild& child : s.children) {

@@ -23,8 +23,9 @@ struct TriangleMesh {
 };
 
 /// The surface of `s` in its body frame: boxes with subdivided faces, spheres, capsules,
-/// cylinders and cones as lathes, triangle meshes as given, compounds as their children.
-/// Convex hulls have no mesh here (empty; the renderer draws their points).
+/// cylinders and cones as lathes, triangle meshes as given, convex hulls as their flat faces
+/// grown by the margin (fragments: the hull of their particles, margin = particle radius),
+/// compounds as their children.
 TriangleMesh shapeMesh(const bridge::ShapeDesc& s);
 
 /// `m` with every vertex moved by `pose` (body -> world).

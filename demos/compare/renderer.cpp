@@ -16,6 +16,7 @@
 #include <cmath>
 #include <numbers>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 namespace chimera::compare {
@@ -200,17 +201,40 @@ struct Renderer::Impl {
     std::vector<Vertex> vertices;
     std::array<float, 3> color;
     float stripes = 0.0f;
+    bool solid = false;  // a rigid body's mesh: never translucent
   };
   float stripes = 0.0f;  // style of what add() and addSkinned() queue next
   std::vector<Skinned> skinned;
   std::size_t skinnedCount = 0;
+  // Meshes of hull and triangle-mesh shapes (body frame), by the shape's content: fragments
+  // keep their shape for life, so each hull is computed once.
+  std::unordered_map<std::uint64_t, TriangleMesh> shapeMeshes;
+
+  const TriangleMesh& meshOf(const bridge::ShapeDesc& s) {
+    std::uint64_t h = 1469598103934665603ull;  // FNV-1a over the type, margin and points
+    auto mix = [&h](const void* data, std::size_t n) {
+      for (std::size_t i = 0; i < n; ++i) {
+        h ^= static_cast<const unsigned char*>(data)[i];
+        h *= 1099511628211ull;
+      }
+    };
+    mix(&s.type, sizeof(s.type));
+    mix(&s.margin, sizeof(s.margin));
+    for (const Vec3& p : s.points) mix(p.data(), 3 * sizeof(float));
+    for (const auto& t : s.triangles) mix(t.data(), sizeof(t));
+    if (shapeMeshes.size() > 4096) shapeMeshes.clear();  // bounded: a long viewer session
+    auto it = shapeMeshes.find(h);
+    if (it == shapeMeshes.end()) it = shapeMeshes.emplace(h, shapeMesh(s)).first;
+    return it->second;
+  }
 
   // Flat-shaded triangle soup of a world-space mesh, queued for drawSkinned.
-  void addSkinned(const TriangleMesh& m, const std::array<float, 3>& c) {
+  void addSkinned(const TriangleMesh& m, const std::array<float, 3>& c, bool solid = false) {
     if (skinnedCount == skinned.size()) skinned.emplace_back();
     Skinned& s = skinned[skinnedCount++];
     s.color = c;
     s.stripes = stripes;
+    s.solid = solid;
     s.vertices.clear();
     for (const auto& t : m.triangles) {
       const Vec3 &a = m.vertices[t[0]], &b = m.vertices[t[1]], &d = m.vertices[t[2]];
@@ -221,11 +245,14 @@ struct Renderer::Impl {
     }
   }
 
-  void drawSkinned(float alpha) {
+  // Draws the queued meshes that are `solid` (opaque) or the others (at `alpha`); the queue is
+  // emptied after the pass of the non-solid ones.
+  void drawSkinned(float alpha, bool solid) {
     if (skinnedCount == 0) return;
     glBindVertexArray(dynamic.vao);
     for (std::size_t k = 0; k < skinnedCount; ++k) {
       const Skinned& s = skinned[k];
+      if (s.solid != solid) continue;
       glBindBuffer(GL_ARRAY_BUFFER, dynamic.vbo);
       glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(s.vertices.size() * sizeof(Vertex)),
                    s.vertices.data(), GL_STREAM_DRAW);
@@ -237,7 +264,7 @@ struct Renderer::Impl {
       glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(sizeof(Instance)), &i, GL_STREAM_DRAW);
       glDrawArraysInstanced(GL_TRIANGLES, 0, GLsizei(s.vertices.size()), 1);
     }
-    skinnedCount = 0;
+    if (!solid) skinnedCount = 0;
   }
 
   void add(MeshKind k, const Mat4& m, const std::array<float, 3>& c, float alpha = 1.0f) {
@@ -275,11 +302,9 @@ struct Renderer::Impl {
         break;
       case ShapeType::ConvexHull:
       case ShapeType::TriangleMesh:
-        // Fragments are hulls of particles with margin = particle radius: their spheres are the
-        // collision surface's look.
-        for (const Vec3& p : s.points)
-          add(kSphere, model(pose, Vec3::Constant(std::max(s.margin, 0.01f)), Quat::Identity(), p),
-              c);
+        // Fragments are hulls of their particles with margin = particle radius: drawn as those
+        // hulls, flat faces (shapeMesh), like the collision surface Bullet has.
+        addSkinned(posed(meshOf(s), pose), c, true);
         break;
       case ShapeType::Compound:
         for (const bridge::ShapeChild& child : s.children) {
@@ -409,16 +434,17 @@ void Renderer::draw(const DrawList& list, int width, int height, const scenes::C
     r.add(kSphere, model(p, Vec3::Constant(s.radius)), {0.25f, 0.25f, 0.25f});
   }
   for (int k = 0; k < kMeshCount; ++k) r.flush(MeshKind(k));
+  r.drawSkinned(1.0f, true);
   if (list.translucentSkins) {
     // Over the spheres, translucent, so both read.
     glEnable(GL_BLEND);
     glBlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
     glDepthMask(GL_FALSE);
-    r.drawSkinned(0.45f);
+    r.drawSkinned(0.45f, false);
     glDepthMask(GL_TRUE);
     glDisable(GL_BLEND);
   } else {
-    r.drawSkinned(1.0f);
+    r.drawSkinned(1.0f, false);
   }
 
   // The region of interest, translucent, last.

@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 
+#include <numbers>
+
 #include <cmath>
 
 namespace chimera {
@@ -54,9 +56,46 @@ TEST(ViewerMeshes, ShapeMeshesAreClosedAndFaceOutwards) {
     }
     EXPECT_GT(volume, 0.0) << int(s.type);
   }
-  EXPECT_TRUE(compare::shapeMesh(bridge::ShapeDesc::convexHull(
-                                     {Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(0, 0, 1)}))
-                  .empty());
+}
+
+double meshVolume(const compare::TriangleMesh& m) {
+  double volume = 0.0;
+  for (const auto& t : m.triangles) {
+    const Vec3 &a = m.vertices[t[0]], &b = m.vertices[t[1]], &c = m.vertices[t[2]];
+    volume += double(a.dot(b.cross(c))) / 6.0;
+  }
+  return volume;
+}
+
+// Fragments are drawn as the hull of their particles grown by the particle radius, with flat
+// faces. Without margin the mesh is the hull itself: a unit corner tetrahedron (volume 1/6,
+// the interior point ignored) and a cube, exactly up to float rounding (1e-6). With margin r
+// the surface lies between the hull and its true Minkowski sum with the sphere (the growth
+// uses 26 directions inside that sphere): for the cube of side 1 the volume lies between
+// 1 + 6 r (the faces pushed out: a lower bound the 6 face directions alone reach) and
+// 1 + 6 r + 3 pi r^2 + 4/3 pi r^3 (Steiner's formula for the exact sum).
+TEST(ViewerMeshes, ConvexHullsAreDrawnAsTheirFacesGrownByTheMargin) {
+  const compare::TriangleMesh tetra = compare::shapeMesh(bridge::ShapeDesc::convexHull(
+      {Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(0, 0, 1), Vec3(0.1f, 0.1f, 0.1f)}, 0.0f));
+  ASSERT_FALSE(tetra.empty());
+  EXPECT_NEAR(meshVolume(tetra), 1.0 / 6.0, 1e-6);
+  std::vector<Vec3> corners;
+  for (int i = 0; i < 8; ++i)
+    corners.push_back(Vec3(i & 1 ? 0.5f : -0.5f, i & 2 ? 0.5f : -0.5f, i & 4 ? 0.5f : -0.5f));
+  EXPECT_NEAR(meshVolume(compare::shapeMesh(bridge::ShapeDesc::convexHull(corners, 0.0f))), 1.0,
+              1e-6);
+  const double r = 0.05;
+  const compare::TriangleMesh grown =
+      compare::shapeMesh(bridge::ShapeDesc::convexHull(corners, float(r)));
+  const double pi = std::numbers::pi;
+  EXPECT_GT(meshVolume(grown), 1.0 + 6.0 * r);
+  EXPECT_LT(meshVolume(grown), 1.0 + 6.0 * r + 3.0 * pi * r * r + 4.0 / 3.0 * pi * r * r * r);
+  // Every vertex within the margin of the cube, none inside it.
+  for (const Vec3& v : grown.vertices) {
+    const float out = (v.cwiseAbs() - Vec3::Constant(0.5f)).cwiseMax(0.0f).norm();
+    EXPECT_LE(out, r + 1e-5) << v.transpose();
+    EXPECT_GE(v.cwiseAbs().maxCoeff(), 0.5f + 0.5f * float(r)) << v.transpose();
+  }
 }
 
 TEST(ViewerMeshes, SkinnedMeshOfARigidlyMovingClusterIsTheRigidMeshMoved) {
