@@ -1,5 +1,6 @@
 # chimera::pbd - the XPBD particle solver. Eigen only: no Bullet, no bodies.
 chimera_add_module(pbd
+  source/body_joints.cpp
   source/broad_phase.cpp
   source/collider.cpp
   source/constraint_graph.cpp

@@ -161,6 +161,7 @@ GroupHandle ParticleWorld::Impl::add(const GroupDef& def) {
 
 void ParticleWorld::Impl::remove(GroupHandle g) {
   const std::uint32_t dense = denseOf(g);
+  removeJointsOf(JointEndC::Kind::Group, g.index);
   active.clear();  // the last sub-step's contacts refer to the old layout
   const GroupRec rec = groups[dense];
   const std::uint32_t pShift = rec.particles.count;

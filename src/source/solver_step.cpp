@@ -45,6 +45,7 @@ void ParticleWorld::Impl::substep(float h) {
   solveVolumes(h);
   solveAttachments(h);
   solveProxyAttachments(h);
+  solveBodyJoints(h);
   solveGenerals(h);
   solveShapes();
   solveContacts(h);

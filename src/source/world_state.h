@@ -119,6 +119,34 @@ struct ProxyAttachC {
   float compliance, lambda;
 };
 
+// One end of a body joint (body_joints.cpp): the world, a group (by slot) or a proxy (by slot).
+struct JointEndC {
+  enum class Kind : std::uint8_t { World, Group, Proxy } kind = Kind::World;
+  std::uint32_t slot = kNone;  // group or proxy slot
+  Pose frame;                  // in the end's body frame (world: world coordinates)
+  std::vector<Vec3> rest;      // group: particle positions in the body frame
+  Quat q = Quat::Identity();   // group: the last fit's rotation (warm start)
+};
+
+struct BodyJointC {
+  JointEndC a, b;
+  BodyJointKind kind = BodyJointKind::Point;
+  bool limited = false, alive = false;
+  float lower = 0.0f, upper = 0.0f, compliance = 0.0f;
+};
+
+// An end's rigid state during a joint's projection.
+struct JointBody {
+  Vec3 c = Vec3::Zero();  // centre of mass (world origin for the world)
+  Quat r = Quat::Identity();
+  float invMass = 0.0f;
+  Mat3 invInertia = Mat3::Zero();  // world frame
+  // Group ends: the centre before the projection, and the translation (summed apart from c:
+  // c - c0 would round to ulp(c) / h of velocity) and rotation the projection moves it by.
+  Vec3 c0 = Vec3::Zero(), shift = Vec3::Zero();
+  Quat turn = Quat::Identity();
+};
+
 struct ActiveContact {
   std::uint32_t a, b;  // b == kNone: a collider or a proxy
   Vec3 n;              // unit, pointing from b (or the collider) to a
@@ -166,12 +194,15 @@ inline Pose worldPose(const Pose& body, const Pose& local) {
 
 using detail::ActiveContact;
 using detail::AttachC;
+using detail::BodyJointC;
 using detail::ColliderRec;
 using detail::colourOrder;
 using detail::DistanceC;
 using detail::fail;
 using detail::GeneralC;
 using detail::GroupRec;
+using detail::JointBody;
+using detail::JointEndC;
 using detail::kNone;
 using detail::ProxyAttachC;
 using detail::ProxyCandidate;
@@ -251,6 +282,16 @@ struct ParticleWorld::Impl {
   std::vector<ProxyRec> proxies;
   chimera::detail::SlotPool<ProxyTag> proxySlots;
   std::vector<ProxyAttachC> proxyAttachments;
+  // Body joints (body_joints.cpp), indexed by slot and solved in slot order.
+  std::vector<BodyJointC> joints;
+  chimera::detail::SlotPool<BodyJointTag> jointSlots;
+  std::size_t liveJoints = 0;
+  JointBody jointBody(const JointEndC& e) const;
+  void moveJointBody(const JointEndC& e, JointBody& s, const Vec3& point, const Vec3& p, float h);
+  void turnJointBody(const JointEndC& e, JointBody& s, const Vec3& p, float h);
+  void finishJointBody(const JointEndC& e, const JointBody& s);
+  void solveBodyJoints(float h);
+  void removeJointsOf(JointEndC::Kind kind, std::uint32_t slot);
   std::vector<ProxyCandidate> proxyCands;
   std::vector<Vec3> groupCentre;  // candidate search: a bounding sphere per group
   std::vector<float> groupRadius;

@@ -26,6 +26,7 @@ namespace chimera::pbd {
 using GroupHandle = Handle<struct GroupTag>;
 using ColliderHandle = Handle<struct ColliderTag>;
 using ProxyHandle = Handle<struct ProxyTag>;
+using BodyJointHandle = Handle<struct BodyJointTag>;
 
 /// A rigid body the particles touch both ways: a snapshot of a body simulated elsewhere (a
 /// Bullet body, for HybridWorld), refreshed by the owner before each step. During the step it
@@ -57,6 +58,52 @@ struct ProxyImpulse {
   /// the owner can apply exactly the angular impulse the particles exerted about the body's
   /// centre of mass wherever that is at the end of the step: angularAboutOrigin - c x linear.
   Vec3 angularAboutOrigin = Vec3::Zero();
+};
+
+/// What a body joint holds (src/README.md, "Body joints").
+enum class BodyJointKind : std::uint8_t {
+  Point,  ///< Ball and socket: the two frames' origins coincide.
+  Hinge,  ///< The origins coincide and the frames' z axes stay aligned; optional angle limits.
+  Fixed   ///< The two frames coincide (origin and orientation).
+};
+
+/// One end of a body joint: a group moved as a rigid body (its best-fit frame), a rigid proxy,
+/// or the world (neither set).
+struct BodyJointEnd {
+  GroupHandle group;  ///< A group: the joint moves all its particles rigidly.
+  ProxyHandle proxy;  ///< Or a rigid proxy (two-way: the owner gets the impulses).
+  /// The joint frame in the end's frame: a group's body frame (the frame of `restShape`), a
+  /// proxy's body frame (centre of mass, orientation), or world coordinates.
+  Pose frame;
+  /// Group ends: each particle's position in the body frame (mass centre at the origin), as
+  /// many as the group has. The body frame is the best rigid fit of the particles to it,
+  /// recomputed every sub-step (warm-started from `orientation`). Empty: the group's current
+  /// positions relative to their mass centre, world axes (the body frame is the world's now).
+  std::vector<Vec3> restShape;
+  /// Group ends: the body frame's current orientation (warm start of the first fit).
+  Quat orientation = Quat::Identity();
+};
+
+/// A joint between two ends, solved once per sub-step after the proxy attachments as rigid
+/// body constraints with generalised inverse masses (Mueller et al. 2020).
+struct BodyJointDef {
+  BodyJointKind kind = BodyJointKind::Point;
+  BodyJointEnd a, b;
+  /// Hinge limits on hingeAngle (rad), when `limited`: lower <= upper, in [-pi, pi].
+  bool limited = false;
+  float lower = 0.0f, upper = 0.0f;
+  float compliance = 0.0f;  ///< m/N and rad/(N m), >= 0, of every part of the joint.
+};
+
+/// How far a body joint is from holding (bodyJointResidual).
+struct BodyJointResidual {
+  float position = 0.0f;  ///< |origin of a's frame - origin of b's frame|, m.
+  /// rad: Hinge, the angle between the z axes; Fixed, the angle of the relative rotation of
+  /// the frames; Point: 0.
+  float angle = 0.0f;
+  /// Hinge: the angle of the frames about a's z axis, atan2(y_b . x_a, y_b . y_a) (Bullet's
+  /// btHingeConstraint::getHingeAngle), rad.
+  float hingeAngle = 0.0f;
 };
 
 /// One particle of a group definition.
@@ -255,6 +302,21 @@ class ParticleWorld {
   Pose rigidProxyPose(ProxyHandle p) const;
   Vec3 rigidProxyLinearVelocity(ProxyHandle p) const;
   Vec3 rigidProxyAngularVelocity(ProxyHandle p) const;
+
+  // ---- body joints (src/README.md, "Body joints") ----
+
+  /// Adds a joint between two ends (groups, proxies, or one of them and the world). Throws
+  /// chimera::Error on a stale handle, both ends the same or both the world, a frame that is
+  /// not finite and unit, a restShape of the wrong size or not finite, lower > upper or
+  /// limits outside [-pi, pi], a negative or non-finite compliance; the world is unchanged.
+  /// Removed with either end's group or proxy.
+  BodyJointHandle addBodyJoint(const BodyJointDef& def);
+  /// Removes a joint; throws on a stale or unknown handle.
+  void removeBodyJoint(BodyJointHandle j);
+  /// True when `j` names a live joint.
+  bool contains(BodyJointHandle j) const;
+  /// The joint's residual at the current positions. Throws on a stale handle.
+  BodyJointResidual bodyJointResidual(BodyJointHandle j) const;
 
   // ---- stepping ----
 
