@@ -12,6 +12,7 @@ chimera_add_module(hybrid
   source/collision_filtering.cpp
   source/actions.cpp
   source/ropes.cpp
+  source/joints.cpp
   source/switching.cpp
   source/coupling.cpp
   source/policies.cpp

@@ -171,6 +171,8 @@ BodyId HybridWorld::createBody(const BodyDef& def) {
 void HybridWorld::destroyBody(BodyId id) {
   Impl& w = *impl_;
   const std::uint32_t index = w.indexOf(id);
+  // Its joints go first (their Bullet constraints and pins refer to it).
+  w.removeJointsOf(index);
   Body& b = w.bodies[index];
   w.layoutChanged = true;
   ++w.structureVersion;

@@ -59,7 +59,8 @@ struct ProxyLink {
   // Mass of the rigid bodies resting on it in Bullet's world (it is not held up): the proxy
   // carries them within the particle step (massScale = 1 + stackMass / mass).
   float stackMass = 0.0f;
-  int ropePins = 0;  // rope ends attached to it
+  int ropePins = 0;   // rope ends attached to it
+  int jointPins = 0;  // particle-world joints attached to it (the proxy is kept while > 0)
   // The body's shape as particle-world colliders in the body frame (built on first use).
   std::vector<pbd::Collider> shapes;
   bool shapesBuilt = false;
@@ -93,6 +94,7 @@ struct Body {
   // Kinematic: the pose setKinematicTarget asked for, applied at the next rigid step.
   Pose kinematicTarget;
   bool targetPending = false;
+  int joints = 0;  // live joints with this body at either end
   bool kinematic() const { return def.motion == Motion::Kinematic; }
   RigidPart rigid;
   std::shared_ptr<const bridge::ClusterTemplate> cluster;

@@ -247,7 +247,7 @@ void HybridWorld::Impl::stageGather() {
   for (std::uint32_t i = 0; i < bodies.size(); ++i) {
     Body& b = bodies[i];
     if (!b.alive || b.rep != Representation::Rigid || b.rigid.quarantined) continue;
-    bool needed = b.proxy.ropePins > 0;
+    bool needed = b.proxy.ropePins > 0 || b.proxy.jointPins > 0;
     float above = 0.0f;  // mass of the particle groups overlapping it from above
     Vec3 aboveCentre = Vec3::Zero();
     if (!groupBounds.empty()) {

@@ -77,6 +77,10 @@ HybridWorld::Impl::Impl(const HybridSettings& s) : settings(s), particles(partic
 }
 
 HybridWorld::Impl::~Impl() {
+  // Constraints leave the Bullet world before the bodies they join.
+  for (detail::Joint& j : joints)
+    if (j.bullet) world->removeConstraint(j.bullet.get());
+  joints.clear();
   // Bodies leave the Bullet world before anything is destroyed (Bullet's world destructor
   // touches the broadphase proxies of the objects still in it).
   for (std::size_t i = bodies.size(); i-- > 0;)

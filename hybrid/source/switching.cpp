@@ -88,6 +88,9 @@ void HybridWorld::Impl::stageCommands() {
       toRigid(i, b.pending.cause);
   }
   pendingSwitches.clear();
+  // Joints whose ends changed representation become Bullet constraints or particle-world
+  // joints (joints.cpp).
+  if (!switchEvents.empty() || !fractureEvents.empty()) refreshJoints();
 }
 
 void HybridWorld::requestSwitch(BodyId id, Representation to) {
@@ -171,6 +174,9 @@ bool HybridWorld::Impl::toParticles(std::uint32_t index, SwitchCause cause) {
   try {
     bridge::RigidState s = bridge::rigidStateFromBullet(*b.rigid.body);
     // Bullet's free-flight velocity lags the true one by g dt / 2 (see hybrid_world.h).
+    // Jointed bodies too: the uniform shift's part the joints forbid is removed by the
+    // particle joint's first projection (and by Bullet's solve the other way), leaving the
+    // constrained shift, which is the conversion between the two velocity conventions.
     e.freeFlight = !rigidTouching(*b.rigid.body, index);
     if (e.freeFlight) s.linearVelocity += 0.5f * settings.fixedDt * settings.gravity;
     pbd::GroupDef g = bridge::rigidToCluster(*b.cluster, s, &e.report);
@@ -275,6 +281,7 @@ void HybridWorld::Impl::fracture(std::uint32_t index) {
   }
   const BodyDef parentDef = parent.def;
   const pbd::GroupHandle parentGroup = parent.particle.group;
+  removeJointsOf(index);  // a fractured body's joints go with it (hybrid/README.md, "Joints")
   if (parent.proxy.handle.isSet()) removeProxy(parent);
   particles.removeGroup(parentGroup);
   ++structureVersion;

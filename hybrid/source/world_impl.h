@@ -118,6 +118,22 @@ struct PairFilter : btOverlapFilterCallback {
   }
 };
 
+// A joint (joints.cpp): its definition, its frames, and what realises it now: a Bullet
+// constraint (both ends rigid) or a particle-world joint (either end in Particles).
+struct Joint {
+  JointDef def;
+  std::uint32_t a = kNone, b = kNone;  // body indices (b: kNone for the world)
+  // The joint frame's orientation in A's and B's body frames (B: world frame for the world).
+  Quat frameA = Quat::Identity(), frameB = Quat::Identity();
+  std::unique_ptr<btTypedConstraint> bullet;
+  pbd::BodyJointHandle particle;
+  bool pinA = false, pinB = false;  // holds a proxy pin on A / B (ProxyLink::jointPins)
+  Representation repA = Representation::Rigid, repB = Representation::Rigid;  // when realised
+  bool inParticles = false;  // realised in the particle world
+  bool realized = false;
+  bool alive = false;
+};
+
 struct Rope {
   pbd::GroupHandle group;
   std::uint32_t startBody = kNone, endBody = kNone;
@@ -163,6 +179,19 @@ struct HybridWorld::Impl {
   // Samples the world's energy; returns the total, and when `stage` is set attributes each
   // body's rise since the previous sample to it.
   double ledgerSample(const char* stage);
+  std::vector<detail::Joint> joints;  // by slot; a removed joint is not alive
+  chimera::detail::SlotPool<JointTag> jointSlots;
+  std::size_t liveJoints = 0;
+  // ---- joints (joints.cpp) ----
+  void realizeJoint(detail::Joint& j, bool inParticles);
+  void unrealizeJoint(detail::Joint& j);
+  // After switches, additions and removals: every joint of a jointed group of bodies (joined
+  // through joints) with a body in Particles is a particle-world joint, the others Bullet
+  // constraints; joints whose realisation or ends changed are rebuilt.
+  void refreshJoints();
+  std::vector<std::uint32_t> jointRoot;      // union-find over body indices (refreshJoints)
+  std::vector<std::uint8_t> jointParticles;  // per root: the group has a body in Particles
+  void removeJointsOf(std::uint32_t body);
   std::vector<detail::Rope> ropes;  // a destroyed rope has no group
   chimera::detail::SlotPool<RopeTag> ropeSlots;
   std::uint32_t ropeIndex(RopeId id) const { return ropeSlots.require(id, "RopeId"); }

@@ -5,4 +5,5 @@
 #include <chimera/hybrid/body.h>
 #include <chimera/hybrid/events.h>
 #include <chimera/hybrid/hybrid_world.h>
+#include <chimera/hybrid/joints.h>
 #include <chimera/hybrid/spatial_queries.h>

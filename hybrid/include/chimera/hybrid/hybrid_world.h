@@ -13,6 +13,7 @@
 #include <chimera/bridge/conversion.h>
 #include <chimera/hybrid/body.h>
 #include <chimera/hybrid/events.h>
+#include <chimera/hybrid/joints.h>
 #include <chimera/hybrid/spatial_queries.h>
 #include <chimera/pbd/error.h>
 #include <chimera/pbd/particle_world.h>
@@ -178,6 +179,25 @@ class HybridWorld {
   /// Destroys a rope: its particle group and its pins (the bodies it hung from are free to
   /// switch again). Throws chimera::Error on a stale or unknown id, world unchanged.
   void destroyRope(RopeId id);
+
+  // ---- joints (hybrid/README.md, "Joints") ----
+
+  /// Joins body A to body B (or to the world) at anchors in their body frames. Both bodies
+  /// rigid: a Bullet constraint (btPoint2PointConstraint, btHingeConstraint,
+  /// btFixedConstraint); either in Particles: a particle-world joint on the cluster's fitted
+  /// frame, the rigid end through its proxy. Switches convert it at the step boundary. Throws
+  /// chimera::Error on an unset, stale or unknown body, bodyA == bodyB, non-finite anchors, a
+  /// zero or non-finite axis, lower > upper or limits outside [-pi, pi]; world unchanged.
+  JointId addJoint(const JointDef& def);
+  /// Removes a joint. Throws chimera::Error on a stale or unknown id, world unchanged.
+  void removeJoint(JointId id);
+  /// True when `id` names a live joint. destroyBody removes the joints of the body (and a
+  /// fracture those of its parent): their ids turn stale.
+  bool contains(JointId id) const;
+  /// Live joints in index order.
+  std::vector<JointId> joints() const;
+  /// The joint's anchors, axes and hinge angle now. Throws on a stale or unknown id.
+  JointState jointState(JointId id) const;
 
   // ---- stepping ----
 
