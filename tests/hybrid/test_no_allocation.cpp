@@ -113,5 +113,41 @@ TEST(NoAllocation, SteadyHybridSceneStepsAllocateNothing) {
   EXPECT_EQ(proxies, 2u);
 }
 
+// Joints in both worlds: a pendulum chain whose top body is rigid (a Bullet constraint to the
+// world) and, separately, a rigid body joined to a cluster (a particle-world joint through the
+// rigid body's proxy) and a cluster hung from the world. Steady steps (no switch) allocate
+// nothing.
+TEST(NoAllocation, JointedBodiesStepWithoutAllocating) {
+  installCountingBulletAllocator();
+  HybridWorld w;
+  const BodyId top = w.createBody(boxDef(Vec3(0.05f, 0.2f, 0.05f), 1.0f, Vec3(0.1f, 2.78f, 0)));
+  JointDef hang;
+  hang.bodyA = top;
+  hang.anchorA = Vec3(0, 0.22f, 0);
+  hang.anchorB = Vec3(0.1f, 3.0f, 0);
+  w.addJoint(hang);
+  const BodyId rigid = w.createBody(boxDef(Vec3::Constant(0.1f), 1.0f, Vec3(2, 2, 0)));
+  const BodyId cluster = w.createBody(
+      boxDef(Vec3::Constant(0.1f), 1.0f, Vec3(2, 1.76f, 0), Representation::Particles));
+  JointDef pair;
+  pair.kind = JointKind::Hinge;
+  pair.bodyA = rigid;
+  pair.bodyB = cluster;
+  pair.anchorA = Vec3(0, -0.12f, 0);
+  pair.anchorB = Vec3(0, 0.12f, 0);
+  w.addJoint(pair);
+  JointDef up;
+  up.bodyA = rigid;
+  up.anchorA = Vec3(0, 0.12f, 0);
+  up.anchorB = Vec3(2, 2.12f, 0);
+  w.addJoint(up);
+  simulate(w, 120);
+  const long before = chimera::test::allocations.load();
+  const long bulletSteady = bulletAllocations.load();
+  simulate(w, 60);
+  EXPECT_EQ(chimera::test::allocations.load() - before, 0);
+  EXPECT_EQ(bulletAllocations.load() - bulletSteady, 0);
+}
+
 }  // namespace
 }  // namespace chimera::test
