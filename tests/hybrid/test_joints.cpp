@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "../pbd/pbd_fixtures.h"  // ellipticK
 #include "hybrid_fixtures.h"
 
 namespace chimera {
@@ -36,17 +37,6 @@ BodyDef swung(BodyDef d, const Vec3& pivot, float angle) {
 // slower than that: the pendulums here never sleep (the thresholds survive switches).
 void neverSleeps(HybridWorld& w, BodyId id) {
   w.bulletBody(id)->setSleepingThresholds(0.0f, 0.0f);
-}
-
-// Complete elliptic integral of the first kind, K(k), by the arithmetic-geometric mean.
-double ellipticK(double k) {
-  double a = 1.0, b = std::sqrt(1.0 - k * k);
-  for (int i = 0; i < 30; ++i) {
-    const double an = 0.5 * (a + b);
-    b = std::sqrt(a * b);
-    a = an;
-  }
-  return std::numbers::pi / (2.0 * a);
 }
 
 // Mean period from the times x crosses 0 downwards (x > 0 to x <= 0), linearly interpolated.
@@ -116,7 +106,8 @@ struct SinglePendulum {
   }
   static double analyticPeriod() {
     const double m = 1.0, L = 0.22, izz = m * (0.05 * 0.05 + 0.2 * 0.2) / 3.0;
-    return 4.0 * std::sqrt((izz + m * L * L) / (m * kG * L)) * ellipticK(std::sin(kTheta0 / 2));
+    return 4.0 * std::sqrt((izz + m * L * L) / (m * kG * L)) *
+           pbd::test::ellipticK(std::sin(kTheta0 / 2));
   }
 };
 
