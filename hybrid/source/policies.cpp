@@ -65,11 +65,12 @@ void HybridWorld::Impl::policyImpact() {
         queueSwitch(std::uint32_t(i), Representation::Particles, SwitchCause::Impact);
     }
   }
-  // Impacts of particles on rigid bodies, through their proxies.
+  // Impacts of particles on rigid bodies, through their proxies (not of a proxy a joint pins:
+  // its impulse holds the joint's pull, which is no impact).
   for (std::uint32_t i : proxied) {
     Body& b = bodies[i];
     if (b.alive && b.def.policies.impact.enabled && b.cluster && b.proxy.ropePins == 0 &&
-        b.proxy.impulse > b.def.policies.impact.threshold)
+        b.proxy.jointPins == 0 && b.proxy.impulse > b.def.policies.impact.threshold)
       queueSwitch(i, Representation::Particles, SwitchCause::Impact);
   }
 }
