@@ -4,6 +4,7 @@ chimera_add_module(pbd
   source/collider.cpp
   source/constraint_graph.cpp
   source/constraint_solvers.cpp
+  source/contact_summaries.cpp
   source/contact_solver.cpp
   source/distance_solver.cpp
   source/energy_guard.cpp

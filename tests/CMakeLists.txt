@@ -7,6 +7,7 @@ add_executable(chimera_pbd_tests
   pbd/test_world.cpp
   pbd/test_constraints.cpp
   pbd/test_contacts.cpp
+  pbd/test_contact_summaries.cpp
   pbd/test_bad_input.cpp
   pbd/test_proxies.cpp
   pbd/test_triangle_mesh.cpp

@@ -31,6 +31,18 @@ void ParticleWorld::Impl::findCandidates(float dt) {
         },
         pairs);
   }
+  // Pairs with a sensor group are only tested for overlap at the end of the step.
+  sensorPairs.clear();
+  if (sensorGroups > 0 && !pairs.empty()) {
+    std::size_t kept = 0;
+    for (const detail::CandidatePair& p : pairs) {
+      if (groups[owner[p.a]].sensor || groups[owner[p.b]].sensor)
+        sensorPairs.push_back(p);
+      else
+        pairs[kept++] = p;
+    }
+    pairs.resize(kept);
+  }
 
   // A bounding sphere per group: a shape whose distance from its centre exceeds its radius
   // plus the reach cannot touch any of its particles (distances are 1-Lipschitz), so far
@@ -50,6 +62,7 @@ void ParticleWorld::Impl::findCandidates(float dt) {
   }
 
   statics.clear();
+  sensorStatics.clear();
   for (std::uint32_t c = 0; c < colliders.size(); ++c) {
     if (!colliders[c].alive) continue;
     const Collider& col = colliders[c].collider;
@@ -61,11 +74,13 @@ void ParticleWorld::Impl::findCandidates(float dt) {
       for (std::uint32_t i = g.particles.first; i < g.particles.end(); ++i) {
         if (w[i] <= 0.0f) continue;
         const float reach = radius[i] + settings.contactMargin + travel;
-        if (closestSurface(col, col.pose, x[i], reach).distance < reach) statics.push_back({i, c});
+        if (closestSurface(col, col.pose, x[i], reach).distance < reach)
+          (g.sensor || col.sensor ? sensorStatics : statics).push_back({i, c});
       }
     }
   }
   proxyCands.clear();
+  sensorProxyCands.clear();
   for (std::uint32_t k = 0; k < proxies.size(); ++k) {
     const ProxyRec& pr = proxies[k];
     if (!pr.alive) continue;
@@ -90,7 +105,7 @@ void ParticleWorld::Impl::findCandidates(float dt) {
           const float bodyTravel = (pr.v.norm() + spin * (x[i] - pr.pose.position).norm()) * dt;
           const float reach = radius[i] + settings.contactMargin + travel + bodyTravel;
           if (closestSurface(pr.shapes[sh], world, x[i]).distance < reach)
-            proxyCands.push_back({i, k, sh});
+            (g.sensor || pr.sensor ? sensorProxyCands : proxyCands).push_back({i, k, sh});
         }
       }
     }

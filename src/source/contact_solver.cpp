@@ -182,7 +182,7 @@ void ParticleWorld::Impl::solveContacts(float h) {
     active.push_back({a, b, n, n.dot(vSub[a] - vSub[b]),
                       combineRestitution(ma.restitution, mb.restitution),
                       combineFriction(ma.kineticFriction, mb.kineticFriction),
-                      (pen - old) / (h * ws), 0.0f, Vec3::Zero(), slot, kNone});
+                      (pen - old) / (h * ws), 0.0f, Vec3::Zero(), slot, kNone, pen});
   }
   for (std::uint32_t k = 0; k < statics.size(); ++k) {
     const StaticCandidate& s = statics[k];
@@ -204,7 +204,7 @@ void ParticleWorld::Impl::solveContacts(float h) {
     active.push_back(
         {i, kNone, n, n.dot(vSub[i]), combineRestitution(m.restitution, col.material.restitution),
          combineFriction(m.kineticFriction, col.material.kineticFriction), (pen - old) / (h * w[i]),
-         0.0f, Vec3::Zero(), static_cast<std::uint32_t>(pairs.size()) + k, kNone});
+         0.0f, Vec3::Zero(), static_cast<std::uint32_t>(pairs.size()) + k, kNone, pen});
   }
   // Particles against rigid proxies: a two-body contact. The particle moves by its share
   // w_p / (w_p + w_body) of the depth; the body's share becomes an impulse on it, so it
@@ -246,7 +246,7 @@ void ParticleWorld::Impl::solveContacts(float h) {
     active.push_back({i, kNone, n, vnBefore,
                       combineRestitution(m.restitution, pr.material.restitution),
                       combineFriction(m.kineticFriction, pr.material.kineticFriction),
-                      (pen - old) / (h * ws), 0.0f, Vec3::Zero(), proxyBase + k, c.proxy});
+                      (pen - old) / (h * ws), 0.0f, Vec3::Zero(), proxyBase + k, c.proxy, pen});
   }
 }
 

@@ -31,6 +31,7 @@ GroupHandle ParticleWorld::Impl::add(const GroupDef& def) {
   rec.collideProxies = def.collideWithProxies;
   rec.filter = def.filter;
   rec.owner = def.owner;
+  rec.sensor = def.sensor;
   rec.quarantined = false;
 
   for (const ParticleDef& p : def.particles) {
@@ -156,6 +157,7 @@ GroupHandle ParticleWorld::Impl::add(const GroupDef& def) {
   slotDense[handle.index] = dense;
   rec.slot = handle.index;
   groups.push_back(rec);
+  if (rec.sensor) ++sensorGroups;
   return handle;
 }
 
@@ -228,6 +230,7 @@ void ParticleWorld::Impl::remove(GroupHandle g) {
     shiftP(a.particle);
   }
 
+  if (groups[dense].sensor) --sensorGroups;
   groups.erase(groups.begin() + dense);
   for (std::uint32_t k = dense; k < groups.size(); ++k) {
     GroupRec& r = groups[k];

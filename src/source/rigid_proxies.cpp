@@ -70,6 +70,7 @@ ProxyHandle ParticleWorld::addRigidProxy(const RigidProxyDef& def) {
   pr.omega = def.angularVelocity;
   pr.filter = def.filter;
   pr.owner = def.owner;
+  pr.sensor = def.sensor;
   pr.invMass = pr.invMassBase = def.mass > 0.0f ? 1.0f / def.mass : 0.0f;
   pr.invInertiaLocal = pr.invInertiaBase =
       def.mass > 0.0f ? Vec3(def.inertia.cwiseInverse()) : Vec3::Zero();

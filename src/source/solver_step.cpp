@@ -26,10 +26,21 @@ const StepReport& ParticleWorld::step(float dt) {
   m.lastH = h;
   m.findCandidates(dt);
   m.preStabilize();
-  for (int s = 0; s < m.settings.substeps; ++s) m.substep(h);
+  const bool summaries = m.settings.contactSummaries;
+  if (summaries) m.beginSummaries();
+  for (int s = 0; s < m.settings.substeps; ++s) {
+    m.substep(h);
+    if (summaries) m.summarizeSubstep();
+  }
   for (std::size_t k = 0; k < m.distanceHot.size(); ++k)
     m.distances[k].lambda = m.distanceHot[k].lambda;
   m.quarantineNonFinite();
+  if (summaries) {
+    m.summarizeSensors();
+    m.finishSummaries();
+  } else {
+    m.report.contacts = {};
+  }
   m.report.brokenLinks = std::span<const BrokenLink>(m.broken.data(), m.broken.size());
   m.report.particleContacts = static_cast<std::uint32_t>(m.pairs.size());
   std::uint32_t colliderContacts = 0;

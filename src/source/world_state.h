@@ -83,6 +83,7 @@ struct GroupRec {
   bool collideGroups, collideColliders, collideProxies, quarantined;
   CollisionFilter filter;
   std::uint32_t owner;
+  bool sensor;
 };
 
 struct ColliderRec {
@@ -107,6 +108,7 @@ struct ProxyRec {
   std::uint32_t owner = ~0u;
   ProxyImpulse impulse;
   bool alive = false;
+  bool sensor = false;
 };
 
 struct ProxyCandidate {
@@ -130,6 +132,20 @@ struct ActiveContact {
   Vec3 frictionImpulse;   // accumulated by the velocity pass, N s
   std::uint32_t slot;     // candidate index: pairs, statics, proxies (for warm starting)
   std::uint32_t proxy;    // kNone, or the proxy on side b
+  float depth;            // penetration when the contact was found, m
+};
+
+// One touching pair being summed over a step (WorldSettings::contactSummaries): a chain per
+// group (head in Impl::summaryHead, dense index) keyed by the other side.
+struct SummaryAcc {
+  std::uint32_t group;  // dense
+  ContactOther kind;
+  std::uint32_t other;  // dense group, collider slot or proxy slot
+  std::uint32_t next;   // next in the group's chain, or kNone
+  float impulse, depth;
+  Vec3 point, normal;
+  std::uint32_t contacts, subCount, subStamp;
+  bool sensor;
 };
 
 // Velocity state of a rigid cluster during the velocity pass.
@@ -260,6 +276,23 @@ struct ParticleWorld::Impl {
   std::vector<detail::CandidatePair> pairs;
   std::vector<StaticCandidate> statics;
   std::vector<ActiveContact> active;
+  // Candidates involving a sensor (a group, collider or proxy with `sensor`): never solved,
+  // tested for overlap at the end of the step (contact summaries).
+  std::vector<detail::CandidatePair> sensorPairs;
+  std::vector<StaticCandidate> sensorStatics;
+  std::vector<ProxyCandidate> sensorProxyCands;
+  std::uint32_t sensorGroups = 0;  // live groups with `sensor`
+  // Contact summaries of the step (contact_summaries.cpp).
+  std::vector<detail::SummaryAcc> summaryAcc;
+  std::vector<std::uint32_t> summaryHead;
+  std::vector<ContactSummary> summaries;
+  std::uint32_t summaryStamp = 0;
+  void beginSummaries();
+  void addToSummary(std::uint32_t group, ContactOther kind, std::uint32_t other, float impulse,
+                    float depth, const Vec3& point, const Vec3& normal, bool sensor);
+  void summarizeSubstep();
+  void summarizeSensors();
+  void finishSummaries();
   // Warm starting of the velocity pass: the impulses each candidate contact ended the last
   // sub-step with, valid when its stamp is the previous epoch. The epoch advances once per
   // sub-step's velocity pass and once per candidate search (which makes every stamp stale).

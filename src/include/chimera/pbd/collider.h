@@ -98,6 +98,10 @@ struct Collider {
   Material material;
   /// Which groups it collides with (as a static collider; a proxy's shapes use the proxy's).
   CollisionFilter filter;
+  /// A sensor (as a static collider; a proxy's shapes use RigidProxyDef::sensor): particles
+  /// overlapping it are reported in StepReport::contacts (ContactSummary::sensor) and get no
+  /// contact response.
+  bool sensor = false;
 
   /// A ground plane through `offset * normal`.
   static Collider plane(const Vec3& normal, float offset, const Material& m = {});

@@ -47,6 +47,9 @@ struct RigidProxyDef {
   CollisionFilter filter;
   /// Who owns the proxy, for setIgnoredPairs (~0u: no owner).
   std::uint32_t owner = ~0u;
+  /// A sensor: particles overlapping its shapes are reported (ContactSummary::sensor) and
+  /// neither side gets a contact response.
+  bool sensor = false;
 };
 
 /// What the particles did to a proxy during the last step.
@@ -133,6 +136,9 @@ struct GroupDef {
   CollisionFilter filter;
   /// Who owns the group, for setIgnoredPairs (~0u: no owner, never in an ignored pair).
   std::uint32_t owner = ~0u;
+  /// A sensor: its particles' overlaps with other groups, colliders and proxies are reported
+  /// (ContactSummary::sensor) and get no contact response on either side.
+  bool sensor = false;
 };
 
 /// World configuration.
@@ -161,6 +167,36 @@ struct WorldSettings {
   /// thrown at 16 m/s lost 397 J in its first step at 1 radius per sub-step); 1 is the value
   /// that stops a particle before a thin plate.
   float maxSubstepTravel = 0.0f;
+  /// Aggregate each step's contacts per touching pair into StepReport::contacts (src/README.md,
+  /// "Contact summaries"): O(contacts) per sub-step, off by default.
+  bool contactSummaries = false;
+};
+
+/// What kind of thing a group touched (ContactSummary).
+enum class ContactOther : std::uint8_t {
+  Group,     ///< Another group's particles (ContactSummary::otherGroup).
+  Collider,  ///< A static collider (ContactSummary::collider).
+  Proxy      ///< A rigid proxy (ContactSummary::proxy).
+};
+
+/// One touching pair of the last step (WorldSettings::contactSummaries): a group and another
+/// group, a collider or a proxy. Pairs of groups appear once, with `group` the one added first
+/// (lower dense index at the time of the step).
+struct ContactSummary {
+  GroupHandle group;
+  ContactOther kind = ContactOther::Group;
+  GroupHandle otherGroup;   ///< kind == Group.
+  ColliderHandle collider;  ///< kind == Collider.
+  ProxyHandle proxy;        ///< kind == Proxy.
+  /// Total normal impulse on `group` from the other side over the step, N s (position-level
+  /// share plus velocity pass, every contact of every sub-step; 0 for a sensor).
+  float normalImpulse = 0.0f;
+  float depth = 0.0f;           ///< Deepest penetration of any contact, m.
+  Vec3 point = Vec3::Zero();    ///< The deepest contact's point (surface of the particle), m.
+  Vec3 normal = Vec3::UnitY();  ///< Its unit normal, from the other side into `group`.
+  std::uint32_t contacts = 0;   ///< Most particle contacts of the pair in one sub-step.
+  /// An overlap with (or of) a sensor, measured at the end of the step: no response.
+  bool sensor = false;
 };
 
 /// A distance constraint that broke during the last step.
@@ -185,6 +221,10 @@ struct StepReport {
   /// back because the Newton law would have raised their kinetic energy (see src/README.md,
   /// "Energy"). Zero in most steps; a diagnostic, not an error.
   std::uint32_t energyGuardedIslands = 0;
+  /// Touching pairs of the step (WorldSettings::contactSummaries; empty when off), ordered by
+  /// group, then kind (Group, Collider, Proxy), then the other side's index. Valid until the
+  /// next step.
+  std::span<const ContactSummary> contacts;
 };
 
 /// The particle world. Not thread-safe; no hidden threads; deterministic: the same calls give
