@@ -6,6 +6,8 @@ chimera_add_module(hybrid
   source/ccd_world.cpp
   source/bodies.cpp
   source/static_geometry.cpp
+  source/contact_events.cpp
+  source/debug_draw.cpp
   source/template_cache.cpp
   source/queries.cpp
   source/spatial_queries.cpp

@@ -35,6 +35,7 @@ void HybridWorld::Impl::releaseSlot(std::uint32_t index) {
     return std::uint32_t(k >> 32) == index || std::uint32_t(k) == index;
   });
   if (ignoredPairs.size() != before) pushIgnoredPairs();
+  forgetContacts(index, kNone);  // a destroyed (or fractured) body's contacts end silently
   Body& b = bodies[index];
   countPolicies(b, -1);
   b = Body{};
@@ -117,6 +118,7 @@ BodyId HybridWorld::createBody(const BodyDef& def) {
     pbd::GroupDef g = bridge::rigidToCluster(*cluster, s);
     g.filter = def.filter;
     g.owner = w.bodySlots.peekNext();
+    g.sensor = def.sensor;
     group = w.particles.addGroup(g);
     w.layoutChanged = true;
   }
@@ -158,6 +160,9 @@ BodyId HybridWorld::createBody(const BodyDef& def) {
     b.rigid.body->setLinearVelocity(btVector3(0, 0, 0));
     b.rigid.body->setAngularVelocity(btVector3(0, 0, 0));
   }
+  if (def.sensor)  // Bullet finds its contacts (manifolds) and its solver skips them
+    b.rigid.body->setCollisionFlags(b.rigid.body->getCollisionFlags() |
+                                    btCollisionObject::CF_NO_CONTACT_RESPONSE);
   detail::configureCcd(*b.rigid.body, def.ccd, w.settings.autoCcd, w.settings.ccdMotion);
   w.countPolicies(b, +1);
   if (b.rep == Representation::Rigid)

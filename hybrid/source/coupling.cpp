@@ -119,6 +119,7 @@ void climbStacks(btDispatcher& dispatcher, float slop, const Vec3& up, Climb&& c
       const btCollisionObject* a = mf->getBody0();
       const btCollisionObject* b = mf->getBody1();
       if (a->getUserIndex() < 0 || b->getUserIndex() < 0) continue;
+      if (!a->hasContactResponse() || !b->hasContactResponse()) continue;  // sensors
       for (int c = 0; c < mf->getNumContacts(); ++c) {
         const btManifoldPoint& cp = mf->getContactPoint(c);
         if (cp.getDistance() > slop) continue;
@@ -186,6 +187,7 @@ pbd::ProxyHandle HybridWorld::Impl::ensureProxy(Body& b) {
   def.material = particleMaterial(b.def.material);
   def.filter = b.def.filter;
   def.owner = std::uint32_t(b.rigid.body->getUserIndex());  // the ignore list's key
+  def.sensor = b.def.sensor;
   try {
     b.proxy.handle = particles.addRigidProxy(def);
     ++proxyCount;
@@ -369,6 +371,7 @@ bool HybridWorld::Impl::supportedBody(std::uint32_t index) {
           const btPersistentManifold* mf = dispatcher->getManifoldByIndexInternal(m);
           const btCollisionObject* a = mf->getBody0();
           const btCollisionObject* b = mf->getBody1();
+          if (!a->hasContactResponse() || !b->hasContactResponse()) continue;  // sensors
           for (int c = 0; c < mf->getNumContacts(); ++c) {
             const btManifoldPoint& cp = mf->getContactPoint(c);
             if (cp.getDistance() > settings.contactSlop) continue;

@@ -42,6 +42,7 @@ pbd::WorldSettings particleSettings(const HybridSettings& s) {
   pbd::WorldSettings p = s.particles;
   p.gravity = s.gravity;
   p.substeps = s.substeps;
+  p.contactSummaries = s.contactEvents;  // the particle side of the contact events
   return p;
 }
 

@@ -14,12 +14,14 @@ using detail::validatePose;
 StaticId HybridWorld::Impl::addStatic(std::unique_ptr<btCollisionShape> shape,
                                       std::unique_ptr<btTriangleMesh> mesh, const btTransform& pose,
                                       const Material& m, const pbd::Collider* collider,
-                                      const CollisionFilter& filter) {
+                                      const CollisionFilter& filter, bool sensor) {
   detail::StaticGeometry g;
   g.filter = filter;
+  g.sensor = sensor;
   if (collider) {
     pbd::Collider c = *collider;
     c.filter = filter;
+    c.sensor = sensor;
     g.collider = particles.addCollider(c);  // may throw: nothing added yet
   }
   btRigidBody::btRigidBodyConstructionInfo info(0.0f, nullptr, shape.get());
@@ -28,6 +30,9 @@ StaticId HybridWorld::Impl::addStatic(std::unique_ptr<btCollisionShape> shape,
   info.m_restitution = m.restitution;
   g.body = std::make_unique<btRigidBody>(info);
   g.body->setUserIndex(-1);
+  if (sensor)
+    g.body->setCollisionFlags(g.body->getCollisionFlags() |
+                              btCollisionObject::CF_NO_CONTACT_RESPONSE);
   g.shape = std::move(shape);
   g.mesh = std::move(mesh);
   detail::addToBullet(*world, *g.body, filter);
@@ -35,12 +40,20 @@ StaticId HybridWorld::Impl::addStatic(std::unique_ptr<btCollisionShape> shape,
   if (id.index == statics.size()) statics.emplace_back();
   statics[id.index] = std::move(g);
   statics[id.index].body->setUserIndex2(int(id.index));  // the spatial queries' StaticId
+  // Contact events map the particle world's colliders back to their static geometry.
+  const pbd::ColliderHandle ch = statics[id.index].collider;
+  if (ch.isSet()) {
+    if (colliderStatic.size() <= ch.index) colliderStatic.resize(ch.index + 1, detail::kNone);
+    colliderStatic[ch.index] = id.index;
+  }
   return id;
 }
 
 void HybridWorld::removeStatic(StaticId id) {
   Impl& w = *impl_;
   detail::StaticGeometry& g = w.statics[w.staticSlots.require(id, "StaticId")];
+  w.forgetContacts(detail::kNone, id.index);  // its pairs end without an event
+  if (g.collider.isSet()) w.colliderStatic[g.collider.index] = detail::kNone;
   w.world->removeRigidBody(g.body.get());
   if (g.collider.isSet()) w.particles.removeCollider(g.collider);
   g = detail::StaticGeometry{};
@@ -48,7 +61,7 @@ void HybridWorld::removeStatic(StaticId id) {
 }
 
 StaticId HybridWorld::addStaticPlane(const Vec3& normal, float offset, const Material& m,
-                                     const CollisionFilter& filter) {
+                                     const CollisionFilter& filter, bool sensor) {
   const float n = normal.norm();
   if (!finite(normal) || !(n > 1e-6f))
     fail("addStaticPlane: normal = (", normal.x(), ", ", normal.y(), ", ", normal.z(),
@@ -59,11 +72,11 @@ StaticId HybridWorld::addStaticPlane(const Vec3& normal, float offset, const Mat
   const Vec3 unit = normal / n;
   const pbd::Collider c = pbd::Collider::plane(unit, offset, particleMaterial(m));
   return impl_->addStatic(std::make_unique<btStaticPlaneShape>(detail::bt(unit), offset), nullptr,
-                          btTransform::getIdentity(), m, &c, filter);
+                          btTransform::getIdentity(), m, &c, filter, sensor);
 }
 
 StaticId HybridWorld::addStaticBox(const Vec3& half, const Pose& pose, const Material& m,
-                                   const CollisionFilter& filter) {
+                                   const CollisionFilter& filter, bool sensor) {
   if (!finite(half) || !(half.minCoeff() > 0.0f))
     fail("addStaticBox: half = (", half.x(), ", ", half.y(), ", ", half.z(),
          ") must be finite and > 0");
@@ -74,12 +87,12 @@ StaticId HybridWorld::addStaticBox(const Vec3& half, const Pose& pose, const Mat
   const pbd::Collider c = pbd::Collider::box(half, unit, particleMaterial(m));
   return impl_->addStatic(std::make_unique<btBoxShape>(detail::bt(half)), nullptr,
                           btTransform(detail::bt(unit.orientation), detail::bt(unit.position)), m,
-                          &c, filter);
+                          &c, filter, sensor);
 }
 
 StaticId HybridWorld::addStaticMesh(std::span<const Vec3> vertices,
                                     std::span<const std::array<std::uint32_t, 3>> triangles,
-                                    const Material& m, const CollisionFilter& filter) {
+                                    const Material& m, const CollisionFilter& filter, bool sensor) {
   if (triangles.empty()) fail("addStaticMesh: triangles is empty");
   for (std::size_t i = 0; i < vertices.size(); ++i)
     if (!finite(vertices[i])) fail("addStaticMesh: vertices[", i, "] is not finite");
@@ -100,7 +113,7 @@ StaticId HybridWorld::addStaticMesh(std::span<const Vec3> vertices,
                                      {triangles.begin(), triangles.end()}),
       Pose{}, particleMaterial(m));
   return impl_->addStatic(std::move(shape), std::move(mesh), btTransform::getIdentity(), m, &c,
-                          filter);
+                          filter, sensor);
 }
 
 }  // namespace chimera

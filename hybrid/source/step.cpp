@@ -127,6 +127,7 @@ void HybridWorld::Impl::stageReport() {
   report.fractures = fractureEvents;
   report.quarantined = quarantined;
   report.quarantinedRopes = quarantinedRopes;
+  gatherContacts();
   report.liveParticles = particles.particleCount();
   report.proxies = std::uint32_t(proxied.size());
 }

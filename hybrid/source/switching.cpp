@@ -23,6 +23,10 @@ struct TouchProbe : btCollisionWorld::ContactResultCallback {
                            const btCollisionObjectWrapper* b, int, int) override {
     // The probed body itself may be in the world: skip pairs with itself.
     if (a->getCollisionObject() == b->getCollisionObject()) return 0;
+    // Sensors make no contact: they neither hold a body up nor close its gap.
+    if (!a->getCollisionObject()->hasContactResponse() ||
+        !b->getCollisionObject()->hasContactResponse())
+      return 0;
     const float d = cp.getDistance();
     if (d < slop) touching = true;
     if (d < closest) {
@@ -176,6 +180,7 @@ bool HybridWorld::Impl::toParticles(std::uint32_t index, SwitchCause cause) {
     pbd::GroupDef g = bridge::rigidToCluster(*b.cluster, s, &e.report);
     g.filter = b.def.filter;
     g.owner = index;  // the ignore list's key (ignoreCollision)
+    g.sensor = b.def.sensor;
     b.particle.group = particles.addGroup(g);
     b.particle.pose = s.pose();
   } catch (const Error&) {

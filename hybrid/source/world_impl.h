@@ -85,6 +85,19 @@ struct StaticGeometry {
   std::unique_ptr<btRigidBody> body;
   pbd::ColliderHandle collider;
   CollisionFilter filter;
+  bool sensor = false;
+};
+
+// A touching pair of one step (contact_events.cpp): key = a's body slot << 32 | (the other
+// body's slot, or kStaticBit | the static's slot).
+inline constexpr std::uint32_t kStaticBit = 0x80000000u;
+struct PairContact {
+  std::uint64_t key;
+  float impulse, depth;
+  Vec3 push;           // the impulse vector on a
+  Vec3 point, normal;  // normal from the other side into a
+  std::uint32_t contacts;
+  bool sensor;
 };
 
 // Adds a body or a static to Bullet with its filter as the broadphase proxy's group and mask:
@@ -229,7 +242,17 @@ struct HybridWorld::Impl {
   // ---- static geometry (static_geometry.cpp) ----
   StaticId addStatic(std::unique_ptr<btCollisionShape> shape, std::unique_ptr<btTriangleMesh> mesh,
                      const btTransform& pose, const Material& m, const pbd::Collider* collider,
-                     const CollisionFilter& filter);
+                     const CollisionFilter& filter, bool sensor);
+  // The static slot of each particle-world collider (by collider slot; kNone: none).
+  std::vector<std::uint32_t> colliderStatic;
+
+  // ---- contact events (contact_events.cpp) ----
+  std::vector<detail::PairContact> contactsNow, contactsPrev;
+  std::vector<ContactEvent> contactEvents;
+  void addPairContact(std::uint32_t a, std::uint32_t other, const detail::PairContact& c);
+  void gatherContacts();
+  // Drops the previous step's pairs of a body slot (kNone: none) or a static slot.
+  void forgetContacts(std::uint32_t body, std::uint32_t staticSlot);
 
   // ---- the template cache (template_cache.cpp) ----
   std::shared_ptr<const bridge::ClusterTemplate> clusterFor(const BodyDef& def,

@@ -174,15 +174,17 @@ void ParticleWorld::Impl::solveContacts(float h) {
     const Vec3 rel = (x[a] - xPrev[a]) - (x[b] - xPrev[b]);
     const Vec3 tangential = rel - n.dot(rel) * n;
     const float vnBefore = n.dot(vSub[a] - vSub[b]);
+    Vec3 stick = Vec3::Zero();  // the static friction's impulse on a, N s
     if (std::fabs(vnBefore) <= resting &&
         tangential.norm() < combineFriction(ma.staticFriction, mb.staticFriction) * pen) {
       contactMove(a, -sa * tangential);
       contactMove(b, sb * tangential);
+      stick = -tangential / (h * ws);
     }
     active.push_back({a, b, n, n.dot(vSub[a] - vSub[b]),
                       combineRestitution(ma.restitution, mb.restitution),
                       combineFriction(ma.kineticFriction, mb.kineticFriction),
-                      (pen - old) / (h * ws), 0.0f, Vec3::Zero(), slot, kNone, pen});
+                      (pen - old) / (h * ws), 0.0f, Vec3::Zero(), slot, kNone, pen, stick});
   }
   for (std::uint32_t k = 0; k < statics.size(); ++k) {
     const StaticCandidate& s = statics[k];
@@ -198,13 +200,16 @@ void ParticleWorld::Impl::solveContacts(float h) {
     const Material& m = groups[owner[i]].material;
     const Vec3 rel = x[i] - xPrev[i];
     const Vec3 tangential = rel - n.dot(rel) * n;
+    Vec3 stick = Vec3::Zero();
     if (std::fabs(n.dot(vSub[i])) <= resting &&
-        tangential.norm() < combineFriction(m.staticFriction, col.material.staticFriction) * pen)
+        tangential.norm() < combineFriction(m.staticFriction, col.material.staticFriction) * pen) {
       contactMove(i, -tangential);
+      stick = -tangential / (h * w[i]);
+    }
     active.push_back(
         {i, kNone, n, n.dot(vSub[i]), combineRestitution(m.restitution, col.material.restitution),
          combineFriction(m.kineticFriction, col.material.kineticFriction), (pen - old) / (h * w[i]),
-         0.0f, Vec3::Zero(), static_cast<std::uint32_t>(pairs.size()) + k, kNone, pen});
+         0.0f, Vec3::Zero(), static_cast<std::uint32_t>(pairs.size()) + k, kNone, pen, stick});
   }
   // Particles against rigid proxies: a two-body contact. The particle moves by its share
   // w_p / (w_p + w_body) of the depth; the body's share becomes an impulse on it, so it
@@ -236,17 +241,19 @@ void ParticleWorld::Impl::solveContacts(float h) {
     const Vec3 rel = (x[i] - xPrev[i]) - h * proxyVelocity(pr, point);
     const Vec3 tangential = rel - n.dot(rel) * n;
     const float vnBefore = n.dot(vSub[i] - proxyVelocity(pr, point));
+    Vec3 stick = Vec3::Zero();
     if (std::fabs(vnBefore) <= resting &&
         tangential.norm() < combineFriction(m.staticFriction, pr.material.staticFriction) * pen &&
         tangential.norm() > 0.0f) {
       const float wt = w[i] + proxyInverseMass(pr, point, tangential.normalized());
       contactMove(i, (-w[i] / wt) * tangential);
       proxyCorrection(pr, x[i], tangential / wt, h);
+      stick = -tangential / (h * wt);
     }
-    active.push_back({i, kNone, n, vnBefore,
-                      combineRestitution(m.restitution, pr.material.restitution),
-                      combineFriction(m.kineticFriction, pr.material.kineticFriction),
-                      (pen - old) / (h * ws), 0.0f, Vec3::Zero(), proxyBase + k, c.proxy, pen});
+    active.push_back(
+        {i, kNone, n, vnBefore, combineRestitution(m.restitution, pr.material.restitution),
+         combineFriction(m.kineticFriction, pr.material.kineticFriction), (pen - old) / (h * ws),
+         0.0f, Vec3::Zero(), proxyBase + k, c.proxy, pen, stick});
   }
 }
 

@@ -133,6 +133,7 @@ struct ActiveContact {
   std::uint32_t slot;     // candidate index: pairs, statics, proxies (for warm starting)
   std::uint32_t proxy;    // kNone, or the proxy on side b
   float depth;            // penetration when the contact was found, m
+  Vec3 frictionPosition;  // impulse of the position-level static friction on a, N s
 };
 
 // One touching pair being summed over a step (WorldSettings::contactSummaries): a chain per
@@ -143,7 +144,7 @@ struct SummaryAcc {
   std::uint32_t other;  // dense group, collider slot or proxy slot
   std::uint32_t next;   // next in the group's chain, or kNone
   float impulse, depth;
-  Vec3 point, normal;
+  Vec3 push, point, normal;  // push: the whole contact impulse on the group, N s
   std::uint32_t contacts, subCount, subStamp;
   bool sensor;
 };
@@ -289,7 +290,8 @@ struct ParticleWorld::Impl {
   std::uint32_t summaryStamp = 0;
   void beginSummaries();
   void addToSummary(std::uint32_t group, ContactOther kind, std::uint32_t other, float impulse,
-                    float depth, const Vec3& point, const Vec3& normal, bool sensor);
+                    const Vec3& push, float depth, const Vec3& point, const Vec3& normal,
+                    bool sensor);
   void summarizeSubstep();
   void summarizeSensors();
   void finishSummaries();

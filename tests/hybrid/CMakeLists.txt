@@ -15,7 +15,9 @@ add_executable(chimera_hybrid_tests
   test_spatial_queries.cpp
   test_collision_filtering.cpp
   test_kinematic.cpp
-  test_ccd.cpp)
+  test_ccd.cpp
+  test_contact_events.cpp
+  test_debug_draw.cpp)
 target_link_libraries(chimera_hybrid_tests PRIVATE chimera::hybrid GTest::gtest_main)
 chimera_target_options(chimera_hybrid_tests)
 gtest_discover_tests(chimera_hybrid_tests DISCOVERY_TIMEOUT 60)

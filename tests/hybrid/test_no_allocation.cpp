@@ -101,7 +101,12 @@ TEST(NoAllocation, SteadyHybridSceneStepsAllocateNothing) {
   const long before = chimera::test::allocations.load();
   const long bulletSteady = bulletAllocations.load();
   std::uint32_t proxies = 0;
-  for (int s = 0; s < 60; ++s) proxies = std::max(proxies, w.step().proxies);
+  std::size_t contacts = 0;  // contact events: the storage of HybridStepReport::contacts
+  for (int s = 0; s < 60; ++s) {
+    const HybridStepReport& r = w.step();
+    proxies = std::max(proxies, r.proxies);
+    contacts = std::min(contacts == 0 ? r.contacts.size() : contacts, r.contacts.size());
+  }
   const long during = chimera::test::allocations.load() - before;
   const long bulletDuring = bulletAllocations.load() - bulletSteady;
   std::printf(
@@ -111,6 +116,8 @@ TEST(NoAllocation, SteadyHybridSceneStepsAllocateNothing) {
   EXPECT_EQ(during, 0);
   EXPECT_EQ(bulletDuring, 0);
   EXPECT_EQ(proxies, 2u);
+  // Every steady step had contact events (clusters on boxes, boxes and clusters on the ground).
+  EXPECT_GE(contacts, 4u);
 }
 
 }  // namespace

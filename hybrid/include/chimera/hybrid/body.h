@@ -128,6 +128,11 @@ struct BodyDef {
   /// Dynamic or Kinematic (then `representation` must be Rigid; `mass` is its nominal mass,
   /// what mass() and the momentum queries report).
   Motion motion = Motion::Dynamic;
+  /// A sensor: its overlaps with bodies, ropes' bodies and static geometry are reported as
+  /// contact events (ContactEvent::sensor) and make no contact response on either side, in
+  /// both representations (Bullet: CF_NO_CONTACT_RESPONSE; particles: a sensor group or proxy).
+  /// It still falls under gravity unless it is kinematic.
+  bool sensor = false;
 };
 
 }  // namespace chimera

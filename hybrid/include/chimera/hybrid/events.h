@@ -44,6 +44,41 @@ struct FractureEvent {
   bridge::Vec3d angularMomentumAfter = bridge::Vec3d::Zero();  ///< Sum, about the origin.
 };
 
+/// Where a touching pair is in its life (ContactEvent).
+enum class ContactPhase : std::uint8_t {
+  Begin,    ///< Touching this step, not in the previous one.
+  Persist,  ///< Touching this step and the previous one.
+  End       ///< Touching in the previous step, not in this one.
+};
+
+/// A pair of bodies, or a body and static geometry, that touched (hybrid/README.md, "Contact
+/// events"). Pairs are keyed by body, not by representation: a body that switches keeps its
+/// contacts (no End and Begin because of the switch). Rigid-rigid and rigid-static pairs come
+/// from Bullet's manifolds, pairs with a particle body from the particle world's contact
+/// summaries (particle-rigid through the rigid body's proxy).
+struct ContactEvent {
+  ContactPhase phase = ContactPhase::Begin;
+  BodyId a;           ///< The body of the lower index.
+  BodyId b;           ///< The other body; unset when `staticId` is set.
+  StaticId staticId;  ///< The static geometry `a` touched; unset for a pair of bodies.
+  /// Representations of a and b this step (b: Rigid for static geometry).
+  Representation repA = Representation::Rigid, repB = Representation::Rigid;
+  /// Total normal impulse the pair exchanged this step, N s (0 for End and for sensors).
+  float normalImpulse = 0.0f;
+  /// The whole contact impulse on a as a vector, normal and friction, N s: the momentum the
+  /// pair exchanged this step (a body resting on another gets its weight times dt). Its normal
+  /// part is shorter than normalImpulse where normals differ (particle lattices also touch
+  /// along diagonals; a body wedged between two others).
+  Vec3 impulse = Vec3::Zero();
+  float depth = 0.0f;           ///< Deepest penetration this step, m (End: the last one seen).
+  Vec3 point = Vec3::Zero();    ///< The deepest contact's point, m.
+  Vec3 normal = Vec3::UnitY();  ///< Its unit normal, from b (or the static) into a.
+  /// Contact points: particle contacts of the pair (the most in one sub-step) when a body is
+  /// particles, Bullet's touching manifold points otherwise.
+  std::uint32_t contacts = 0;
+  bool sensor = false;  ///< One side is a sensor: an overlap, no contact response.
+};
+
 /// Wall-clock time of each stage of the last step (hybrid/README.md, Stages of the step), ms.
 struct StepProfile {
   double commands = 0.0;      ///< 1. Apply queued switches and fractures.
@@ -94,6 +129,10 @@ struct HybridStepReport {
   std::uint32_t liveParticles = 0;  ///< Particles in the particle world after the step.
   std::uint32_t proxies = 0;        ///< Rigid proxies used by the particle step.
   EnergyLedger energy;              ///< Energy per stage (HybridSettings::energyLedger).
+  /// Contact events of the step (HybridSettings::contactEvents), ordered by a's index, then
+  /// bodies by index before static geometry by index. Ends appear once, in the step after the
+  /// last touch; a destroyed body's or removed static's pairs end without an event.
+  std::span<const ContactEvent> contacts;
 };
 
 }  // namespace chimera

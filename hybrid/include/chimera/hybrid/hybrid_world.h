@@ -12,6 +12,7 @@
 
 #include <chimera/bridge/conversion.h>
 #include <chimera/hybrid/body.h>
+#include <chimera/hybrid/debug_draw.h>
 #include <chimera/hybrid/events.h>
 #include <chimera/hybrid/spatial_queries.h>
 #include <chimera/pbd/error.h>
@@ -78,6 +79,10 @@ struct HybridSettings {
   /// small fast body, which would otherwise sink that deep or pass through thin geometry).
   /// Off: only ccd bodies and fragments are swept.
   bool autoCcd = true;
+  /// Report contact events (HybridStepReport::contacts): Bullet's manifolds and the particle
+  /// world's contact summaries (pbd::WorldSettings::contactSummaries is set from this), merged
+  /// per pair each step. O(manifolds + particle contacts).
+  bool contactEvents = true;
 };
 
 /// A rope (chain of particles joined by distance constraints), optionally pinned two-way to
@@ -113,17 +118,19 @@ class HybridWorld {
 
   /// The half-space below `normal . x = offset` (normal normalised). Bullet: btStaticPlaneShape;
   /// particles: a plane collider.
-  /// `filter`: which bodies and ropes it collides with (every static takes one).
+  /// `filter`: which bodies and ropes it collides with (every static takes one). `sensor`: its
+  /// overlaps are reported as contact events and make no contact response (every static).
   StaticId addStaticPlane(const Vec3& normal, float offset, const Material& m = {},
-                          const CollisionFilter& filter = {});
+                          const CollisionFilter& filter = {}, bool sensor = false);
   /// A static box of half extents `half` (outer size, m) placed at `pose`.
   StaticId addStaticBox(const Vec3& half, const Pose& pose, const Material& m = {},
-                        const CollisionFilter& filter = {});
+                        const CollisionFilter& filter = {}, bool sensor = false);
   /// A static triangle mesh (Bullet: btBvhTriangleMeshShape; particles: the particle world's
   /// BVH mesh collider). Need not be closed; triangles face counter-clockwise side out.
   StaticId addStaticMesh(std::span<const Vec3> vertices,
                          std::span<const std::array<std::uint32_t, 3>> triangles,
-                         const Material& m = {}, const CollisionFilter& filter = {});
+                         const Material& m = {}, const CollisionFilter& filter = {},
+                         bool sensor = false);
   /// Removes a piece of static geometry (its Bullet body and its particle collider). Throws
   /// chimera::Error on a stale or unknown id, world unchanged.
   void removeStatic(StaticId id);
@@ -277,6 +284,13 @@ class HybridWorld {
   /// Hash of every live body's representation, pose and velocities and of every particle's
   /// position and velocity (FNV-1a over the bits): equal hashes mean bit-identical states.
   std::uint64_t stateHash() const;
+
+  /// Draws the world through `draw` (hybrid/README.md, "Debug draw"): `flags` is a set of
+  /// DebugDrawFlags (shapes of bodies in either representation and of static geometry, sensors
+  /// in green; particle spheres; unbroken links; proxies in use; the last step's contacts as a
+  /// point, a 0.1 m normal, an impulse line of 0.1 m per N s with its value as text; joints
+  /// (none yet); body bounds; regions of interest). Changes nothing.
+  void debugDraw(DebugDraw& draw, std::uint32_t flags = kDrawAll) const;
 
   /// The particle world (read-only).
   const pbd::ParticleWorld& particleWorld() const;

@@ -191,12 +191,20 @@ struct ContactSummary {
   /// Total normal impulse on `group` from the other side over the step, N s (position-level
   /// share plus velocity pass, every contact of every sub-step; 0 for a sensor).
   float normalImpulse = 0.0f;
+  /// The whole contact impulse on `group` as a vector, normal and friction (position-level
+  /// static friction and the velocity pass's), N s: the momentum the pair gave it this step.
+  /// Its normal part is shorter than normalImpulse where normals differ (particle lattices also
+  /// touch along diagonals, where friction carries part of a load).
+  Vec3 impulse = Vec3::Zero();
   float depth = 0.0f;           ///< Deepest penetration of any contact, m.
   Vec3 point = Vec3::Zero();    ///< The deepest contact's point (surface of the particle), m.
   Vec3 normal = Vec3::UnitY();  ///< Its unit normal, from the other side into `group`.
   std::uint32_t contacts = 0;   ///< Most particle contacts of the pair in one sub-step.
   /// An overlap with (or of) a sensor, measured at the end of the step: no response.
   bool sensor = false;
+  /// GroupDef::owner of `group`, and of `otherGroup` or RigidProxyDef::owner of `proxy` (~0u
+  /// for a collider): what the owner's world calls the two sides.
+  std::uint32_t owner = ~0u, otherOwner = ~0u;
 };
 
 /// A distance constraint that broke during the last step.
