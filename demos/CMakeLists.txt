@@ -39,6 +39,12 @@ add_executable(chimera-demo chimera_demo.cpp)
 target_link_libraries(chimera-demo PRIVATE chimera_compare)
 chimera_target_options(chimera-demo)
 
+# The game-style example (README, "Using Chimera in a game"): queries, contact events, a
+# kinematic door, headless; run and checked by tests/demos (chimera_game_example).
+add_executable(game_example game_example.cpp)
+target_link_libraries(game_example PRIVATE chimera::hybrid)
+chimera_target_options(game_example)
+
 # The viewer's mouse actions (picking, throwing), without GUI code so tests can call them.
 add_library(chimera_interaction STATIC viewer/interaction.cpp)
 target_include_directories(chimera_interaction PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/viewer)

@@ -326,6 +326,9 @@ void HybridWorld::Impl::fracture(std::uint32_t index) {
     info.m_restitution = parentDef.material.restitution;
     b.rigid.body = std::make_unique<btRigidBody>(info);
     b.rigid.body->setUserIndex(int(k));
+    if (b.def.sensor)  // a sensor's fragments are sensors
+      b.rigid.body->setCollisionFlags(b.rigid.body->getCollisionFlags() |
+                                      btCollisionObject::CF_NO_CONTACT_RESPONSE);
     detail::configureCcd(*b.rigid.body, true, settings.autoCcd, settings.ccdMotion);
     countPolicies(b, +1);
     b.rigid.body->setAngularVelocity(detail::bt(s.angularVelocity));

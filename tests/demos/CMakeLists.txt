@@ -20,6 +20,13 @@ set(CHIMERA_DEMOS_TEST_ENV "LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR
 gtest_discover_tests(chimera_demos_tests DISCOVERY_TIMEOUT 60
                      PROPERTIES TIMEOUT 300 ENVIRONMENT ${CHIMERA_DEMOS_TEST_ENV})
 
+# The game example, run headless for 10 s: the tower got hit, bodies switched, boxes fell.
+add_test(NAME chimera_game_example COMMAND game_example --frames 600)
+set_tests_properties(chimera_game_example PROPERTIES
+  PASS_REGULAR_EXPRESSION "tower hit [1-9][0-9]* times, door hit [0-9]+ times, [1-9][0-9]* switches, [1-9][0-9]* boxes fell"
+  FAIL_REGULAR_EXPRESSION "error"
+  TIMEOUT 120)
+
 # The viewer test, when the viewer is built (same detection as demos/CMakeLists.txt; tests/ is
 # configured before demos/, so the target cannot be asked for yet).
 find_package(OpenGL COMPONENTS OpenGL)
