@@ -1,16 +1,18 @@
 // chimera-viewer: the scenes live, all rigid | all particles | hybrid side by side (or one at a
 // time), with the same renderer as the headless runner, in a GLFW window with Dear ImGui.
 //
-//   chimera-viewer [--scene NAME] [--frames N] [--screenshot FILE.png]
+//   chimera-viewer [--scene NAME] [--frames N] [--screenshot FILE.png] [--debug-draw]
 //
 // Controls: space pause, N single step, R restart; right drag orbits the camera, scroll zooms;
 // left click on a body switches its representation (the run under the mouse); shift + left
 // drag on a body throws it on release (velocity change kThrowGain x the drag in the view
 // plane, through HybridWorld::applyImpulse). The panel has the scene, layout, slow motion, how
 // live clusters are drawn (skinned meshes and / or particle spheres), live plots of energy,
-// momentum and step time, and the conversion report of the last switch. --frames N quits after N
+// momentum and step time, the conversion report of the last switch, and toggles of the debug-draw
+// overlay (HybridWorld::debugDraw: shapes, particles, links, proxies, contacts with normals and
+// impulses, joints, bounds, regions of interest, drawn over the frame). --frames N quits after N
 // frames, stepping once per frame (deterministic), and --screenshot writes the last frame first
-// (the Xvfb test uses both).
+// (the Xvfb test uses both); --debug-draw starts with every debug-draw flag on.
 #include "image.h"
 #include "interaction.h"
 #include "renderer.h"
@@ -29,7 +31,9 @@
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
+#include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace {
@@ -82,6 +86,40 @@ struct OrbitCamera {
   }
 };
 
+// HybridWorld::debugDraw onto ImGui's foreground list: each primitive projected into one
+// viewport (the same projection as the switch tags).
+struct OverlayDraw final : DebugDraw {
+  scenes::CameraDesc camera;
+  std::array<int, 4> vp;  // framebuffer viewport (x, y from the bottom, w, h)
+  int fh = 1;
+  float sx = 1, sy = 1;  // framebuffer -> window pixels
+  ImDrawList* out = nullptr;
+  Vec3 right = Vec3::UnitX();
+  std::optional<ImVec2> at(const Vec3& p) const {
+    const auto q = compare::projectToPixel(camera, vp[2], vp[3], p);
+    if (!q) return std::nullopt;
+    return ImVec2((float(vp[0]) + q->x()) * sx, (float(fh - vp[1] - vp[3]) + q->y()) * sy);
+  }
+  static ImU32 colour(const DebugColor& c) {
+    return IM_COL32(int(255 * c.r), int(255 * c.g), int(255 * c.b), int(255 * c.a));
+  }
+  void line(const Vec3& a, const Vec3& b, const DebugColor& c) override {
+    const auto p = at(a), q = at(b);
+    if (p && q) out->AddLine(*p, *q, colour(c));
+  }
+  void sphere(const Vec3& centre, float radius, const DebugColor& c) override {
+    const auto p = at(centre), q = at(centre + radius * right);
+    if (p && q) out->AddCircle(*p, std::hypot(q->x - p->x, q->y - p->y), colour(c), 12);
+  }
+  void triangle(const Vec3& a, const Vec3& b, const Vec3& c, const DebugColor& col) override {
+    const auto p = at(a), q = at(b), r = at(c);
+    if (p && q && r) out->AddTriangle(*p, *q, *r, colour(col));
+  }
+  void text(const Vec3& p, std::string_view t, const DebugColor& c) override {
+    if (const auto q = at(p)) out->AddText(*q, colour(c), t.data(), t.data() + t.size());
+  }
+};
+
 struct Viewer {
   scenes::Scene scene;
   std::vector<std::string> sceneNames;
@@ -92,6 +130,7 @@ struct Viewer {
   int single = 2;  // run shown when not side by side
   float timeScale = 1.0f;
   compare::RenderOptions render;
+  unsigned debugFlags = 0;  // DebugDrawFlags of the overlay
   double accumulator = 0.0;
   std::string lastSwitch = "(none yet)", message;
 
@@ -239,6 +278,21 @@ struct Viewer {
     ImGui::Checkbox("cluster meshes", &render.clusterMeshes);
     ImGui::SameLine();
     ImGui::Checkbox("particle spheres", &render.clusterParticles);
+    if (ImGui::CollapsingHeader("debug draw")) {
+      ImGui::CheckboxFlags("shapes", &debugFlags, kDrawShapes);
+      ImGui::SameLine();
+      ImGui::CheckboxFlags("particles", &debugFlags, kDrawParticles);
+      ImGui::SameLine();
+      ImGui::CheckboxFlags("links", &debugFlags, kDrawLinks);
+      ImGui::CheckboxFlags("proxies", &debugFlags, kDrawProxies);
+      ImGui::SameLine();
+      ImGui::CheckboxFlags("contacts", &debugFlags, kDrawContacts);
+      ImGui::SameLine();
+      ImGui::CheckboxFlags("joints", &debugFlags, kDrawJoints);
+      ImGui::CheckboxFlags("bounds", &debugFlags, kDrawAabbs);
+      ImGui::SameLine();
+      ImGui::CheckboxFlags("regions", &debugFlags, kDrawRegionOfInterest);
+    }
     ImGui::TextWrapped(
         "Legend: solid = rigid, light stripes = particles; tags for %d steps: P switched to "
         "particles, R to rigid, X broke",
@@ -275,7 +329,8 @@ double gLastX = 0, gLastY = 0;
 int usage(const char* why) {
   if (why) std::fprintf(stderr, "chimera-viewer: %s\n", why);
   std::fprintf(stderr,
-               "usage: chimera-viewer [--scene NAME] [--frames N] [--screenshot FILE.png]\n");
+               "usage: chimera-viewer [--scene NAME] [--frames N] [--screenshot FILE.png] "
+               "[--debug-draw]\n");
   return 2;
 }
 
@@ -284,9 +339,12 @@ int usage(const char* why) {
 int main(int argc, char** argv) {
   std::string sceneName = "drop", screenshot;
   long frames = -1;
+  bool debugDraw = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    if (a == "--scene" && i + 1 < argc)
+    if (a == "--debug-draw")
+      debugDraw = true;
+    else if (a == "--scene" && i + 1 < argc)
       sceneName = argv[++i];
     else if (a == "--frames" && i + 1 < argc)
       frames = std::strtol(argv[++i], nullptr, 10);
@@ -296,6 +354,7 @@ int main(int argc, char** argv) {
       return usage(("unknown argument " + a).c_str());
   }
   Viewer viewer;
+  if (debugDraw) viewer.debugFlags = kDrawAll;
   try {
     viewer.sceneNames = scenes::bundledSceneNames();
     viewer.load(sceneName);
@@ -394,6 +453,22 @@ int main(int argc, char** argv) {
       ImGui_ImplGlfw_NewFrame();
       ImGui::NewFrame();
       viewer.panel();
+      // The debug-draw overlay of each shown run.
+      if (viewer.debugFlags != 0) {
+        const Vec3 forward = (cam.target - cam.eye).normalized();
+        const Vec3 right = forward.cross(Vec3::UnitY()).normalized();
+        for (const auto& [index, vp] : viewer.viewports(fw, fh)) {
+          OverlayDraw d;
+          d.camera = cam;
+          d.vp = vp;
+          d.fh = fh;
+          d.sx = fw > 0 ? float(ww) / float(fw) : 1.0f;
+          d.sy = fh > 0 ? float(wh) / float(fh) : 1.0f;
+          d.out = ImGui::GetForegroundDrawList();
+          if (right.allFinite()) d.right = right;
+          viewer.runs[std::size_t(index)].world->world().debugDraw(d, viewer.debugFlags);
+        }
+      }
       // Tags of recent switches and fractures, as in the headless frames (drawMarks).
       for (const auto& [index, vp] : viewer.viewports(fw, fh)) {
         const compare::DrawList& list = viewer.runs[std::size_t(index)].drawList.list();
