@@ -88,6 +88,9 @@ void HybridWorld::Impl::stageCommands() {
       toRigid(i, b.pending.cause);
   }
   pendingSwitches.clear();
+  // The removed groups' storage goes here, in one pass for all of this step's switches and
+  // fractures, so the commands stage carries their whole cost (the particle step would do it).
+  particles.compact();
 }
 
 void HybridWorld::requestSwitch(BodyId id, Representation to) {

@@ -30,6 +30,14 @@ float combineRestitution(float a, float b) {
   return a * b;
 }
 
+// Most candidate pairs are not touching in a given sweep: the squared distance rules them out
+// without the square root. The factor keeps the test conservative under rounding (|x|^2 and s^2
+// are each within a few ulp), so every pair it skips has sqrt(sq) > s, pen < 0, and was skipped
+// before too: the results are bit-identical.
+inline bool clearlyApart(float squaredDistance, float contactDistance) {
+  return squaredDistance > contactDistance * contactDistance * 1.0001f;
+}
+
 }  // namespace
 
 // Moves positions only: velocities come from the sub-steps' corrections, so nothing done
@@ -48,7 +56,9 @@ void ParticleWorld::Impl::preStabilize() {
     for (const detail::CandidatePair& p : pairs) {
       const float ws = w[p.a] + w[p.b];
       const Vec3 d = x[p.a] - x[p.b];
-      const float len = d.norm();
+      const float sq = d.squaredNorm();
+      if (clearlyApart(sq, radius[p.a] + radius[p.b])) continue;
+      const float len = std::sqrt(sq);  // = d.norm(), bit for bit
       const float pen = radius[p.a] + radius[p.b] - len;
       if (pen <= 0.0f || ws <= 0.0f) continue;
       deepest = std::max(deepest, pen);
@@ -92,7 +102,7 @@ void ParticleWorld::Impl::preStabilize() {
 // group with links or soft shape matching, not a rigid cluster (shape matching moves those),
 // and with every particle free (a pinned or attached body keeps the sweep's moves).
 void ParticleWorld::Impl::preStabilizeRigidly(std::uint32_t i) {
-  if (rigidOf[i] != kNone) return;
+  if (rigidOf[i] != kNone || !mayFit[i]) return;
   const std::uint32_t g = owner[i];
   if (preMoved[g] != 0) return;
   const GroupRec& rec = groups[g];
@@ -150,7 +160,7 @@ void ParticleWorld::Impl::fitGroupToStart(std::uint32_t g) {
 // al. 2020. Doing the kinetic part at position level alone would see only the positional share
 // of the normal impulse and brake too little.
 void ParticleWorld::Impl::solveContacts(float h) {
-  active.clear();
+  clearActive();
   // Static friction acts at position level on resting contacts only. In an impact the
   // position correction of a tangential displacement would change angular momentum by
   // dx x (v_a - v_b) (first order in h); the velocity pass's friction handles impacts.
@@ -160,7 +170,9 @@ void ParticleWorld::Impl::solveContacts(float h) {
     const float ws = w[a] + w[b];
     if (ws <= 0.0f) continue;
     const Vec3 d = x[a] - x[b];
-    const float len = d.norm();
+    const float sq = d.squaredNorm();
+    if (clearlyApart(sq, radius[a] + radius[b])) continue;
+    const float len = std::sqrt(sq);  // = d.norm(), bit for bit
     const float pen = radius[a] + radius[b] - len;
     if (pen <= 0.0f) continue;
     // Coincident particles of two groups: separate them along +Y, deterministically.

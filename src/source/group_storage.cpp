@@ -1,4 +1,5 @@
 // Group storage: adding and removing groups, each owning contiguous ranges of every array.
+#include <algorithm>
 #include <cmath>
 #include <utility>
 
@@ -6,18 +7,9 @@
 
 namespace chimera::pbd {
 
-namespace {
-
-template <class T>
-void eraseRange(std::vector<T>& v, Range r) {
-  v.erase(v.begin() + r.first, v.begin() + r.end());
-}
-
-}  // namespace
-
 GroupHandle ParticleWorld::Impl::add(const GroupDef& def) {
   validateGroup(def);  // throws before anything changes
-  active.clear();      // the last sub-step's contacts refer to the old layout
+  clearActive();       // the last sub-step's contacts refer to the old layout
 
   const std::uint32_t dense = static_cast<std::uint32_t>(groups.size());
   const std::uint32_t base = static_cast<std::uint32_t>(x.size());
@@ -33,6 +25,9 @@ GroupHandle ParticleWorld::Impl::add(const GroupDef& def) {
   rec.owner = def.owner;
   rec.quarantined = false;
 
+  const bool mayFitGroup =
+      (!def.distances.empty() || !def.shapeMatches.empty() || !def.volumes.empty()) &&
+      def.attachments.empty();
   for (const ParticleDef& p : def.particles) {
     x.push_back(p.position);
     xPrev.push_back(p.position);
@@ -51,6 +46,7 @@ GroupHandle ParticleWorld::Impl::add(const GroupDef& def) {
     owner.push_back(dense);
     rigidOf.push_back(kNone);
     hashActive.push_back(def.collideWithGroups ? 1 : 0);
+    mayFit.push_back(mayFitGroup ? 1 : 0);
   }
 
   rec.distances = {static_cast<std::uint32_t>(distances.size()),
@@ -159,88 +155,166 @@ GroupHandle ParticleWorld::Impl::add(const GroupDef& def) {
   return handle;
 }
 
+// O(1): the group is marked dead and its handle released; its particles and constraints stay
+// where they are (nothing reads them: the handle is stale, and whole-world queries skip dead
+// groups) until compact() drops them before the next step.
 void ParticleWorld::Impl::remove(GroupHandle g) {
   const std::uint32_t dense = denseOf(g);
-  active.clear();  // the last sub-step's contacts refer to the old layout
-  const GroupRec rec = groups[dense];
-  const std::uint32_t pShift = rec.particles.count;
-
-  for (auto* arr : {&x, &xPrev, &xHome, &corr, &v, &vSub, &contactCorr, &xStart, &vStart})
-    eraseRange(*arr, rec.particles);
-  for (auto* arr : {&mass, &invMassBase, &w, &radius}) eraseRange(*arr, rec.particles);
-  eraseRange(owner, rec.particles);
-  eraseRange(rigidOf, rec.particles);
-  eraseRange(hashActive, rec.particles);
-
-  // Member ranges of shape and general constraints, removed with their owners.
-  Range shapeMembers{0, 0}, generalMembers{0, 0};
-  if (rec.shapes.count) {
-    shapeMembers.first = shapes[rec.shapes.first].members.first;
-    const ShapeC& last = shapes[rec.shapes.end() - 1];
-    shapeMembers.count = last.members.end() - shapeMembers.first;
-  }
-  if (rec.generals.count) {
-    generalMembers.first = generals[rec.generals.first].members.first;
-    const GeneralC& last = generals[rec.generals.end() - 1];
-    generalMembers.count = last.members.end() - generalMembers.first;
-  }
-  eraseRange(distances, rec.distances);
-  hotDirty = true;
-  eraseRange(distanceSlot, rec.distances);
-  for (std::uint32_t k = rec.distances.first; k < distanceSlot.size(); ++k)
-    distanceSlot[k] -= rec.distances.count;
-  eraseRange(volumes, rec.volumes);
-  eraseRange(attachments, rec.attachments);
-  eraseRange(shapes, rec.shapes);
-  eraseRange(bodies, rec.shapes);
-  eraseRange(generals, rec.generals);
-  eraseRange(shapeIdx, shapeMembers);
-  eraseRange(shapeRest, shapeMembers);
-  eraseRange(generalIdx, generalMembers);
-
-  // Everything after the removed group moves down.
-  const std::uint32_t pFirst = rec.particles.first;
-  auto shiftP = [&](std::uint32_t& i) {
-    if (i >= pFirst) i -= pShift;
-  };
-  for (std::uint32_t k = rec.distances.first; k < distances.size(); ++k) {
-    shiftP(distances[k].a);
-    shiftP(distances[k].b);
-  }
-  for (std::uint32_t k = rec.volumes.first; k < volumes.size(); ++k)
-    for (auto& p : volumes[k].p) shiftP(p);
-  for (std::uint32_t k = rec.attachments.first; k < attachments.size(); ++k)
-    shiftP(attachments[k].particle);
-  for (std::uint32_t k = shapeMembers.first; k < shapeIdx.size(); ++k) shiftP(shapeIdx[k]);
-  for (std::uint32_t k = generalMembers.first; k < generalIdx.size(); ++k) shiftP(generalIdx[k]);
-  for (std::uint32_t k = rec.shapes.first; k < shapes.size(); ++k)
-    shapes[k].members.first -= shapeMembers.count;
-  for (std::uint32_t k = rec.generals.first; k < generals.size(); ++k)
-    generals[k].members.first -= generalMembers.count;
-  for (std::uint32_t i = pFirst; i < owner.size(); ++i) {
-    --owner[i];
-    if (rigidOf[i] != kNone) rigidOf[i] -= rec.shapes.count;
-  }
-
-  std::erase_if(proxyAttachments, [dense](const ProxyAttachC& a) { return a.owner == dense; });
-  for (ProxyAttachC& a : proxyAttachments) {
-    if (a.owner > dense) --a.owner;
-    shiftP(a.particle);
-  }
-
-  groups.erase(groups.begin() + dense);
-  for (std::uint32_t k = dense; k < groups.size(); ++k) {
-    GroupRec& r = groups[k];
-    r.particles.first -= pShift;
-    r.distances.first -= rec.distances.count;
-    r.volumes.first -= rec.volumes.count;
-    r.attachments.first -= rec.attachments.count;
-    r.shapes.first -= rec.shapes.count;
-    r.generals.first -= rec.generals.count;
-    slotDense[r.slot] = k;
-  }
+  clearActive();  // the last sub-step's contacts refer to the old layout
+  GroupRec& rec = groups[dense];
+  rec.dead = true;
+  ++deadGroups;
+  deadParticles += rec.particles.count;
   slotDense[rec.slot] = kNone;
   groupSlots.release(rec.slot);
+}
+
+namespace {
+
+// Moves [from, from + n) of `v` down to `to` (to <= from); overlapping ranges are fine.
+template <class T>
+void moveDown(std::vector<T>& v, std::uint32_t from, std::uint32_t n, std::uint32_t to) {
+  if (from != to) std::move(v.begin() + from, v.begin() + from + n, v.begin() + to);
+}
+
+template <class T>
+void truncate(std::vector<T>& v, std::uint32_t n) {
+  v.erase(v.begin() + n, v.end());
+}
+
+}  // namespace
+
+// One pass from the first dead group to the end: every live group's ranges move down over the
+// dead ones in order, and its indices (particles, owner, rigidOf, member ranges, distance slots)
+// shift by what was dropped before it. Groups keep their creation order and each array keeps its
+// order, so the layout, and every sweep order of the solver, is the one the eager removal of
+// each group would have given: results are bit-identical. Cost: O(particles and constraints
+// after the first dead group), once for all the removals since the last step, in place.
+void ParticleWorld::Impl::compact() {
+  if (deadGroups == 0) return;
+  std::uint32_t first = 0;
+  while (!groups[first].dead) ++first;
+  const GroupRec& f = groups[first];
+  // Write cursors: where the first dead group's ranges begin.
+  std::uint32_t pW = f.particles.first, dW = f.distances.first, vW = f.volumes.first,
+                aW = f.attachments.first, sW = f.shapes.first, gW = f.generals.first;
+  std::uint32_t smW = sW > 0 ? shapes[sW - 1].members.end() : 0;
+  std::uint32_t gmW = gW > 0 ? generals[gW - 1].members.end() : 0;
+  if (compactShift.size() < groups.size()) {
+    compactShift.resize(groups.size());
+    compactDense.resize(groups.size());
+  }
+  std::uint32_t dense = first;
+  for (std::uint32_t k = first; k < groups.size(); ++k) {
+    GroupRec& r = groups[k];
+    if (r.dead) {
+      compactDense[k] = kNone;
+      continue;
+    }
+    const std::uint32_t pShift = r.particles.first - pW;
+    const std::uint32_t dShift = r.distances.first - dW;
+    const std::uint32_t sShift = r.shapes.first - sW;
+    compactShift[k] = pShift;
+    compactDense[k] = dense;
+
+    const Range p = r.particles;
+    for (auto* arr : {&x, &xPrev, &xHome, &corr, &v, &vSub, &contactCorr, &xStart, &vStart})
+      moveDown(*arr, p.first, p.count, pW);
+    for (auto* arr : {&mass, &invMassBase, &w, &radius}) moveDown(*arr, p.first, p.count, pW);
+    moveDown(owner, p.first, p.count, pW);
+    moveDown(rigidOf, p.first, p.count, pW);
+    moveDown(hashActive, p.first, p.count, pW);
+    moveDown(mayFit, p.first, p.count, pW);
+    for (std::uint32_t i = pW; i < pW + p.count; ++i) {
+      owner[i] = dense;
+      if (rigidOf[i] != kNone) rigidOf[i] -= sShift;
+    }
+
+    moveDown(distances, r.distances.first, r.distances.count, dW);
+    moveDown(distanceSlot, r.distances.first, r.distances.count, dW);
+    for (std::uint32_t k2 = dW; k2 < dW + r.distances.count; ++k2) {
+      distances[k2].a -= pShift;
+      distances[k2].b -= pShift;
+      distanceSlot[k2] -= dShift;
+    }
+    moveDown(volumes, r.volumes.first, r.volumes.count, vW);
+    for (std::uint32_t k2 = vW; k2 < vW + r.volumes.count; ++k2)
+      for (auto& q : volumes[k2].p) q -= pShift;
+    moveDown(attachments, r.attachments.first, r.attachments.count, aW);
+    for (std::uint32_t k2 = aW; k2 < aW + r.attachments.count; ++k2)
+      attachments[k2].particle -= pShift;
+
+    if (r.shapes.count) {
+      const std::uint32_t m0 = shapes[r.shapes.first].members.first;
+      const std::uint32_t mn = shapes[r.shapes.end() - 1].members.end() - m0;
+      moveDown(shapeIdx, m0, mn, smW);
+      moveDown(shapeRest, m0, mn, smW);
+      for (std::uint32_t k2 = smW; k2 < smW + mn; ++k2) shapeIdx[k2] -= pShift;
+      for (std::uint32_t k2 = r.shapes.first; k2 < r.shapes.end(); ++k2)
+        shapes[k2].members.first -= m0 - smW;
+      smW += mn;
+    }
+    moveDown(shapes, r.shapes.first, r.shapes.count, sW);
+    moveDown(bodies, r.shapes.first, r.shapes.count, sW);
+
+    if (r.generals.count) {
+      const std::uint32_t m0 = generals[r.generals.first].members.first;
+      const std::uint32_t mn = generals[r.generals.end() - 1].members.end() - m0;
+      moveDown(generalIdx, m0, mn, gmW);
+      for (std::uint32_t k2 = gmW; k2 < gmW + mn; ++k2) generalIdx[k2] -= pShift;
+      for (std::uint32_t k2 = r.generals.first; k2 < r.generals.end(); ++k2)
+        generals[k2].members.first -= m0 - gmW;
+      gmW += mn;
+    }
+    moveDown(generals, r.generals.first, r.generals.count, gW);
+
+    r.particles.first = pW;
+    r.distances.first = dW;
+    r.volumes.first = vW;
+    r.attachments.first = aW;
+    r.shapes.first = sW;
+    r.generals.first = gW;
+    pW += p.count;
+    dW += r.distances.count;
+    vW += r.volumes.count;
+    aW += r.attachments.count;
+    sW += r.shapes.count;
+    gW += r.generals.count;
+    ++dense;
+  }
+
+  for (auto* arr : {&x, &xPrev, &xHome, &corr, &v, &vSub, &contactCorr, &xStart, &vStart})
+    truncate(*arr, pW);
+  for (auto* arr : {&mass, &invMassBase, &w, &radius}) truncate(*arr, pW);
+  truncate(owner, pW);
+  truncate(rigidOf, pW);
+  truncate(hashActive, pW);
+  truncate(mayFit, pW);
+  truncate(distances, dW);
+  truncate(distanceSlot, dW);
+  truncate(volumes, vW);
+  truncate(attachments, aW);
+  truncate(shapes, sW);
+  truncate(bodies, sW);
+  truncate(shapeIdx, smW);
+  truncate(shapeRest, smW);
+  truncate(generals, gW);
+  truncate(generalIdx, gmW);
+  hotDirty = true;
+
+  // Proxy attachments of dead groups go; the others follow their group.
+  std::erase_if(proxyAttachments, [&](const ProxyAttachC& a) { return groups[a.owner].dead; });
+  for (ProxyAttachC& a : proxyAttachments)
+    if (a.owner >= first) {
+      a.particle -= compactShift[a.owner];
+      a.owner = compactDense[a.owner];
+    }
+
+  std::erase_if(groups, [](const GroupRec& r) { return r.dead; });
+  for (std::uint32_t k = first; k < groups.size(); ++k) slotDense[groups[k].slot] = k;
+  deadGroups = 0;
+  deadParticles = 0;
+  ++positionsVersion;  // dense indices moved: cached bounds are stale
 }
 
 }  // namespace chimera::pbd

@@ -50,14 +50,19 @@ void ParticleWorld::removeGroup(GroupHandle g) {
   impl_->remove(g);
 }
 
+void ParticleWorld::compact() {
+  impl_->compact();
+}
+
 bool ParticleWorld::contains(GroupHandle g) const {
   return impl_->groupSlots.contains(g);
 }
 
 std::vector<GroupHandle> ParticleWorld::groups() const {
   std::vector<GroupHandle> out;
-  out.reserve(impl_->groups.size());
-  for (std::uint32_t k = 0; k < impl_->groups.size(); ++k) out.push_back(impl_->handleOf(k));
+  out.reserve(impl_->groups.size() - impl_->deadGroups);
+  for (std::uint32_t k = 0; k < impl_->groups.size(); ++k)
+    if (!impl_->groups[k].dead) out.push_back(impl_->handleOf(k));
   return out;
 }
 
@@ -105,19 +110,25 @@ void ParticleWorld::setColliderPose(ColliderHandle c, const Pose& pose) {
 }
 
 std::uint32_t ParticleWorld::contactCount(GroupHandle g) const {
-  const Impl& m = *impl_;
+  Impl& m = *impl_;
   const std::uint32_t dense = m.denseOf(g);
-  std::uint32_t count = 0;
-  for (const ActiveContact& c : m.active)
-    count += (m.owner[c.a] == dense || (c.b != kNone && m.owner[c.b] == dense)) ? 1u : 0u;
-  return count;
+  if (m.countedVersion != m.activeVersion) {
+    // A contact counts for both groups it joins (particles of one group never collide).
+    m.contactsOfGroup.assign(m.groups.size(), 0u);
+    for (const ActiveContact& c : m.active) {
+      ++m.contactsOfGroup[m.owner[c.a]];
+      if (c.b != kNone && m.owner[c.b] != m.owner[c.a]) ++m.contactsOfGroup[m.owner[c.b]];
+    }
+    m.countedVersion = m.activeVersion;
+  }
+  return m.contactsOfGroup[dense];
 }
 
 std::uint32_t ParticleWorld::particleCount(GroupHandle g) const {
   return impl_->group(g).particles.count;
 }
 std::uint32_t ParticleWorld::particleCount() const {
-  return static_cast<std::uint32_t>(impl_->x.size());
+  return static_cast<std::uint32_t>(impl_->x.size()) - impl_->deadParticles;
 }
 
 std::span<const Vec3> ParticleWorld::positions(GroupHandle g) const {
@@ -150,6 +161,7 @@ void ParticleWorld::setPositions(GroupHandle g, std::span<const Vec3> x) {
     impl_->hotDirty = true;
   }
   rec.quarantined = false;
+  ++impl_->positionsVersion;  // cached bounds
   impl_->untrack(rec);
 }
 
@@ -257,13 +269,22 @@ double ParticleWorld::elasticEnergy(GroupHandle g) const {
 }
 
 Aabb ParticleWorld::bounds(GroupHandle g) const {
-  const Range r = impl_->group(g).particles;
+  Impl& m = *impl_;
+  const std::uint32_t dense = m.denseOf(g);
+  if (m.boundsStamp.size() < m.groups.size()) {
+    m.boundsStamp.resize(m.groups.size(), 0);
+    m.boundsOfGroup.resize(m.groups.size());
+  }
+  if (m.boundsStamp[dense] == m.positionsVersion) return m.boundsOfGroup[dense];
+  const Range r = m.groups[dense].particles;
   Aabb box;
   for (std::uint32_t i = r.first; i < r.end(); ++i) {
-    const Vec3 rad = Vec3::Constant(impl_->radius[i]);
-    box.min = box.min.cwiseMin(impl_->x[i] - rad);
-    box.max = box.max.cwiseMax(impl_->x[i] + rad);
+    const Vec3 rad = Vec3::Constant(m.radius[i]);
+    box.min = box.min.cwiseMin(m.x[i] - rad);
+    box.max = box.max.cwiseMax(m.x[i] + rad);
   }
+  m.boundsOfGroup[dense] = box;
+  m.boundsStamp[dense] = m.positionsVersion;
   return box;
 }
 

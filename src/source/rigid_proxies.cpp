@@ -83,7 +83,7 @@ ProxyHandle ParticleWorld::addRigidProxy(const RigidProxyDef& def) {
 void ParticleWorld::removeRigidProxy(ProxyHandle p) {
   Impl& m = *impl_;
   ProxyRec& pr = m.proxyRec(p);
-  m.active.clear();
+  m.clearActive();
   std::erase_if(m.proxyAttachments, [&](const ProxyAttachC& a) { return a.proxy == p.index; });
   pr.alive = false;
   pr.shapes.clear();

@@ -13,6 +13,7 @@ const StepReport& ParticleWorld::step(float dt) {
   if (!(std::isfinite(dt) && dt >= 1e-6f))
     fail("step(dt): dt must be finite and >= 1e-6 s, got ", dt);
   Impl& m = *impl_;
+  m.compact();  // groups removed since the last step leave the arrays
   m.report.quarantined.clear();
   const std::uint64_t guardedBefore = m.guardedIslands;
   m.broken.clear();
@@ -30,6 +31,7 @@ const StepReport& ParticleWorld::step(float dt) {
   for (std::size_t k = 0; k < m.distanceHot.size(); ++k)
     m.distances[k].lambda = m.distanceHot[k].lambda;
   m.quarantineNonFinite();
+  ++m.positionsVersion;
   m.report.brokenLinks = std::span<const BrokenLink>(m.broken.data(), m.broken.size());
   m.report.particleContacts = static_cast<std::uint32_t>(m.pairs.size());
   std::uint32_t colliderContacts = 0;

@@ -1,13 +1,13 @@
 // Validation of user input: groups and colliders, checked before anything changes.
 #include <algorithm>
 #include <cmath>
-#include <numeric>
 #include <string>
 
 #include "world_state.h"
 
 namespace chimera::pbd {
 
+using detail::finite;
 using detail::requireFinite;
 using detail::requireNonNegative;
 using detail::requirePositive;
@@ -57,11 +57,19 @@ void ParticleWorld::Impl::validateCollider(const Collider& c) const {
   }
 }
 
+// Field names ("GroupDef.particles[7].mass") are built only when a check fails: a switch to
+// particles validates a whole cluster, and building a name per particle and member was most of
+// the cost of a switch (issue 13). Each block tests the plain conditions and, when one fails,
+// calls the named helpers, which throw the same message the eager version gave.
 void ParticleWorld::Impl::validateGroup(const GroupDef& def) const {
   const std::size_t n = def.particles.size();
   if (n == 0) fail("GroupDef.particles must not be empty");
+  auto positive = [](float f) { return std::isfinite(f) && f > 0.0f; };
+  auto nonNegative = [](float f) { return std::isfinite(f) && f >= 0.0f; };
   for (std::size_t i = 0; i < n; ++i) {
     const ParticleDef& p = def.particles[i];
+    if (finite(p.position) && finite(p.velocity) && positive(p.mass) && positive(p.radius))
+      continue;
     const std::string f = "GroupDef.particles[" + std::to_string(i) + "]";
     requireFinite(f + ".position", p.position);
     requireFinite(f + ".velocity", p.velocity);
@@ -72,82 +80,89 @@ void ParticleWorld::Impl::validateGroup(const GroupDef& def) const {
   requireNonNegative("GroupDef.material.kineticFriction", def.material.kineticFriction);
   if (!(def.material.restitution >= 0.0f && def.material.restitution <= 1.0f))
     fail("GroupDef.material.restitution must be in [0, 1], got ", def.material.restitution);
-  auto index = [n](const std::string& f, std::uint32_t i) {
-    if (i >= n) fail(f, " = ", i, " is out of range (the group has ", n, " particles)");
+  // `name` builds the field's name, called only when the index is out of range.
+  auto index = [n](auto&& name, std::uint32_t i) {
+    if (i >= n) fail(name(), " = ", i, " is out of range (the group has ", n, " particles)");
+  };
+  auto item = [](const char* kind, std::size_t k) {
+    return std::string("GroupDef.") + kind + "[" + std::to_string(k) + "]";
   };
   for (std::size_t k = 0; k < def.distances.size(); ++k) {
     const DistanceDef& d = def.distances[k];
-    const std::string f = "GroupDef.distances[" + std::to_string(k) + "]";
-    index(f + ".a", d.a);
-    index(f + ".b", d.b);
-    if (d.a == d.b) fail(f, " joins particle ", d.a, " to itself");
+    auto f = [&] { return item("distances", k); };
+    index([&] { return f() + ".a"; }, d.a);
+    index([&] { return f() + ".b"; }, d.b);
+    if (d.a == d.b) fail(f(), " joins particle ", d.a, " to itself");
     const float len = (def.particles[d.a].position - def.particles[d.b].position).norm();
     if (d.restLength < 0.0f && !(len > 0.0f))
-      fail(f, " joins coincident particles ", d.a, " and ", d.b,
+      fail(f(), " joins coincident particles ", d.a, " and ", d.b,
            " and takes its rest length from them");
-    requireFinite(f + ".restLength", d.restLength);
-    requireNonNegative(f + ".compliance", d.compliance);
+    if (!finite(d.restLength)) requireFinite(f() + ".restLength", d.restLength);
+    if (!nonNegative(d.compliance)) requireNonNegative(f() + ".compliance", d.compliance);
     if (!(d.breakForce > 0.0f))
-      fail(f, ".breakForce must be > 0 (or infinity), got ", d.breakForce);
+      fail(f(), ".breakForce must be > 0 (or infinity), got ", d.breakForce);
     if (!(d.breakStrain > 0.0f))
-      fail(f, ".breakStrain must be > 0 (or infinity), got ", d.breakStrain);
+      fail(f(), ".breakStrain must be > 0 (or infinity), got ", d.breakStrain);
     if (d.restLength >= 0.0f && d.restLength == 0.0f && std::isfinite(d.breakStrain))
-      fail(f, ".breakStrain needs a rest length > 0, got restLength 0");
+      fail(f(), ".breakStrain needs a rest length > 0, got restLength 0");
   }
   for (std::size_t k = 0; k < def.shapeMatches.size(); ++k) {
     const ShapeMatchDef& s = def.shapeMatches[k];
-    const std::string f = "GroupDef.shapeMatches[" + std::to_string(k) + "]";
+    auto f = [&] { return item("shapeMatches", k); };
     if (!(s.stiffness > 0.0f && s.stiffness <= 1.0f))
-      fail(f, ".stiffness must be in (0, 1], got ", s.stiffness);
-    std::vector<std::uint32_t> members = s.particles;
-    if (members.empty()) {
-      members.resize(n);
-      std::iota(members.begin(), members.end(), 0u);
+      fail(f(), ".stiffness must be in (0, 1], got ", s.stiffness);
+    const std::size_t count = s.particles.empty() ? n : s.particles.size();
+    auto member = [&](std::size_t j) {
+      return s.particles.empty() ? static_cast<std::uint32_t>(j) : s.particles[j];
+    };
+    if (count < 2) fail(f(), " needs at least 2 particles, got ", count);
+    if (!s.particles.empty()) {
+      for (std::size_t j = 0; j < count; ++j)
+        index([&] { return f() + ".particles[" + std::to_string(j) + "]"; }, member(j));
+      std::vector<std::uint32_t> sorted = s.particles;
+      std::sort(sorted.begin(), sorted.end());
+      if (std::adjacent_find(sorted.begin(), sorted.end()) != sorted.end())
+        fail(f(), ".particles lists a particle twice");
     }
-    if (members.size() < 2) fail(f, " needs at least 2 particles, got ", members.size());
-    for (std::size_t j = 0; j < members.size(); ++j)
-      index(f + ".particles[" + std::to_string(j) + "]", members[j]);
-    std::vector<std::uint32_t> sorted = members;
-    std::sort(sorted.begin(), sorted.end());
-    if (std::adjacent_find(sorted.begin(), sorted.end()) != sorted.end())
-      fail(f, ".particles lists a particle twice");
-    const Vec3 p0 = def.particles[members[0]].position;
+    const Vec3 p0 = def.particles[member(0)].position;
     bool spread = false;
-    for (std::uint32_t m : members) spread = spread || def.particles[m].position != p0;
-    if (!spread) fail(f, " has all its particles coincident: no rest shape to match");
+    for (std::size_t j = 0; j < count && !spread; ++j)
+      spread = def.particles[member(j)].position != p0;
+    if (!spread) fail(f(), " has all its particles coincident: no rest shape to match");
   }
   for (std::size_t k = 0; k < def.volumes.size(); ++k) {
     const VolumeDef& vd = def.volumes[k];
-    const std::string f = "GroupDef.volumes[" + std::to_string(k) + "]";
-    for (int j = 0; j < 4; ++j) index(f + ".p[" + std::to_string(j) + "]", vd.p[j]);
+    auto f = [&] { return item("volumes", k); };
+    for (int j = 0; j < 4; ++j)
+      index([&] { return f() + ".p[" + std::to_string(j) + "]"; }, vd.p[j]);
     for (int a = 0; a < 4; ++a)
       for (int b = a + 1; b < 4; ++b)
-        if (vd.p[a] == vd.p[b]) fail(f, " uses particle ", vd.p[a], " twice");
+        if (vd.p[a] == vd.p[b]) fail(f(), " uses particle ", vd.p[a], " twice");
     if (std::isnan(vd.restVolume)) {
       const float vol =
           tetraVolume(def.particles[vd.p[0]].position, def.particles[vd.p[1]].position,
                       def.particles[vd.p[2]].position, def.particles[vd.p[3]].position);
-      if (!(std::fabs(vol) > 0.0f)) fail(f, " is a degenerate (flat) tetrahedron: volume ", vol);
-    } else {
-      requireFinite(f + ".restVolume", vd.restVolume);
+      if (!(std::fabs(vol) > 0.0f)) fail(f(), " is a degenerate (flat) tetrahedron: volume ", vol);
+    } else if (!finite(vd.restVolume)) {
+      requireFinite(f() + ".restVolume", vd.restVolume);
     }
-    requireNonNegative(f + ".compliance", vd.compliance);
+    if (!nonNegative(vd.compliance)) requireNonNegative(f() + ".compliance", vd.compliance);
   }
   for (std::size_t k = 0; k < def.attachments.size(); ++k) {
     const AttachmentDef& a = def.attachments[k];
-    const std::string f = "GroupDef.attachments[" + std::to_string(k) + "]";
-    index(f + ".particle", a.particle);
-    requireFinite(f + ".target", a.target);
-    requireNonNegative(f + ".compliance", a.compliance);
+    auto f = [&] { return item("attachments", k); };
+    index([&] { return f() + ".particle"; }, a.particle);
+    if (!finite(a.target)) requireFinite(f() + ".target", a.target);
+    if (!nonNegative(a.compliance)) requireNonNegative(f() + ".compliance", a.compliance);
   }
   for (std::size_t k = 0; k < def.generals.size(); ++k) {
     const GeneralDef& gd = def.generals[k];
-    const std::string f = "GroupDef.generals[" + std::to_string(k) + "]";
-    if (gd.particles.empty()) fail(f, ".particles must not be empty");
+    auto f = [&] { return item("generals", k); };
+    if (gd.particles.empty()) fail(f(), ".particles must not be empty");
     for (std::size_t j = 0; j < gd.particles.size(); ++j)
-      index(f + ".particles[" + std::to_string(j) + "]", gd.particles[j]);
-    if (!gd.evaluate) fail(f, ".evaluate must be set");
-    requireNonNegative(f + ".compliance", gd.compliance);
+      index([&] { return f() + ".particles[" + std::to_string(j) + "]"; }, gd.particles[j]);
+    if (!gd.evaluate) fail(f(), ".evaluate must be set");
+    if (!nonNegative(gd.compliance)) requireNonNegative(f() + ".compliance", gd.compliance);
   }
 }
 

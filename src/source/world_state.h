@@ -81,6 +81,7 @@ struct GroupRec {
   Range particles, distances, volumes, attachments, shapes, generals;
   Material material;
   bool collideGroups, collideColliders, collideProxies, quarantined;
+  bool dead = false;  // removed; its ranges are dropped by the next compact()
   CollisionFilter filter;
   std::uint32_t owner;
 };
@@ -199,6 +200,10 @@ struct ParticleWorld::Impl {
   std::vector<std::uint32_t> owner;      // dense group index
   std::vector<std::uint32_t> rigidOf;    // shape constraint index of a rigid cluster, or kNone
   std::vector<std::uint8_t> hashActive;  // enters the spatial hash
+  // Its group has links, shape matching or volumes and no attachments: pre-stabilisation may fit
+  // it as a whole (preStabilizeRigidly). Per particle so that the common "no" (a grain, a rigid
+  // cluster) is decided without reading the group's record.
+  std::vector<std::uint8_t> mayFit;
 
   // Constraints by type.
   std::vector<DistanceC> distances;         // each group's in its colour order
@@ -260,6 +265,20 @@ struct ParticleWorld::Impl {
   std::vector<detail::CandidatePair> pairs;
   std::vector<StaticCandidate> statics;
   std::vector<ActiveContact> active;
+  // contactCount(): contacts per dense group, counted once per version of `active` (it was a
+  // pass over every contact per call, and HybridWorld asks for each body about to turn rigid).
+  std::uint64_t activeVersion = 0, countedVersion = ~0ull;
+  std::vector<std::uint32_t> contactsOfGroup;
+  // bounds(): per dense group, valid while its stamp is positionsVersion, which advances when
+  // positions change outside a group's own call (each step, setPositions) and when dense
+  // indices shift (compact). HybridWorld tests every cluster's bounds at every switch.
+  std::uint64_t positionsVersion = 1;
+  std::vector<Aabb> boundsOfGroup;
+  std::vector<std::uint64_t> boundsStamp;
+  void clearActive() {
+    active.clear();
+    ++activeVersion;
+  }
   // Warm starting of the velocity pass: the impulses each candidate contact ended the last
   // sub-step with, valid when its stamp is the previous epoch. The epoch advances once per
   // sub-step's velocity pass and once per candidate search (which makes every stamp stale).
@@ -377,6 +396,12 @@ struct ParticleWorld::Impl {
   void validateGroup(const GroupDef& def) const;
   GroupHandle add(const GroupDef& def);
   void remove(GroupHandle g);
+  // Removal is deferred (group_storage.cpp): remove() marks the group dead, O(1), and compact()
+  // drops every dead group's ranges in one in-place pass, before the next step reads the arrays.
+  // The layout it leaves is exactly the one removing each group at once would have left.
+  std::uint32_t deadGroups = 0, deadParticles = 0;
+  std::vector<std::uint32_t> compactShift, compactDense;  // per old dense group (scratch)
+  void compact();
 
   void findCandidates(float dt);
   void preStabilize();

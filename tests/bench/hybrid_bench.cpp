@@ -130,14 +130,17 @@ void BM_HybridMixed(benchmark::State& state) {
   state.counters["particle_ms"] = particles / steps;
 }
 
-// 100 switches a step in a 1000-body pile: bodies k, k+10, ... alternate representation.
+// 100 switches a step in a 1000-body pile: bodies k, k+10, ... alternate representation. The
+// first 10 rounds turn every body into particles (125 each), the next 10 turn them back, so the
+// removals of groups come from a world of up to 125,000 particles.
 void BM_SwitchStorm(benchmark::State& state) {
   std::vector<BodyId> ids;
   auto w = hybridPile(int(state.range(0)), 0, &ids);
   for (int s = 0; s < 60; ++s) w->step();  // into the pile first
-  double commands = 0.0, switches = 0.0;
+  double commands[2] = {0.0, 0.0}, switches[2] = {0.0, 0.0};
   int round = 0;
   for (auto _ : state) {
+    const int dir = (round / 10) % 2;  // 0: to particles, 1: to rigid
     for (std::size_t k = std::size_t(round % 10); k < ids.size(); k += 10) {
       const Representation r = w->representation(ids[k]);
       w->requestSwitch(
@@ -145,17 +148,20 @@ void BM_SwitchStorm(benchmark::State& state) {
     }
     ++round;
     const HybridStepReport& rep = w->step();
-    commands += rep.profile.commands;
-    switches += double(rep.switches.size());
+    commands[dir] += rep.profile.commands;
+    switches[dir] += double(rep.switches.size());
   }
-  state.counters["us_per_switch"] = switches > 0 ? 1e3 * commands / switches : 0.0;
-  state.counters["switches_per_step"] = switches / double(state.iterations());
+  const double all = switches[0] + switches[1];
+  state.counters["us_per_switch"] = all > 0 ? 1e3 * (commands[0] + commands[1]) / all : 0.0;
+  state.counters["us_to_particles"] = switches[0] > 0 ? 1e3 * commands[0] / switches[0] : 0.0;
+  state.counters["us_to_rigid"] = switches[1] > 0 ? 1e3 * commands[1] / switches[1] : 0.0;
+  state.counters["switches_per_step"] = all / double(state.iterations());
 }
 
 BENCHMARK(BM_BulletPlain)->Arg(1000)->Iterations(3)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_HybridAllRigid)->Arg(1000)->Iterations(3)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_HybridMixed)->Arg(1000)->Iterations(1)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_SwitchStorm)->Arg(1000)->Iterations(6)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_SwitchStorm)->Arg(1000)->Iterations(20)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace chimera::bench

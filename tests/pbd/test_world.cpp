@@ -63,6 +63,106 @@ TEST(Handles, ConstraintsOfLaterGroupsSurviveTheRemovalOfEarlierOnes) {
   EXPECT_EQ(world.positions(g)[0], Vec3::Zero());  // pinned
 }
 
+// Group i of a scene that uses every kind of constraint (distances, volumes, attachments,
+// general constraints, rigid and soft shape matching), piled so that the groups touch.
+GroupDef mixedGroup(int i) {
+  const Vec3 centre(0.02f * float(i % 3), 0.2f + 0.25f * float(i), 0.01f * float(i % 2));
+  GroupDef def = cube(3, 0.05f, centre, 1.0f + 0.1f * float(i), i % 2 ? 0.5f : 1.0f,
+                      Vec3(0.1f * float(i % 3), 0, 0), Vec3(0, 0.3f * float(i), 0));
+  if (i % 2) {
+    def.distances.push_back({0, 26, -1.0f, DistanceKind::Equal, 1e-4f});
+    def.volumes.push_back({{0, 1, 3, 9}});
+    def.generals.push_back({{4, 13},
+                            [](std::span<const Vec3> x, std::span<Vec3> grad) {
+                              const Vec3 d = x[0] - x[1];  // |x4 - x13| >= 0.1
+                              const float len = d.norm();
+                              grad[0] = d / len;
+                              grad[1] = -d / len;
+                              return len - 0.1f;
+                            },
+                            true});
+  }
+  if (i % 3 == 2) def.attachments.push_back({0, centre + Vec3(-0.05f, -0.05f, -0.05f), 1e-3f});
+  return def;
+}
+
+// Removal is deferred to one compaction pass (group_storage.cpp). What it leaves must be the
+// world in which the removed groups never were: the same arrays in the same order, so the same
+// bits step after step, with every kind of constraint and a proxy attachment behind the holes.
+TEST(Removal, BatchedCompactionLeavesTheWorldWithoutTheRemovedGroups) {
+  auto setup = [](ParticleWorld& w) {
+    w.addCollider(Collider::plane(Vec3::UnitY(), 0.0f, Material{0.5f, 0.4f, 0.3f}));
+    RigidProxyDef box;
+    box.shapes.push_back(Collider::box(Vec3::Constant(0.1f), Pose{}));
+    box.mass = 2.0f;
+    box.inertia = Vec3::Constant(2.0f * 0.02f / 3.0f);
+    box.pose.position = Vec3(0.6f, 0.1f, 0);
+    return w.addRigidProxy(box);
+  };
+  // The pendulum on the proxy: group 6, after every hole.
+  auto hang = [](ParticleWorld& w, ProxyHandle p) {
+    const GroupHandle g = w.addGroup(single(Vec3(0.6f, 0.4f, 0)));
+    w.attachToProxy(g, 0, p, Vec3(0, 0.2f, 0), 0.0f);
+    return g;
+  };
+  const float dt = 1.0f / 60.0f;
+  // a: six groups, three of them removed (two at once, one after an add) before any step.
+  ParticleWorld a;
+  const ProxyHandle pa = setup(a);
+  std::vector<GroupHandle> ga;
+  for (int i = 0; i < 6; ++i) ga.push_back(a.addGroup(mixedGroup(i)));
+  a.removeGroup(ga[1]);
+  a.removeGroup(ga[3]);
+  EXPECT_EQ(a.particleCount(), 4u * 27u);  // the removed groups leave every query at once
+  EXPECT_EQ(a.groups(), (std::vector<GroupHandle>{ga[0], ga[2], ga[4], ga[5]}));
+  const GroupHandle hangA = hang(a, pa);
+  a.removeGroup(ga[4]);
+  // b: the same world without them.
+  ParticleWorld b;
+  const ProxyHandle pb = setup(b);
+  std::vector<GroupHandle> gb;
+  for (int i : {0, 2, 5}) gb.push_back(b.addGroup(mixedGroup(i)));
+  const GroupHandle hangB = hang(b, pb);
+  ASSERT_EQ(a.particleCount(), b.particleCount());
+  const std::vector<GroupHandle> liveA{ga[0], ga[2], ga[5], hangA};
+  EXPECT_EQ(a.groups(), liveA);
+  const std::vector<GroupHandle> liveB{gb[0], gb[1], gb[2], hangB};
+  auto same = [&](const char* when) {
+    for (std::size_t k = 0; k < liveA.size(); ++k) {
+      const auto xa = a.positions(liveA[k]), xb = b.positions(liveB[k]);
+      const auto va = a.velocities(liveA[k]), vb = b.velocities(liveB[k]);
+      ASSERT_EQ(xa.size(), xb.size());
+      EXPECT_EQ(std::memcmp(xa.data(), xb.data(), xa.size() * sizeof(Vec3)), 0) << when << k;
+      EXPECT_EQ(std::memcmp(va.data(), vb.data(), va.size() * sizeof(Vec3)), 0) << when << k;
+    }
+    EXPECT_EQ(a.rigidProxyPose(pa).position, b.rigidProxyPose(pb).position) << when;
+  };
+  for (int s = 0; s < 60; ++s) {
+    a.step(dt);
+    b.step(dt);
+  }
+  same("after 60 steps: group ");
+
+  // Mid-run: several removals compacted together give the bits of removing them one by one
+  // (compact() after each is what the eager removal did).
+  a.removeGroup(liveA[0]);
+  a.removeGroup(liveA[2]);
+  b.removeGroup(liveB[0]);
+  b.compact();
+  b.removeGroup(liveB[2]);
+  b.compact();
+  for (int s = 0; s < 60; ++s) {
+    a.step(dt);
+    b.step(dt);
+  }
+  for (std::size_t k : {1u, 3u}) {
+    const auto xa = a.positions(liveA[k]), xb = b.positions(liveB[k]);
+    EXPECT_EQ(std::memcmp(xa.data(), xb.data(), xa.size() * sizeof(Vec3)), 0) << k;
+  }
+  EXPECT_THROW(a.positions(liveA[0]), Error);
+  EXPECT_EQ(a.particleCount(), 28u);
+}
+
 TEST(Queries, MatchTheirDefinitions) {
   ParticleWorld world;
   GroupDef def;

@@ -208,8 +208,14 @@ class ParticleWorld {
   /// leaves the world unchanged on failure.
   GroupHandle addGroup(const GroupDef& def);
   /// Removes a group and its constraints. Throws chimera::Error on a stale or unknown handle.
+  /// O(1): the handle turns stale at once and the group leaves every query, while its storage
+  /// is dropped by compact(), which the next step() calls (one pass for all removals since).
   /// Warning: spans previously returned by positions()/velocities() are invalidated.
   void removeGroup(GroupHandle g);
+  /// Drops the storage of the groups removed since the last step in one in-place pass over the
+  /// arrays after the first of them (no allocation); step() calls it, and nothing changes if
+  /// there is nothing to drop. The layout is the one removing each group at once would give.
+  void compact();
   /// True when `g` names a live group.
   bool contains(GroupHandle g) const;
   /// Live groups in creation order.
