@@ -19,10 +19,13 @@
 #include <benchmark/benchmark.h>
 #include <chimera/pbd/particle_world.h>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <ctime>
 #include <random>
+#include <vector>
 
 namespace chimera::bench {
 namespace {
@@ -110,6 +113,179 @@ void BM_PbdParticleCollisions(benchmark::State& state) {
   state.counters["pairs_per_particle"] = pairs / (n * steps);
   state.counters["collider_contacts"] = colliderContacts / steps;
 }
+
+// BM_PlainXpbdRain: the baseline of issue 13, the least a particle solver must do for the same
+// rain. Written here, independent of chimera::pbd: the same particles (positions from the same
+// generator, radius, mass, 1 m/s downward), the same box (the floor and the inner faces of the
+// four walls as half-spaces), the same 10 warm-up and 10 timed steps of 1/60 s with 10
+// sub-steps. Candidate pairs once per step from a uniform grid (cell 2 r + margin, counting
+// sort by cell, the 13 forward neighbour cells), with the solver's margin 2 |v|max dt + 2 |g|
+// dt^2 + 1 cm; per sub-step: predict, one Gauss-Seidel sweep over the candidate pairs
+// (C = |xa - xb| - 2 r >= 0, equal masses: half each), the five walls, v = (x - x_prev) / h.
+// No friction, no restitution, no pre-stabilisation, no energy guard, no groups.
+struct PlainRain {
+  std::vector<float> px, py, pz, vx, vy, vz, ox, oy, oz;  // SoA positions, velocities, x_prev
+  std::vector<std::uint32_t> cellOf, cellStart, order, pairA, pairB;
+  float half = 0.0f;
+  std::uint32_t n = 0;
+  std::vector<std::array<int, 3>> forward;  // (dx, dy, dz) of the cells after a cell's own
+
+  explicit PlainRain(std::int64_t count) {
+    // The generator and loops of buildRain: the same scene (buildRain's two jitters are
+    // arguments of one call, whose evaluation order C++ leaves open, so x and z may swap).
+    const int side = static_cast<int>(
+        std::ceil(std::sqrt(static_cast<double>(count) / static_cast<double>(kLayers))));
+    half = 0.5f * static_cast<float>(side) * kCell;
+    std::mt19937 rng(12345u);
+    std::uniform_real_distribution<float> jitter(-0.004f, 0.004f);
+    std::int64_t added = 0;
+    for (int layer = 0; added < count; ++layer)
+      for (int k = 0; k < side && added < count; ++k)
+        for (int i = 0; i < side && added < count; ++i, ++added) {
+          const float jx = jitter(rng);
+          const float jz = jitter(rng);
+          px.push_back(-half + (static_cast<float>(i) + 0.5f) * kCell + jx);
+          py.push_back(kRadius + 0.005f + static_cast<float>(layer) * kCell);
+          pz.push_back(-half + (static_cast<float>(k) + 0.5f) * kCell + jz);
+          vx.push_back(0.0f);
+          vy.push_back(-1.0f);
+          vz.push_back(0.0f);
+        }
+    n = static_cast<std::uint32_t>(added);
+    for (int dy = 0; dy <= 1; ++dy)
+      for (int dz = -1; dz <= 1; ++dz)
+        for (int dx = -1; dx <= 1; ++dx)
+          if (dy > 0 || dz > 0 || (dz == 0 && dx > 0)) forward.push_back({dx, dy, dz});
+    ox = px;
+    oy = py;
+    oz = pz;
+  }
+
+  void findPairs(float dt) {
+    float v2 = 0.0f;
+    for (std::uint32_t i = 0; i < n; ++i)
+      v2 = std::max(v2, vx[i] * vx[i] + vy[i] * vy[i] + vz[i] * vz[i]);
+    const float travel = (std::sqrt(v2) + 9.81f * dt) * dt;
+    const float cutoff = 2.0f * kRadius + 0.01f + 2.0f * travel;
+    const float inv = 1.0f / cutoff;
+    // Cells over the box: x, z in [-half, half], y from 0 up to the highest particle.
+    float top = 0.0f;
+    for (std::uint32_t i = 0; i < n; ++i) top = std::max(top, py[i]);
+    const int nx = static_cast<int>(2.0f * half * inv) + 3, nz = nx;
+    const int ny = static_cast<int>(top * inv) + 3;
+    auto cellIndex = [&](std::uint32_t i) {
+      const int cx = std::clamp(static_cast<int>((px[i] + half) * inv) + 1, 0, nx - 1);
+      const int cy = std::clamp(static_cast<int>(py[i] * inv) + 1, 0, ny - 1);
+      const int cz = std::clamp(static_cast<int>((pz[i] + half) * inv) + 1, 0, nz - 1);
+      return static_cast<std::uint32_t>((cy * nz + cz) * nx + cx);
+    };
+    const std::uint32_t cells = static_cast<std::uint32_t>(nx * ny * nz);
+    cellStart.assign(cells + 1, 0);
+    cellOf.resize(n);
+    order.resize(n);
+    for (std::uint32_t i = 0; i < n; ++i) ++cellStart[(cellOf[i] = cellIndex(i)) + 1];
+    for (std::uint32_t c = 0; c < cells; ++c) cellStart[c + 1] += cellStart[c];
+    for (std::uint32_t i = 0; i < n; ++i) order[cellStart[cellOf[i]]++] = i;
+    for (std::uint32_t c = cells; c > 0; --c) cellStart[c] = cellStart[c - 1];
+    cellStart[0] = 0;
+    pairA.clear();
+    pairB.clear();
+    const float cut2 = cutoff * cutoff;
+    for (int cy = 0; cy < ny; ++cy)
+      for (int cz = 0; cz < nz; ++cz)
+        for (int cx = 0; cx < nx; ++cx) {
+          const std::uint32_t c = static_cast<std::uint32_t>((cy * nz + cz) * nx + cx);
+          for (std::uint32_t s = cellStart[c]; s < cellStart[c + 1]; ++s) {
+            const std::uint32_t a = order[s];
+            // The cell itself (later entries), then the 13 neighbours with a larger index.
+            for (std::uint32_t t = s + 1; t < cellStart[c + 1]; ++t) test(a, order[t], cut2);
+            for (const auto& o : forward) {
+              const int bx = cx + o[0], by = cy + o[1], bz = cz + o[2];
+              if (bx < 0 || bx >= nx || by >= ny || bz < 0 || bz >= nz) continue;
+              const std::uint32_t b = static_cast<std::uint32_t>((by * nz + bz) * nx + bx);
+              for (std::uint32_t t = cellStart[b]; t < cellStart[b + 1]; ++t)
+                test(a, order[t], cut2);
+            }
+          }
+        }
+  }
+
+  void test(std::uint32_t a, std::uint32_t o, float cut2) {
+    const float dx = px[a] - px[o], dy = py[a] - py[o], dz = pz[a] - pz[o];
+    if (dx * dx + dy * dy + dz * dz < cut2) {
+      pairA.push_back(a);
+      pairB.push_back(o);
+    }
+  }
+
+  void step(float dt, int substeps) {
+    findPairs(dt);
+    const float h = dt / static_cast<float>(substeps), invH = 1.0f / h;
+    const float dg = -9.81f * h;
+    const float lo = -half + kRadius, hi = half - kRadius, floor = kRadius;
+    const float d0 = 2.0f * kRadius, d02 = d0 * d0;
+    for (int s = 0; s < substeps; ++s) {
+      for (std::uint32_t i = 0; i < n; ++i) {
+        ox[i] = px[i];
+        oy[i] = py[i];
+        oz[i] = pz[i];
+        vy[i] += dg;
+        px[i] += h * vx[i];
+        py[i] += h * vy[i];
+        pz[i] += h * vz[i];
+      }
+      for (std::size_t k = 0; k < pairA.size(); ++k) {
+        const std::uint32_t a = pairA[k], b = pairB[k];
+        const float dx = px[a] - px[b], dy = py[a] - py[b], dz = pz[a] - pz[b];
+        const float l2 = dx * dx + dy * dy + dz * dz;
+        if (l2 >= d02 || l2 <= 1e-24f) continue;
+        const float len = std::sqrt(l2);
+        const float f = 0.5f * (d0 - len) / len;
+        px[a] += f * dx;
+        py[a] += f * dy;
+        pz[a] += f * dz;
+        px[b] -= f * dx;
+        py[b] -= f * dy;
+        pz[b] -= f * dz;
+      }
+      for (std::uint32_t i = 0; i < n; ++i) {
+        py[i] = std::max(py[i], floor);
+        px[i] = std::clamp(px[i], lo, hi);
+        pz[i] = std::clamp(pz[i], lo, hi);
+        vx[i] = (px[i] - ox[i]) * invH;
+        vy[i] = (py[i] - oy[i]) * invH;
+        vz[i] = (pz[i] - oz[i]) * invH;
+      }
+    }
+  }
+};
+
+void BM_PlainXpbdRain(benchmark::State& state) {
+  PlainRain rain(state.range(0));
+  for (int i = 0; i < kWarmupSteps; ++i) rain.step(kDt, 10);
+  double pairs = 0.0;
+  const std::clock_t start = std::clock();
+  for (auto _ : state) {
+    rain.step(kDt, 10);
+    pairs += static_cast<double>(rain.pairA.size());
+    benchmark::ClobberMemory();
+  }
+  const double elapsedNs = 1e9 * static_cast<double>(std::clock() - start) / CLOCKS_PER_SEC;
+  const double n = rain.n;
+  const auto steps = static_cast<double>(state.iterations());
+  float low = 1e9f;
+  for (std::uint32_t i = 0; i < rain.n; ++i) low = std::min(low, rain.py[i]);
+  state.counters["particles"] = n;
+  state.counters["ns_per_particle_step"] = elapsedNs / (n * steps);
+  state.counters["pairs_per_particle"] = pairs / (n * steps);
+  state.counters["lowest_y"] = low;  // >= r: the floor holds (a sanity check of the baseline)
+}
+
+BENCHMARK(BM_PlainXpbdRain)
+    ->Arg(10000)
+    ->Arg(100000)
+    ->Iterations(kTimedSteps)
+    ->Unit(benchmark::kMillisecond);
 
 BENCHMARK(BM_PbdParticleCollisions)
     ->Arg(10000)
