@@ -161,7 +161,8 @@ void BM_SwitchStorm(benchmark::State& state) {
 BENCHMARK(BM_BulletPlain)->Arg(1000)->Iterations(3)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_HybridAllRigid)->Arg(1000)->Iterations(3)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_HybridMixed)->Arg(1000)->Iterations(1)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_SwitchStorm)->Arg(1000)->Iterations(20)->Unit(benchmark::kMillisecond);
+// /100 keeps chimera_bench_smoke short (it skips /1000: 20 steps of up to 125k particles).
+BENCHMARK(BM_SwitchStorm)->Arg(100)->Arg(1000)->Iterations(20)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace chimera::bench
