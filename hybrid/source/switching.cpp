@@ -95,6 +95,9 @@ void HybridWorld::Impl::stageCommands() {
   // Joints whose ends changed representation become Bullet constraints or particle-world
   // joints (joints.cpp).
   if (!switchEvents.empty() || !fractureEvents.empty()) refreshJoints();
+  // The removed groups' storage goes here, in one pass for all of this step's switches and
+  // fractures, so the commands stage carries their whole cost (the particle step would do it).
+  particles.compact();
 }
 
 void HybridWorld::requestSwitch(BodyId id, Representation to) {

@@ -85,7 +85,7 @@ void ParticleWorld::removeRigidProxy(ProxyHandle p) {
   Impl& m = *impl_;
   ProxyRec& pr = m.proxyRec(p);
   m.removeJointsOf(JointEndC::Kind::Proxy, p.index);
-  m.active.clear();
+  m.clearActive();
   std::erase_if(m.proxyAttachments, [&](const ProxyAttachC& a) { return a.proxy == p.index; });
   pr.alive = false;
   pr.shapes.clear();
