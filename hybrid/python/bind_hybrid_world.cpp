@@ -1,6 +1,9 @@
-// HybridWorld: settings, body and rope definitions, the world's calls and queries, and its step
-// report (switch and fracture events, profile, energy ledger) as copies that outlive the step.
+// HybridWorld: settings, body, rope and joint definitions, the world's calls, spatial queries,
+// and its step report (switch, fracture and contact events, profile, energy ledger) as copies
+// that outlive the step.
 #include "bindings.h"
+
+#include <pybind11/functional.h>  // QueryFilter.accept: a Python callable
 
 namespace chimera::python {
 namespace {
@@ -8,6 +11,7 @@ namespace {
 // HybridStepReport with its spans copied (they die with the next step).
 struct PyStepReport {
   std::vector<SwitchEvent> switches;
+  std::vector<ContactEvent> contacts;
   std::vector<FractureEvent> fractures;
   std::vector<BodyId> quarantined;
   std::vector<RopeId> quarantinedRopes;
@@ -20,6 +24,7 @@ struct PyStepReport {
 PyStepReport copyReport(const HybridStepReport& r) {
   PyStepReport out;
   out.switches.assign(r.switches.begin(), r.switches.end());
+  out.contacts.assign(r.contacts.begin(), r.contacts.end());
   out.fractures.assign(r.fractures.begin(), r.fractures.end());
   out.quarantined.assign(r.quarantined.begin(), r.quarantined.end());
   out.quarantinedRopes.assign(r.quarantinedRopes.begin(), r.quarantinedRopes.end());
@@ -35,6 +40,20 @@ PyStepReport copyReport(const HybridStepReport& r) {
 }  // namespace
 
 void bindHybridWorld(py::module_& m) {
+  py::class_<CollisionFilter>(m, "CollisionFilter",
+                              "32 layer bits and 32 mask bits: two things collide iff "
+                              "(a.layer & b.mask) and (b.layer & a.mask) are both non-zero.")
+      .def(py::init([](std::uint32_t layer, std::uint32_t mask) {
+             return CollisionFilter{layer, mask};
+           }),
+           py::arg("layer") = 1u, py::arg("mask") = ~0u)
+      .def_readwrite("layer", &CollisionFilter::layer)
+      .def_readwrite("mask", &CollisionFilter::mask);
+  py::enum_<Motion>(m, "Motion", "How a body moves.")
+      .value("Dynamic", Motion::Dynamic, "Moved by forces and contacts.")
+      .value("Kinematic", Motion::Kinematic,
+             "Moved only by HybridWorld.set_kinematic_target; pushes, is never pushed, stays "
+             "Rigid.");
   py::class_<BodyDef>(m, "BodyDef",
                       "Everything that makes a body; validated by HybridWorld.create_body.")
       .def(py::init<>())
@@ -56,7 +75,13 @@ void bindHybridWorld(py::module_& m) {
           },
           "A template to use instead of sampling (None: the world samples and shares one).")
       .def_readwrite("representation", &BodyDef::representation)
-      .def_readwrite("policies", &BodyDef::policies);
+      .def_readwrite("policies", &BodyDef::policies)
+      .def_readwrite("ccd", &BodyDef::ccd,
+                     "Continuous collision detection always (settings.ccd_motion).")
+      .def_readwrite("filter", &BodyDef::filter, "Collision layer and mask.")
+      .def_readwrite("motion", &BodyDef::motion)
+      .def_readwrite("sensor", &BodyDef::sensor,
+                     "Overlaps reported as contact events, no contact response.");
 
   py::class_<HybridSettings>(m, "HybridSettings",
                              "World configuration; validated by the HybridWorld constructor.")
@@ -74,7 +99,61 @@ void bindHybridWorld(py::module_& m) {
       .def_readwrite("rigid_split_impulse", &HybridSettings::rigidSplitImpulse)
       .def_readwrite("support_mass_ratio", &HybridSettings::supportMassRatio)
       .def_readwrite("energy_ledger", &HybridSettings::energyLedger,
-                     "Measure the energy ledger each step.");
+                     "Measure the energy ledger each step.")
+      .def_readwrite("ccd_motion", &HybridSettings::ccdMotion,
+                     "m: a CCD body moving more than this in a step is swept.")
+      .def_readwrite("auto_ccd", &HybridSettings::autoCcd,
+                     "Sweep any body moving more than half its smallest extent in a step.")
+      .def_readwrite("contact_events", &HybridSettings::contactEvents,
+                     "Report contact events in each step's report.");
+
+  // ---- joints ----
+  py::enum_<JointKind>(m, "JointKind", "What a joint holds.")
+      .value("Fixed", JointKind::Fixed, "The relative pose.")
+      .value("Ball", JointKind::Ball, "The anchor point (ball and socket).")
+      .value("Hinge", JointKind::Hinge, "The anchor point and the axis, optionally limited.");
+  py::class_<JointDef>(m, "JointDef",
+                       "A joint between body_a and body_b (unset: the world); validated by "
+                       "HybridWorld.add_joint. Survives switches of either body.")
+      .def(py::init<>())
+      .def_readwrite("kind", &JointDef::kind)
+      .def_readwrite("body_a", &JointDef::bodyA, "Required.")
+      .def_readwrite("body_b", &JointDef::bodyB, "Unset: the world.")
+      .def_readwrite("anchor_a", &JointDef::anchorA, "The joint point in A's body frame, m.")
+      .def_readwrite("anchor_b", &JointDef::anchorB,
+                     "The joint point in B's body frame (world coordinates for the world), m.")
+      .def_readwrite("axis", &JointDef::axis, "Hinge axis in A's body frame.")
+      .def_readwrite("limited", &JointDef::limited, "Hinge: limit the angle to [lower, upper].")
+      .def_readwrite("lower", &JointDef::lower, "rad, in [-pi, pi].")
+      .def_readwrite("upper", &JointDef::upper, "rad, in [-pi, pi], >= lower.");
+  py::class_<JointState>(m, "JointState", "A joint's anchors, axes and angles now.")
+      .def_readonly("anchor_a", &JointState::anchorA, "A's anchor, world, m.")
+      .def_readonly("anchor_b", &JointState::anchorB, "B's (or the world) anchor, world, m.")
+      .def_readonly("axis_a", &JointState::axisA, "Hinge axis as A carries it, world.")
+      .def_readonly("axis_b", &JointState::axisB, "Hinge axis as B carries it, world.")
+      .def_readonly("hinge_angle", &JointState::hingeAngle, "rad.")
+      .def_readonly("angle_error", &JointState::angleError, "Fixed: rad.")
+      .def_readonly("bullet", &JointState::bullet,
+                    "True while a Bullet constraint, False while a particle-world joint.");
+
+  // ---- spatial queries ----
+  py::class_<QueryTarget>(m, "QueryTarget", "A body or a piece of static geometry a query found.")
+      .def_readonly("body", &QueryTarget::body, "Unset for static geometry.")
+      .def_readonly("static_geometry", &QueryTarget::staticGeometry, "Unset for a body.")
+      .def_readonly("representation", &QueryTarget::representation);
+  py::class_<QueryHit>(m, "QueryHit", "A hit of a ray or a swept shape.")
+      .def_readonly("target", &QueryHit::target)
+      .def_readonly("point", &QueryHit::point, "World point of first contact, m.")
+      .def_readonly("normal", &QueryHit::normal, "Unit normal out of the target.")
+      .def_readonly("fraction", &QueryHit::fraction,
+                    "In [0, 1]: the hit is at start + fraction * translation.");
+  py::class_<QueryFilter>(m, "QueryFilter", "Which targets a query considers.")
+      .def(py::init<>())
+      .def_readwrite("bodies", &QueryFilter::bodies)
+      .def_readwrite("statics", &QueryFilter::statics)
+      .def_readwrite("mask", &QueryFilter::mask, "Layers considered.")
+      .def_readwrite("accept", &QueryFilter::accept,
+                     "Optional callable(QueryTarget) -> bool; False skips the candidate.");
 
   py::class_<RopeDef>(m, "RopeDef",
                       "A chain of particles joined by distance constraints, optionally pinned "
@@ -118,6 +197,28 @@ void bindHybridWorld(py::module_& m) {
       .def_readonly("angular_momentum_before", &FractureEvent::angularMomentumBefore)
       .def_readonly("linear_momentum_after", &FractureEvent::linearMomentumAfter)
       .def_readonly("angular_momentum_after", &FractureEvent::angularMomentumAfter);
+  py::enum_<ContactPhase>(m, "ContactPhase", "Where a contact is in its life.")
+      .value("Begin", ContactPhase::Begin, "Touching this step, not in the previous one.")
+      .value("Persist", ContactPhase::Persist, "Touching this step and the previous one.")
+      .value("End", ContactPhase::End, "Touching in the previous step, not in this one.");
+  py::class_<ContactEvent>(m, "ContactEvent",
+                           "A pair of bodies, or a body and static geometry, that touched; "
+                           "keyed by body, so a switch neither ends nor begins it.")
+      .def_readonly("phase", &ContactEvent::phase)
+      .def_readonly("a", &ContactEvent::a, "The body of the lower index.")
+      .def_readonly("b", &ContactEvent::b, "The other body; unset for static geometry.")
+      .def_readonly("static_id", &ContactEvent::staticId, "The static geometry a touched.")
+      .def_readonly("rep_a", &ContactEvent::repA)
+      .def_readonly("rep_b", &ContactEvent::repB)
+      .def_readonly("normal_impulse", &ContactEvent::normalImpulse,
+                    "Total normal impulse of the step, N s.")
+      .def_readonly("impulse", &ContactEvent::impulse,
+                    "The whole contact impulse on a (normal and friction), N s.")
+      .def_readonly("depth", &ContactEvent::depth, "Deepest penetration this step, m.")
+      .def_readonly("point", &ContactEvent::point, "The deepest contact's point, m.")
+      .def_readonly("normal", &ContactEvent::normal, "Its unit normal, from b into a.")
+      .def_readonly("contacts", &ContactEvent::contacts, "Contact points of the pair.")
+      .def_readonly("sensor", &ContactEvent::sensor, "One side is a sensor.");
   py::class_<StepProfile>(m, "StepProfile", "Wall-clock time of each stage of a step, ms.")
       .def_readonly("commands", &StepProfile::commands)
       .def_readonly("rigid_step", &StepProfile::rigidStep)
@@ -142,6 +243,8 @@ sampled at the stage boundaries. commands + rigid_step + particle_step + write_b
       .def_readonly("largest_rise", &EnergyLedger::largestRise, "J.");
   py::class_<PyStepReport>(m, "StepReport", "What a HybridWorld step reported (copies).")
       .def_readonly("switches", &PyStepReport::switches)
+      .def_readonly("contacts", &PyStepReport::contacts,
+                    "Contact events, by body index (HybridSettings.contact_events).")
       .def_readonly("fractures", &PyStepReport::fractures)
       .def_readonly("quarantined", &PyStepReport::quarantined,
                     "Bodies whose state turned non-finite this step (restored and frozen).")
@@ -180,26 +283,27 @@ raises chimera.Error). Deterministic.)doc")
       // static geometry
       .def(
           "add_static_plane",
-          [](W& w, const Vec3& n, float offset, const Material& mat) {
-            return w.get().addStaticPlane(n, offset, mat);
-          },
+          [](W& w, const Vec3& n, float offset, const Material& mat, const CollisionFilter& f,
+             bool sensor) { return w.get().addStaticPlane(n, offset, mat, f, sensor); },
           py::arg("normal"), py::arg("offset"), py::arg("material") = Material{},
+          py::arg("filter") = CollisionFilter{}, py::arg("sensor") = false,
           "The half-space below normal . x = offset.")
       .def(
           "add_static_box",
-          [](W& w, const Vec3& half, const Pose& p, const Material& mat) {
-            return w.get().addStaticBox(half, p, mat);
-          },
+          [](W& w, const Vec3& half, const Pose& p, const Material& mat, const CollisionFilter& f,
+             bool sensor) { return w.get().addStaticBox(half, p, mat, f, sensor); },
           py::arg("half"), py::arg("pose"), py::arg("material") = Material{},
+          py::arg("filter") = CollisionFilter{}, py::arg("sensor") = false,
           "A static box of half extents `half` placed at `pose`.")
       .def(
           "add_static_mesh",
           [](W& w, const Points& v, const std::vector<std::array<std::uint32_t, 3>>& t,
-             const Material& mat) {
+             const Material& mat, const CollisionFilter& f, bool sensor) {
             const std::vector<Vec3> vs = toVectors(v);
-            return w.get().addStaticMesh(vs, t, mat);
+            return w.get().addStaticMesh(vs, t, mat, f, sensor);
           },
           py::arg("vertices"), py::arg("triangles"), py::arg("material") = Material{},
+          py::arg("filter") = CollisionFilter{}, py::arg("sensor") = false,
           "A static triangle mesh (need not be closed; counter-clockwise side out).")
       .def(
           "remove_static", [](W& w, StaticId id) { w.get().removeStatic(id); }, py::arg("id"))
@@ -220,6 +324,32 @@ raises chimera.Error). Deterministic.)doc")
           [](W& w, BodyId id, Representation to) { w.get().requestSwitch(id, to); }, py::arg("id"),
           py::arg("to"),
           "Queues a change of representation, applied at the start of the next step.")
+      .def(
+          "set_kinematic_target",
+          [](W& w, BodyId id, const Pose& p) { w.get().setKinematicTarget(id, p); }, py::arg("id"),
+          py::arg("pose"),
+          "Moves a kinematic body to `pose` over the next step (velocity from the motion).")
+      .def(
+          "ignore_collision",
+          [](W& w, BodyId a, BodyId b, bool ignore) { w.get().ignoreCollision(a, b, ignore); },
+          py::arg("a"), py::arg("b"), py::arg("ignore") = true,
+          "Stops (or restores) contacts between two bodies, in both representations.")
+      .def("collision_ignored",
+           [](const W& w, BodyId a, BodyId b) { return w.get().collisionIgnored(a, b); })
+      // joints
+      .def(
+          "add_joint", [](W& w, const JointDef& d) { return w.get().addJoint(d); },
+          py::arg("definition"),
+          "Adds a joint (Bullet constraint while its bodies are rigid, particle-world joint "
+          "once any is particles); raises chimera.Error on bad input, world unchanged.")
+      .def(
+          "remove_joint", [](W& w, JointId id) { w.get().removeJoint(id); }, py::arg("id"))
+      .def("contains_joint", [](const W& w, JointId id) { return w.get().contains(id); })
+      .def(
+          "joints", [](const W& w) { return w.get().joints(); }, "Live joints in index order.")
+      .def(
+          "joint_state", [](const W& w, JointId id) { return w.get().jointState(id); },
+          py::arg("id"))
       .def(
           "set_regions_of_interest",
           [](W& w, const std::vector<Aabb>& boxes, const Points& centres,
@@ -297,6 +427,49 @@ raises chimera.Error). Deterministic.)doc")
           py::arg("id"),
           "Particle positions (m) of a body, a ParticleView (empty while Rigid); it raises "
           "chimera.Error after any structural change.")
+      // spatial queries
+      .def(
+          "ray_cast",
+          [](const W& w, const Vec3& o, const Vec3& t, const QueryFilter& f) {
+            return w.get().rayCast(o, t, f);
+          },
+          py::arg("origin"), py::arg("translation"), py::arg("filter") = QueryFilter{},
+          "The closest hit of the segment origin -> origin + translation, or None.")
+      .def(
+          "ray_cast_all",
+          [](const W& w, const Vec3& o, const Vec3& t, const QueryFilter& f) {
+            return w.get().rayCastAll(o, t, f);
+          },
+          py::arg("origin"), py::arg("translation"), py::arg("filter") = QueryFilter{},
+          "Every hit of the segment (one per target), by fraction.")
+      .def(
+          "sphere_cast",
+          [](const W& w, const Vec3& c, float r, const Vec3& t, const QueryFilter& f) {
+            return w.get().sphereCast(c, r, t, f);
+          },
+          py::arg("centre"), py::arg("radius"), py::arg("translation"),
+          py::arg("filter") = QueryFilter{}, "The first hit of a swept sphere, or None.")
+      .def(
+          "shape_cast",
+          [](const W& w, const bridge::ShapeDesc& s, const Pose& p, const Vec3& t,
+             const QueryFilter& f) { return w.get().shapeCast(s, p, t, f); },
+          py::arg("shape"), py::arg("start"), py::arg("translation"),
+          py::arg("filter") = QueryFilter{},
+          "The first hit of a box, sphere or capsule swept without rotation, or None.")
+      .def(
+          "overlap",
+          [](const W& w, const bridge::ShapeDesc& s, const Pose& p, const QueryFilter& f) {
+            return w.get().overlap(s, p, f);
+          },
+          py::arg("shape"), py::arg("pose"), py::arg("filter") = QueryFilter{},
+          "Every target a box, sphere or capsule at `pose` overlaps.")
+      .def(
+          "overlap_aabb",
+          [](const W& w, const Aabb& box, const QueryFilter& f) {
+            return w.get().overlapAabb(box, f);
+          },
+          py::arg("box"), py::arg("filter") = QueryFilter{},
+          "Every target the axis-aligned box overlaps.")
       // actions
       .def(
           "apply_impulse",

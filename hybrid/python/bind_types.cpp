@@ -86,6 +86,7 @@ void bindTypes(py::module_& m) {
   bindHandle<StaticTag>(m, "StaticId",
                         "Identity of a piece of static geometry (stale once removed).");
   bindHandle<RopeTag>(m, "RopeId", "Identity of a rope (stale once destroyed).");
+  bindHandle<JointTag>(m, "JointId", "Identity of a joint (stale once removed).");
   bindHandle<pbd::GroupTag>(m, "GroupHandle", "A particle group of a ParticleWorld.");
   bindHandle<pbd::ColliderTag>(m, "ColliderHandle", "A static collider of a ParticleWorld.");
 

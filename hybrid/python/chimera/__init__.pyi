@@ -117,6 +117,27 @@ class RopeId:
     def __repr__(self) -> str:
         ...
 
+class JointId:
+    """Identity of a joint (stale once removed)."""
+    def __init__(self) -> None:
+        """An unset id (refused by every call that takes one)."""
+        ...
+    @property
+    def index(self) -> int:
+        ...
+    @property
+    def generation(self) -> int:
+        ...
+    def is_set(self) -> bool:
+        """False for a default-constructed id (says nothing about staleness: ask the world)."""
+        ...
+    def __eq__(self, arg0: JointId) -> bool:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __repr__(self) -> str:
+        ...
+
 class GroupHandle:
     """A particle group of a ParticleWorld."""
     def __init__(self) -> None:
@@ -1181,6 +1202,38 @@ class ParticleWorld:
         """kg m^2."""
         ...
 
+class CollisionFilter:
+    """32 layer bits and 32 mask bits: two things collide iff (a.layer & b.mask) and (b.layer & a.mask) are both non-zero."""
+    def __init__(self, layer: int = ..., mask: int = ...) -> None:
+        ...
+    @property
+    def layer(self) -> int:
+        ...
+    @layer.setter
+    def layer(self, value: int) -> None: ...
+    @property
+    def mask(self) -> int:
+        ...
+    @mask.setter
+    def mask(self, value: int) -> None: ...
+
+class Motion:
+    """How a body moves.
+    
+    Members:
+    
+      Dynamic : Moved by forces and contacts.
+    
+      Kinematic : Moved only by HybridWorld.set_kinematic_target; pushes, is never pushed, stays Rigid."""
+    Dynamic: Motion
+    Kinematic: Motion
+    def __init__(self, value: int) -> None: ...
+    def __int__(self) -> int: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def value(self) -> int: ...
+
 class BodyDef:
     """Everything that makes a body; validated by HybridWorld.create_body."""
     def __init__(self) -> None:
@@ -1242,6 +1295,29 @@ class BodyDef:
         ...
     @policies.setter
     def policies(self, value: Policies) -> None: ...
+    @property
+    def ccd(self) -> bool:
+        """Continuous collision detection always (settings.ccd_motion)."""
+        ...
+    @ccd.setter
+    def ccd(self, value: bool) -> None: ...
+    @property
+    def filter(self) -> CollisionFilter:
+        """Collision layer and mask."""
+        ...
+    @filter.setter
+    def filter(self, value: CollisionFilter) -> None: ...
+    @property
+    def motion(self) -> Motion:
+        ...
+    @motion.setter
+    def motion(self, value: Motion) -> None: ...
+    @property
+    def sensor(self) -> bool:
+        """Overlaps reported as contact events, no contact response."""
+        ...
+    @sensor.setter
+    def sensor(self, value: bool) -> None: ...
 
 class HybridSettings:
     """World configuration; validated by the HybridWorld constructor."""
@@ -1310,6 +1386,192 @@ class HybridSettings:
         ...
     @energy_ledger.setter
     def energy_ledger(self, value: bool) -> None: ...
+    @property
+    def ccd_motion(self) -> float:
+        """m: a CCD body moving more than this in a step is swept."""
+        ...
+    @ccd_motion.setter
+    def ccd_motion(self, value: float) -> None: ...
+    @property
+    def auto_ccd(self) -> bool:
+        """Sweep any body moving more than half its smallest extent in a step."""
+        ...
+    @auto_ccd.setter
+    def auto_ccd(self, value: bool) -> None: ...
+    @property
+    def contact_events(self) -> bool:
+        """Report contact events in each step's report."""
+        ...
+    @contact_events.setter
+    def contact_events(self, value: bool) -> None: ...
+
+class JointKind:
+    """What a joint holds.
+    
+    Members:
+    
+      Fixed : The relative pose.
+    
+      Ball : The anchor point (ball and socket).
+    
+      Hinge : The anchor point and the axis, optionally limited."""
+    Fixed: JointKind
+    Ball: JointKind
+    Hinge: JointKind
+    def __init__(self, value: int) -> None: ...
+    def __int__(self) -> int: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def value(self) -> int: ...
+
+class JointDef:
+    """A joint between body_a and body_b (unset: the world); validated by HybridWorld.add_joint. Survives switches of either body."""
+    def __init__(self) -> None:
+        ...
+    @property
+    def kind(self) -> JointKind:
+        ...
+    @kind.setter
+    def kind(self, value: JointKind) -> None: ...
+    @property
+    def body_a(self) -> BodyId:
+        """Required."""
+        ...
+    @body_a.setter
+    def body_a(self, value: BodyId) -> None: ...
+    @property
+    def body_b(self) -> BodyId:
+        """Unset: the world."""
+        ...
+    @body_b.setter
+    def body_b(self, value: BodyId) -> None: ...
+    @property
+    def anchor_a(self) -> numpy.typing.NDArray[Any]:
+        """The joint point in A's body frame, m."""
+        ...
+    @anchor_a.setter
+    def anchor_a(self, value: numpy.typing.NDArray[Any]) -> None: ...
+    @property
+    def anchor_b(self) -> numpy.typing.NDArray[Any]:
+        """The joint point in B's body frame (world coordinates for the world), m."""
+        ...
+    @anchor_b.setter
+    def anchor_b(self, value: numpy.typing.NDArray[Any]) -> None: ...
+    @property
+    def axis(self) -> numpy.typing.NDArray[Any]:
+        """Hinge axis in A's body frame."""
+        ...
+    @axis.setter
+    def axis(self, value: numpy.typing.NDArray[Any]) -> None: ...
+    @property
+    def limited(self) -> bool:
+        """Hinge: limit the angle to [lower, upper]."""
+        ...
+    @limited.setter
+    def limited(self, value: bool) -> None: ...
+    @property
+    def lower(self) -> float:
+        """rad, in [-pi, pi]."""
+        ...
+    @lower.setter
+    def lower(self, value: float) -> None: ...
+    @property
+    def upper(self) -> float:
+        """rad, in [-pi, pi], >= lower."""
+        ...
+    @upper.setter
+    def upper(self, value: float) -> None: ...
+
+class JointState:
+    """A joint's anchors, axes and angles now."""
+    @property
+    def anchor_a(self) -> numpy.typing.NDArray[Any]:
+        """A's anchor, world, m."""
+        ...
+    @property
+    def anchor_b(self) -> numpy.typing.NDArray[Any]:
+        """B's (or the world) anchor, world, m."""
+        ...
+    @property
+    def axis_a(self) -> numpy.typing.NDArray[Any]:
+        """Hinge axis as A carries it, world."""
+        ...
+    @property
+    def axis_b(self) -> numpy.typing.NDArray[Any]:
+        """Hinge axis as B carries it, world."""
+        ...
+    @property
+    def hinge_angle(self) -> float:
+        """rad."""
+        ...
+    @property
+    def angle_error(self) -> float:
+        """Fixed: rad."""
+        ...
+    @property
+    def bullet(self) -> bool:
+        """True while a Bullet constraint, False while a particle-world joint."""
+        ...
+
+class QueryTarget:
+    """A body or a piece of static geometry a query found."""
+    @property
+    def body(self) -> BodyId:
+        """Unset for static geometry."""
+        ...
+    @property
+    def static_geometry(self) -> StaticId:
+        """Unset for a body."""
+        ...
+    @property
+    def representation(self) -> Representation:
+        ...
+
+class QueryHit:
+    """A hit of a ray or a swept shape."""
+    @property
+    def target(self) -> QueryTarget:
+        ...
+    @property
+    def point(self) -> numpy.typing.NDArray[Any]:
+        """World point of first contact, m."""
+        ...
+    @property
+    def normal(self) -> numpy.typing.NDArray[Any]:
+        """Unit normal out of the target."""
+        ...
+    @property
+    def fraction(self) -> float:
+        """In [0, 1]: the hit is at start + fraction * translation."""
+        ...
+
+class QueryFilter:
+    """Which targets a query considers."""
+    def __init__(self) -> None:
+        ...
+    @property
+    def bodies(self) -> bool:
+        ...
+    @bodies.setter
+    def bodies(self, value: bool) -> None: ...
+    @property
+    def statics(self) -> bool:
+        ...
+    @statics.setter
+    def statics(self, value: bool) -> None: ...
+    @property
+    def mask(self) -> int:
+        """Layers considered."""
+        ...
+    @mask.setter
+    def mask(self, value: int) -> None: ...
+    @property
+    def accept(self) -> Callable[[QueryTarget], bool]:
+        """Optional callable(QueryTarget) -> bool; False skips the candidate."""
+        ...
+    @accept.setter
+    def accept(self, value: Callable[[QueryTarget], bool]) -> None: ...
 
 class RopeDef:
     """A chain of particles joined by distance constraints, optionally pinned two-way to rigid bodies at its ends."""
@@ -1438,6 +1700,78 @@ class FractureEvent:
     def angular_momentum_after(self) -> numpy.typing.NDArray[Any]:
         ...
 
+class ContactPhase:
+    """Where a contact is in its life.
+    
+    Members:
+    
+      Begin : Touching this step, not in the previous one.
+    
+      Persist : Touching this step and the previous one.
+    
+      End : Touching in the previous step, not in this one."""
+    Begin: ContactPhase
+    Persist: ContactPhase
+    End: ContactPhase
+    def __init__(self, value: int) -> None: ...
+    def __int__(self) -> int: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def value(self) -> int: ...
+
+class ContactEvent:
+    """A pair of bodies, or a body and static geometry, that touched; keyed by body, so a switch neither ends nor begins it."""
+    @property
+    def phase(self) -> ContactPhase:
+        ...
+    @property
+    def a(self) -> BodyId:
+        """The body of the lower index."""
+        ...
+    @property
+    def b(self) -> BodyId:
+        """The other body; unset for static geometry."""
+        ...
+    @property
+    def static_id(self) -> StaticId:
+        """The static geometry a touched."""
+        ...
+    @property
+    def rep_a(self) -> Representation:
+        ...
+    @property
+    def rep_b(self) -> Representation:
+        ...
+    @property
+    def normal_impulse(self) -> float:
+        """Total normal impulse of the step, N s."""
+        ...
+    @property
+    def impulse(self) -> numpy.typing.NDArray[Any]:
+        """The whole contact impulse on a (normal and friction), N s."""
+        ...
+    @property
+    def depth(self) -> float:
+        """Deepest penetration this step, m."""
+        ...
+    @property
+    def point(self) -> numpy.typing.NDArray[Any]:
+        """The deepest contact's point, m."""
+        ...
+    @property
+    def normal(self) -> numpy.typing.NDArray[Any]:
+        """Its unit normal, from b into a."""
+        ...
+    @property
+    def contacts(self) -> int:
+        """Contact points of the pair."""
+        ...
+    @property
+    def sensor(self) -> bool:
+        """One side is a sensor."""
+        ...
+
 class StepProfile:
     """Wall-clock time of each stage of a step, ms."""
     @property
@@ -1504,6 +1838,10 @@ class StepReport:
     def switches(self) -> List[SwitchEvent]:
         ...
     @property
+    def contacts(self) -> List[ContactEvent]:
+        """Contact events, by body index (HybridSettings.contact_events)."""
+        ...
+    @property
     def fractures(self) -> List[FractureEvent]:
         ...
     @property
@@ -1542,13 +1880,13 @@ class HybridWorld:
     @property
     def settings(self) -> HybridSettings:
         ...
-    def add_static_plane(self, normal: numpy.typing.NDArray[Any], offset: float, material: Material = ...) -> StaticId:
+    def add_static_plane(self, normal: numpy.typing.NDArray[Any], offset: float, material: Material = ..., filter: CollisionFilter = ..., sensor: bool = ...) -> StaticId:
         """The half-space below normal . x = offset."""
         ...
-    def add_static_box(self, half: numpy.typing.NDArray[Any], pose: Pose, material: Material = ...) -> StaticId:
+    def add_static_box(self, half: numpy.typing.NDArray[Any], pose: Pose, material: Material = ..., filter: CollisionFilter = ..., sensor: bool = ...) -> StaticId:
         """A static box of half extents `half` placed at `pose`."""
         ...
-    def add_static_mesh(self, vertices: numpy.typing.NDArray[Any], triangles: List[List[int]], material: Material = ...) -> StaticId:
+    def add_static_mesh(self, vertices: numpy.typing.NDArray[Any], triangles: List[List[int]], material: Material = ..., filter: CollisionFilter = ..., sensor: bool = ...) -> StaticId:
         """A static triangle mesh (need not be closed; counter-clockwise side out)."""
         ...
     def remove_static(self, id: StaticId) -> None:
@@ -1568,6 +1906,26 @@ class HybridWorld:
         ...
     def request_switch(self, id: BodyId, to: Representation) -> None:
         """Queues a change of representation, applied at the start of the next step."""
+        ...
+    def set_kinematic_target(self, id: BodyId, pose: Pose) -> None:
+        """Moves a kinematic body to `pose` over the next step (velocity from the motion)."""
+        ...
+    def ignore_collision(self, a: BodyId, b: BodyId, ignore: bool = ...) -> None:
+        """Stops (or restores) contacts between two bodies, in both representations."""
+        ...
+    def collision_ignored(self, arg0: BodyId, arg1: BodyId) -> bool:
+        ...
+    def add_joint(self, definition: JointDef) -> JointId:
+        """Adds a joint (Bullet constraint while its bodies are rigid, particle-world joint once any is particles); raises chimera.Error on bad input, world unchanged."""
+        ...
+    def remove_joint(self, id: JointId) -> None:
+        ...
+    def contains_joint(self, arg0: JointId) -> bool:
+        ...
+    def joints(self) -> List[JointId]:
+        """Live joints in index order."""
+        ...
+    def joint_state(self, id: JointId) -> JointState:
         ...
     def set_regions_of_interest(self, boxes: List[Aabb], sphere_centres: numpy.typing.NDArray[Any] = ..., sphere_radii: List[float] = ...) -> None:
         """Replaces the region-of-interest regions (boxes, and spheres: n x 3 centres, n radii)."""
@@ -1628,6 +1986,24 @@ class HybridWorld:
         ...
     def particle_positions(self, id: BodyId) -> ParticleView:
         """Particle positions (m) of a body, a ParticleView (empty while Rigid); it raises chimera.Error after any structural change."""
+        ...
+    def ray_cast(self, origin: numpy.typing.NDArray[Any], translation: numpy.typing.NDArray[Any], filter: QueryFilter = ...) -> Optional[QueryHit]:
+        """The closest hit of the segment origin -> origin + translation, or None."""
+        ...
+    def ray_cast_all(self, origin: numpy.typing.NDArray[Any], translation: numpy.typing.NDArray[Any], filter: QueryFilter = ...) -> List[QueryHit]:
+        """Every hit of the segment (one per target), by fraction."""
+        ...
+    def sphere_cast(self, centre: numpy.typing.NDArray[Any], radius: float, translation: numpy.typing.NDArray[Any], filter: QueryFilter = ...) -> Optional[QueryHit]:
+        """The first hit of a swept sphere, or None."""
+        ...
+    def shape_cast(self, shape: ShapeDesc, start: Pose, translation: numpy.typing.NDArray[Any], filter: QueryFilter = ...) -> Optional[QueryHit]:
+        """The first hit of a box, sphere or capsule swept without rotation, or None."""
+        ...
+    def overlap(self, shape: ShapeDesc, pose: Pose, filter: QueryFilter = ...) -> List[QueryTarget]:
+        """Every target a box, sphere or capsule at `pose` overlaps."""
+        ...
+    def overlap_aabb(self, box: Aabb, filter: QueryFilter = ...) -> List[QueryTarget]:
+        """Every target the axis-aligned box overlaps."""
         ...
     def apply_impulse(self, id: BodyId, impulse: numpy.typing.NDArray[Any], world_point: numpy.typing.NDArray[Any]) -> None:
         """Adds an impulse (N s) at a world point, now."""
