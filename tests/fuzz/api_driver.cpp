@@ -117,7 +117,12 @@ class Driver {
       id.generation += 1 + src_.below(3);
       if (!isLive(id)) return id;
     }
-    if (src_.chance(50)) return BodyId{std::uint32_t(100 + src_.below(50)), 0};
+    if (src_.chance(50)) {
+      // An index beyond the first hundred bodies, generation 0: unknown, unless a sequence that
+      // made more bodies (fractures add some) has it live (seed 7000269 under clang's ASan).
+      const BodyId id{std::uint32_t(100 + src_.below(50)), 0};
+      if (!isLive(id)) return id;
+    }
     return BodyId{};
   }
   bool isLive(BodyId id) const { return std::find(live_.begin(), live_.end(), id) != live_.end(); }

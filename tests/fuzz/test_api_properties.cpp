@@ -15,6 +15,17 @@
 namespace chimera::fuzz {
 namespace {
 
+// g++ defines __SANITIZE_ADDRESS__ under -fsanitize=address; clang++ answers
+// __has_feature(address_sanitizer) instead (tests/run --sanitize builds with clang++).
+#if defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define CHIMERA_CLANG_ASAN 1
+#endif
+#endif
+#ifndef CHIMERA_CLANG_ASAN
+#define CHIMERA_CLANG_ASAN 0
+#endif
+
 constexpr int kShards = 8;
 constexpr int kSequencesPerShard = 250;  // 2,000 in the normal run
 constexpr int kCallsPerSequence = 200;
@@ -22,7 +33,7 @@ constexpr int kCallsPerSequence = 200;
 int sequencesPerShard() {
   const char* longRun = std::getenv("CHIMERA_FUZZ_LONG");
   if (longRun && std::string(longRun) == "1") return 10 * kSequencesPerShard;
-#if defined(__SANITIZE_ADDRESS__)
+#if defined(__SANITIZE_ADDRESS__) || CHIMERA_CLANG_ASAN
   // Under ASan + UBSan (tests/run --sanitize) half of the sequences, 1,000: a shard of 250 costs
   // ~78 s CPU there (20 times the normal build), and the sanitizers look for memory and UB
   // errors, which 1,000 sequences of every call exercise; the normal run keeps all 2,000.
