@@ -2,6 +2,8 @@
 #include "ccd_world.h"
 
 #include <algorithm>
+#include <cstdio>
+#include <cstdlib>
 
 namespace chimera::detail {
 namespace {
@@ -41,7 +43,222 @@ struct SweepCallback final : btCollisionWorld::ClosestConvexResultCallback {
   }
 };
 
+// World plane (unit normal n, offset c: n.x = c) of a static plane object.
+void worldPlane(const btCollisionObject& o, btVector3& n, btScalar& c) {
+  const auto& shape = static_cast<const btStaticPlaneShape&>(*o.getCollisionShape());
+  const btTransform& t = o.getWorldTransform();
+  n = t.getBasis() * shape.getPlaneNormal();
+  c = n.dot(t * (shape.getPlaneNormal() * shape.getPlaneConstant()));
+}
+
+// Depth below the plane (n, c) of the deepest point of `shape` at `t` (margins included), and
+// that point; -infinity for shapes without a support function (meshes).
+btScalar planeDepth(const btCollisionShape& shape, const btTransform& t, const btVector3& n,
+                    btScalar c, btVector3& point) {
+  if (shape.isConvex()) {
+    const auto& convex = static_cast<const btConvexShape&>(shape);
+    point = t * convex.localGetSupportingVertex(t.getBasis().transpose() * -n);
+    return c - n.dot(point);
+  }
+  btScalar deepest = -BT_LARGE_FLOAT;
+  if (shape.isCompound()) {
+    const auto& compound = static_cast<const btCompoundShape&>(shape);
+    for (int i = 0; i < compound.getNumChildShapes(); ++i) {
+      btVector3 p;
+      const btScalar d =
+          planeDepth(*compound.getChildShape(i), t * compound.getChildTransform(i), n, c, p);
+      if (d > deepest) {
+        deepest = d;
+        point = p;
+      }
+    }
+  }
+  return deepest;
+}
+
+// Where `shape` at `t`, moving with (v, w) about t's origin, touches the plane (n, c): the
+// distinct support points in -n tilted by 0.05 rad towards eight directions that lie within 1
+// mm of the deepest (a vertex, an edge, a face, the bottom of a sphere), of those the ones that
+// approach the plane, and their centre (the centre of a face that lands flat, the corner that
+// comes down while the body pivots on another). The deepest point when none approaches.
+btVector3 touchingPoint(const btCollisionShape& shape, const btTransform& t, const btVector3& v,
+                        const btVector3& w, const btVector3& n, btScalar c) {
+  btVector3 deepest;
+  const btScalar depth = planeDepth(shape, t, n, c, deepest);
+  btVector3 u, s;
+  btPlaneSpace1(n, u, s);
+  btVector3 points[9];
+  int count = 0;
+  points[count++] = deepest;
+  for (int k = 0; k < 8; ++k) {
+    const btScalar a = btScalar(k) * SIMD_PI * btScalar(0.25);
+    const btVector3 dir = (n - btScalar(0.05) * (btCos(a) * u + btSin(a) * s)).normalized();
+    btVector3 p;
+    planeDepth(shape, t, dir, c, p);  // only the point is used
+    if (c - n.dot(p) < depth - btScalar(0.001)) continue;
+    bool seen = false;
+    for (int i = 0; i < count; ++i) seen = seen || points[i].distance2(p) < btScalar(1e-8);
+    if (!seen) points[count++] = p;
+  }
+  btVector3 sum(0, 0, 0);
+  int approaching = 0;
+  for (int i = 0; i < count; ++i)
+    if (n.dot(v + w.cross(points[i] - t.getOrigin())) < btScalar(0)) {
+      sum += points[i];
+      ++approaching;
+    }
+  return approaching > 0 ? sum / btScalar(approaching) : deepest;
+}
+
 }  // namespace
+
+void CcdDynamicsWorld::addRigidBody(btRigidBody* body) {
+  btDiscreteDynamicsWorld::addRigidBody(body);
+  if (body->getCollisionShape()->getShapeType() == STATIC_PLANE_PROXYTYPE) planes_.push_back(body);
+}
+
+void CcdDynamicsWorld::addRigidBody(btRigidBody* body, int group, int mask) {
+  btDiscreteDynamicsWorld::addRigidBody(body, group, mask);
+  if (body->getCollisionShape()->getShapeType() == STATIC_PLANE_PROXYTYPE) planes_.push_back(body);
+}
+
+void CcdDynamicsWorld::removeRigidBody(btRigidBody* body) {
+  planes_.remove(body);
+  btDiscreteDynamicsWorld::removeRigidBody(body);
+}
+
+void CcdDynamicsWorld::predictUnconstraintMotion(btScalar timeStep) {
+  // Depths before the solver moves anything (its position correction can push a corner down).
+  const int planes = planes_.size();
+  startDepth_.resize(m_nonStaticRigidBodies.size() * planes);
+  for (int b = 0; b < m_nonStaticRigidBodies.size(); ++b) {
+    const btRigidBody& body = *m_nonStaticRigidBodies[b];
+    for (int i = 0; i < planes; ++i) {
+      btScalar& d = startDepth_[b * planes + i];
+      d = -BT_LARGE_FLOAT;  // no limit: not swept always, or a plane it does not touch
+      const btCollisionObject* plane = planes_[i];
+      if (body.getUserIndex3() != kAlwaysSwept || !body.hasContactResponse() ||
+          !plane->hasContactResponse() || !getDispatcher()->needsCollision(&body, plane))
+        continue;
+      btVector3 n, p;
+      btScalar c;
+      worldPlane(*plane, n, c);
+      d = planeDepth(*body.getCollisionShape(), body.getWorldTransform(), n, c, p);
+    }
+  }
+  btDiscreteDynamicsWorld::predictUnconstraintMotion(timeStep);
+}
+
+btTransform CcdDynamicsWorld::moveAgainstPlanes(btRigidBody& body, int index,
+                                                const btTransform& from, btScalar duration,
+                                                bool impacts) {
+  // A point may reach 2 mm into a plane (the sweep's allowance), or 1 mm deeper than it was
+  // before the step: a point that only curves down from rest (a pivot) is not an impact, the
+  // one that comes down is met with its approach speed.
+  const btScalar tolerance =
+      std::min(btScalar(0.002), btScalar(0.4) * body.getCcdMotionThreshold());
+  const btCollisionShape& shape = *body.getCollisionShape();
+  allowed_.resize(planes_.size());
+  for (int i = 0; i < planes_.size(); ++i) {
+    const btScalar d = startDepth_[index * planes_.size() + i];
+    allowed_[i] = d == -BT_LARGE_FLOAT ? BT_LARGE_FLOAT : std::max(d + btScalar(0.001), tolerance);
+  }
+  btTransform cur = from, end;
+  btScalar left = duration;
+  btTransformUtil::integrateTransform(cur, body.getLinearVelocity(), body.getAngularVelocity(),
+                                      left, end);
+  for (int impact = 0; impacts && impact < 8; ++impact) {
+    btVector3 v = body.getLinearVelocity(), w = body.getAngularVelocity();
+    btTransformUtil::integrateTransform(cur, v, w, left, end);
+    // The earliest time a point goes deeper than allowed: the first of 8 samples past it, then
+    // 12 halvings (to 1/32768 of the step).
+    btScalar first = left, past = left;
+    int hit = -1;
+    for (int i = 0; i < planes_.size(); ++i) {
+      btVector3 n, p;
+      btScalar c;
+      worldPlane(*planes_[i], n, c);
+      if (allowed_[i] == BT_LARGE_FLOAT || planeDepth(shape, end, n, c, p) <= allowed_[i]) continue;
+      btScalar lo = 0, hi = left;
+      btTransform at;
+      for (int k = 1; k <= 8; ++k) {
+        const btScalar tk = left * btScalar(k) / btScalar(8);
+        btTransformUtil::integrateTransform(cur, v, w, tk, at);
+        if (planeDepth(shape, at, n, c, p) > allowed_[i]) {
+          hi = tk;
+          break;
+        }
+        lo = tk;
+      }
+      for (int k = 0; k < 12; ++k) {
+        const btScalar mid = btScalar(0.5) * (lo + hi);
+        btTransformUtil::integrateTransform(cur, v, w, mid, at);
+        (planeDepth(shape, at, n, c, p) > allowed_[i] ? hi : lo) = mid;
+      }
+      if (lo < first) {
+        first = lo;
+        past = hi;
+        hit = i;
+      }
+    }
+    if (hit < 0) break;
+    const btCollisionObject& plane = *planes_[hit];
+    btTransform at;
+    btTransformUtil::integrateTransform(cur, v, w, first, at);
+    // Where it touches: the feature just past the crossing (at the crossing the deepest point can
+    // be the one the body pivots on), taken back to the body's pose at the crossing.
+    btVector3 n;
+    btScalar c;
+    worldPlane(plane, n, c);
+    btTransform after;
+    btTransformUtil::integrateTransform(at, v, w, past - first, after);
+    const btVector3 touch = touchingPoint(shape, after, v, w, n, c);
+    const btVector3 r =
+        at.getBasis() * (after.getBasis().transpose() * (touch - after.getOrigin()));
+    const btScalar vn = n.dot(v + w.cross(r));
+    if (vn >= btScalar(0)) break;  // deeper without approaching (rolling): nothing to resolve
+    cur = at;
+    left -= first;
+    // The impulse that leaves the point with -e of its approach speed (no restitution below
+    // Bullet's restitution threshold), then Coulomb friction on what is left of its sliding (at
+    // most mu times the normal impulse): each part takes energy out, none adds any.
+    const btMatrix3x3 invI =
+        cur.getBasis().scaled(body.getInvInertiaDiagLocal()) * cur.getBasis().transpose();
+    const btScalar invMass = body.getInvMass();
+    const btScalar e = -vn > getSolverInfo().m_restitutionVelocityThreshold
+                           ? btManifoldResult::calculateCombinedRestitution(&body, &plane)
+                           : btScalar(0);
+    const btScalar jn = -(btScalar(1) + e) * vn / (invMass + n.dot((invI * r.cross(n)).cross(r)));
+    v += n * (jn * invMass);
+    w += invI * r.cross(n * jn);
+    const btVector3 vp = v + w.cross(r);
+    const btVector3 slide = vp - n * n.dot(vp);
+    const btScalar speed = slide.length();
+    if (speed > btScalar(1e-6)) {
+      const btVector3 t = slide / speed;
+      const btScalar mu = btManifoldResult::calculateCombinedFriction(&body, &plane);
+      const btScalar kt = invMass + t.dot((invI * r.cross(t)).cross(r));
+      const btScalar jt = std::min(speed / kt, mu * jn);
+      v -= t * (jt * invMass);
+      w -= invI * r.cross(t * jt);
+    }
+    body.setLinearVelocity(v);
+    body.setAngularVelocity(w);
+    ++planeImpacts_;
+  }
+  // A body swept always (BodyDef::ccd, fragments) that is still deeper than 2 mm (the solver's
+  // position correction, a rolling point, the eighth impact) is moved out along the plane's
+  // normal to 2 mm, without velocity, as Bullet's split impulse does over several steps.
+  for (int i = 0; i < planes_.size(); ++i) {
+    if (allowed_[i] == BT_LARGE_FLOAT) continue;
+    btVector3 n, p;
+    btScalar c;
+    worldPlane(*planes_[i], n, c);
+    const btScalar depth = planeDepth(shape, end, n, c, p);
+    if (depth > tolerance) end.getOrigin() += n * (depth - tolerance);
+  }
+  return end;
+}
 
 void CcdDynamicsWorld::createPredictiveContacts(btScalar) {
   // Times of impact replace Bullet's predictive contacts (restitution 0): only the release.
@@ -89,6 +306,26 @@ void CcdDynamicsWorld::integrateTransforms(btScalar timeStep) {
         ++clamped_;
       }
     }
+    // A body swept always, against static planes: the sweep ignores the contacts it starts in,
+    // so a body already touching that swings a corner or a face down within the step (landing
+    // on a corner, toppling, tumbling while it slides) is stopped at that impact here and the
+    // impact resolved; gated like the sweep, on the motion of its fastest point (a tumbling
+    // body's corners move more than its centre). A motion the sweep stopped ends at its time of
+    // impact already: only what the solver pushed in is moved out.
+    if (getDispatchInfo().m_useContinuous && body->getUserIndex3() == kAlwaysSwept &&
+        planes_.size() > 0) {
+      btVector3 centre;
+      btScalar reach;
+      body->getCollisionShape()->getBoundingSphere(centre, reach);
+      const btScalar pointMotion =
+          (body->getLinearVelocity().length() +
+           body->getAngularVelocity().length() * (reach + centre.length())) *
+          timeStep;
+      const bool impacts =
+          body->getHitFraction() == btScalar(1) && threshold2 < pointMotion * pointMotion;
+      predicted = moveAgainstPlanes(*body, i, body->getWorldTransform(),
+                                    timeStep * body->getHitFraction(), impacts);
+    }
     body->proceedToTransform(predicted);
   }
 }
@@ -106,6 +343,7 @@ void configureCcd(btRigidBody& body, bool always, bool automatic, float motion) 
   const float r = innerRadius(*body.getCollisionShape());
   body.setCcdSweptSphereRadius(r);
   body.setCcdMotionThreshold(always ? std::min(motion, r) : automatic ? r : 0.0f);
+  body.setUserIndex3(always ? kAlwaysSwept : 0);
 }
 
 }  // namespace chimera::detail

@@ -8,6 +8,10 @@
 
 namespace chimera::detail {
 
+// btCollisionObject::getUserIndex3 of a body swept whenever it moves more than its threshold
+// (BodyDef::ccd, fragments), not only when it is small and fast.
+inline constexpr int kAlwaysSwept = 1;
+
 // A btDiscreteDynamicsWorld whose CCD bodies (Bullet's ccd motion threshold set, moving more
 // than it in a step) are swept with their own convex shape (a sphere of their ccd swept sphere
 // radius when the shape is not convex) over the step's translation and rotation against static
@@ -21,13 +25,35 @@ class CcdDynamicsWorld final : public btDiscreteDynamicsWorld {
   using btDiscreteDynamicsWorld::btDiscreteDynamicsWorld;
   // Motions stopped at a time of impact since construction.
   std::uint64_t clampedMotions() const { return clamped_; }
+  // Impacts with static planes resolved within a step since construction.
+  std::uint64_t planeImpacts() const { return planeImpacts_; }
+
+  // Static planes are kept in a list of their own for the tumbling check.
+  void addRigidBody(btRigidBody* body) override;
+  void addRigidBody(btRigidBody* body, int group, int mask) override;
+  void removeRigidBody(btRigidBody* body) override;
 
  protected:
   void createPredictiveContacts(btScalar timeStep) override;
   void integrateTransforms(btScalar timeStep) override;
 
  private:
+  // Records each swept body's depth in each plane before the solver moves it.
+  void predictUnconstraintMotion(btScalar timeStep) override;
+  // Moves `body` (m_nonStaticRigidBodies[index]) from `from` over `duration` s with its
+  // velocities. With `impacts`, it stops at each time a point of it would go deeper into a
+  // static plane than it was before the step (plus 1 mm) or than 2 mm, and applies the impact
+  // impulse there (restitution and Coulomb friction, Bullet's combination rules), leaving the
+  // velocities after the impacts on the body. A body swept always that is still deeper than 2
+  // mm at the end (the solver's position correction, a rolling point) is moved out to 2 mm.
+  btTransform moveAgainstPlanes(btRigidBody& body, int index, const btTransform& from,
+                                btScalar duration, bool impacts);
+
+  btAlignedObjectArray<btCollisionObject*> planes_;
+  btAlignedObjectArray<btScalar> startDepth_;  // per body and plane, before the solver
+  btAlignedObjectArray<btScalar> allowed_;     // per plane, scratch of moveAgainstPlanes
   std::uint64_t clamped_ = 0;
+  std::uint64_t planeImpacts_ = 0;
 };
 
 // Half the smallest extent of the shape's bounding box in its own frame, m.
