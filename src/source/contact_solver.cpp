@@ -198,9 +198,15 @@ void ParticleWorld::Impl::solveContacts(float h) {
                       combineFriction(ma.kineticFriction, mb.kineticFriction),
                       (pen - old) / (h * ws), 0.0f, Vec3::Zero(), slot, kNone, pen, stick});
   }
+  // Static geometry: particles of rigid clusters before the proxies (the cluster takes a
+  // proxy's correction as one body), the others after them (when there are proxies), so a
+  // particle a rigid proxy
+  // presses into the ground (the body's share of the correction goes to Bullet as an impulse)
+  // ends the sweep out of the ground.
   for (std::uint32_t k = 0; k < statics.size(); ++k) {
     const StaticCandidate& s = statics[k];
     const std::uint32_t i = s.particle;
+    if (rigidOf[i] == kNone && !proxyCands.empty()) continue;  // after the proxies
     const Collider& col = colliders[s.collider].collider;
     const SurfacePoint sp = closestSurface(col, col.pose, x[i], radius[i]);
     const float pen = radius[i] - sp.distance;
@@ -266,6 +272,32 @@ void ParticleWorld::Impl::solveContacts(float h) {
         {i, kNone, n, vnBefore, combineRestitution(m.restitution, pr.material.restitution),
          combineFriction(m.kineticFriction, pr.material.kineticFriction), (pen - old) / (h * ws),
          0.0f, Vec3::Zero(), proxyBase + k, c.proxy, pen, stick});
+  }
+  for (std::uint32_t k = 0; k < statics.size(); ++k) {
+    const StaticCandidate& s = statics[k];
+    const std::uint32_t i = s.particle;
+    if (rigidOf[i] != kNone || proxyCands.empty()) continue;  // done before the proxies
+    const Collider& col = colliders[s.collider].collider;
+    const SurfacePoint sp = closestSurface(col, col.pose, x[i], radius[i]);
+    const float pen = radius[i] - sp.distance;
+    if (pen <= 0.0f) continue;
+    const Vec3& n = sp.normal;
+    const float old = std::clamp(
+        radius[i] - closestSurface(col, col.pose, xHome[i], radius[i]).distance, 0.0f, pen);
+    separate(i, pen * n, old * n);
+    const Material& m = groups[owner[i]].material;
+    const Vec3 rel = x[i] - xPrev[i];
+    const Vec3 tangential = rel - n.dot(rel) * n;
+    Vec3 stick = Vec3::Zero();
+    if (std::fabs(n.dot(vSub[i])) <= resting &&
+        tangential.norm() < combineFriction(m.staticFriction, col.material.staticFriction) * pen) {
+      contactMove(i, -tangential);
+      stick = -tangential / (h * w[i]);
+    }
+    active.push_back(
+        {i, kNone, n, n.dot(vSub[i]), combineRestitution(m.restitution, col.material.restitution),
+         combineFriction(m.kineticFriction, col.material.kineticFriction), (pen - old) / (h * w[i]),
+         0.0f, Vec3::Zero(), static_cast<std::uint32_t>(pairs.size()) + k, kNone, pen, stick});
   }
 }
 

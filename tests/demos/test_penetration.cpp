@@ -4,16 +4,17 @@
 // margins are inside boxes and included in spheres, capsules and hulls), and each particle's
 // sphere below it.
 //
-// Measured on this branch (mm, rigid / particles / hybrid; every scene body has "ccd": true):
-//   drop 13.4 / 0 / 0.20   lod 16.7 / 0 / 0.08   pile 63.7 / 0 / 63.7   rope 1.3 / 0 / 8.7
-//   showcase 43.9 / 0 / 35.8   wall 97.4 / 0 / 101.6
-// (before: drop 112 / 0 / 0.2, lod 17.5 / 0 / 0.1, pile 64.6 / 0 / 64.6, rope 61.2 / 0 / 8.7,
-// wall 97.3 / 0 / 66.7). The time-of-impact sweep (hybrid/README.md, "Continuous collision
-// detection") removes the sinking of a landing body (drop 112 -> 13 mm, rope 61 -> 1.3 mm); what
-// is left is rotation while in contact: a box landing on a corner or toppling from the wall
-// swings a face down faster than Bullet's 2 cm contact threshold per step, within the step in
-// which it already touches the ground, and a sweep cannot stop there without holding every
-// resting body still (tried: a strict sweep froze boxes of the pile for 20 steps).
+// Measured (mm, rigid / particles / hybrid; every scene body has "ccd": true):
+//   drop 2.0 / 0 / 0.20   lod 2.0 / 0 / 0.08   pile 2.0 / 0 / 2.0   rope 1.1 / 0 / 2.0
+//   showcase 2.0 / 0 / 2.2   wall 2.0 / 0 / 2.0
+// (before the plane impacts: drop 13.4 / 0 / 0.2, lod 16.7 / 0 / 0.1, pile 63.7 / 0 / 63.7,
+// rope 1.3 / 0 / 8.7, showcase 43.9 / 0 / 27.6, wall 97.4 / 0 / 125; before any sweep up to
+// 112 mm). The time-of-impact sweep (hybrid/README.md, "Continuous collision detection") stops
+// a body that lands; a body already touching a plane that swings a corner down, topples or
+// tumbles while it slides is stopped at that impact within the step and takes the impulse there,
+// and what Bullet's position correction leaves deeper than 2 mm is moved out. In the hybrid
+// runs a particle a rigid proxy pressed into the ground (11 mm in the wall) is projected out of
+// static geometry after the proxies.
 #include "scene_world.h"
 
 #include <gtest/gtest.h>
@@ -54,18 +55,10 @@ TEST_P(Penetration, ParticleRunsStayUnderOneCentimetre) {
 INSTANTIATE_TEST_SUITE_P(BundledScenes, Penetration, ::testing::ValuesIn(bundledSceneNames()),
                          [](const ::testing::TestParamInfo<std::string>& p) { return p.param; });
 
-// The runs that meet the bound today: the hybrid drop, lod and rope (0.20, 0.08, 8.7 mm) and
-// the rigid rope (1.3 mm; 61 mm before the sweep).
-TEST(Penetration, RunsWithinTheBound) {
-  for (const char* name : {"drop", "lod", "rope"})
-    EXPECT_LT(worstPenetration(name, Mode::Hybrid), 0.01) << name;
-  EXPECT_LT(worstPenetration("rope", Mode::Rigid), 0.01);
-}
-
-// OPEN (issue 9, point 2): the whole bound, every scene and mode. Fails on the rigid runs of
-// drop, lod, pile, showcase, wall and the hybrid pile, showcase and wall (figures above).
-TEST_P(Penetration, DISABLED_EveryModeStaysUnderOneCentimetre) {
-  for (Mode mode : {Mode::Rigid, Mode::Particles, Mode::Hybrid})
+// 1 cm in the rigid and hybrid runs of every scene too (particles: above), the issue's bound;
+// they measure at most 2.2 mm (the CCD's 2 mm allowance plus what a particle sub-step leaves).
+TEST_P(Penetration, EveryModeStaysUnderOneCentimetre) {
+  for (Mode mode : {Mode::Rigid, Mode::Hybrid})
     EXPECT_LT(worstPenetration(GetParam(), mode), 0.01) << toString(mode);
 }
 

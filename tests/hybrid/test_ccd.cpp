@@ -111,6 +111,53 @@ TEST(Ccd, CcdBoxLandsWithoutSinkingAndKeepsItsRestitution) {
   }
 }
 
+// A brick thrown spinning at the ground (2 m/s down, 6 m/s along it, 12 rad/s about a tilted
+// axis) lands on a corner, tumbles and slides on. It already touches the ground when its next
+// corner swings down, so the sweep (which ignores the contacts a motion starts in) cannot stop
+// it; the plane impact within the step does. Measured: 64 mm deep without BodyDef::ccd, 2.0 mm
+// with it (bound 2.5 mm: the 2 mm allowance and float rounding). The impacts add no energy:
+// their impulses (restitution <= 1, friction at most mu times the normal impulse) only take it
+// out. The largest rise of kinetic plus potential energy from one step to the next, which
+// Bullet's own contacts make: 19.4 mJ without CCD, 1.2 mJ with it; bound 10 mJ (0.1 % of the
+// brick's 9.8 J).
+struct Tumble {
+  float worstDepth = 0.0f;
+  double worstRise = 0.0;
+};
+Tumble tumbleBrick(bool ccd) {
+  HybridWorld w;
+  w.addStaticPlane(Vec3::UnitY(), 0.0f, Material{1.0f, 1.0f});
+  const Vec3 half(0.2f, 0.1f, 0.1f);
+  BodyDef d = boxDef(half, 2.0f, Vec3(0, 0.5f, 0));
+  d.material = Material{0.5f, 0.3f};
+  d.linearVelocity = Vec3(0, -2.0f, 6.0f);
+  d.angularVelocity = 12.0f * Vec3(1, 2, -1).normalized();
+  d.ccd = ccd;
+  const BodyId id = w.createBody(d);
+  auto energy = [&] {
+    return w.kineticEnergy(id) - double(w.mass(id)) * w.settings().gravity.dot(w.centerOfMass(id));
+  };
+  Tumble t;
+  double before = energy();
+  for (int s = 0; s < 120; ++s) {
+    w.step();
+    t.worstDepth = std::max(t.worstDepth, boxDepth(w, id, half));
+    const double now = energy();
+    t.worstRise = std::max(t.worstRise, now - before);
+    before = now;
+  }
+  return t;
+}
+
+TEST(Ccd, TumblingBodyMeetsThePlaneWithinTheStep) {
+  const Tumble plain = tumbleBrick(false), swept = tumbleBrick(true);
+  std::printf("[ ccd ] tumble: depth %.4f m without CCD, %.4f m with; rise %.4f vs %.4f J\n",
+              plain.worstDepth, swept.worstDepth, plain.worstRise, swept.worstRise);
+  EXPECT_GT(plain.worstDepth, 0.01f) << "without CCD a swinging corner goes deep";
+  EXPECT_LT(swept.worstDepth, 0.0025f);
+  EXPECT_LT(swept.worstRise, 0.01);
+}
+
 // Bodies slow for their size get no sweep: the 0.4 m box dropped 1 m (7 cm per step, below its
 // 0.2 m inner radius) has no CCD threshold met, so it integrates as in plain Bullet (the rigid
 // parity test holds that bit for bit); BodyDef::ccd and fragments set Bullet's CCD fields.
