@@ -214,6 +214,68 @@ void validateSettings(const ClusterSettings& c) {
   if (!(c.breakStrain > 0.0f)) fail("ClusterSettings.breakStrain must be > 0, got ", c.breakStrain);
   if (c.maxParticles < 1) fail("ClusterSettings.maxParticles must be >= 1, got 0");
   if (int(c.model) > 2) fail("ClusterSettings.model has an unknown value ", int(c.model));
+  if (int(c.smallFragments) > 1)
+    fail("ClusterSettings.smallFragments has an unknown value ", int(c.smallFragments));
+  if (!(std::isfinite(c.debrisLifetime) && c.debrisLifetime > 0.0f))
+    fail("ClusterSettings.debrisLifetime must be finite and > 0, got ", c.debrisLifetime);
+  const PreFracture& f = c.preFracture;
+  if (!(std::isfinite(f.weakening) && f.weakening > 0.0f && f.weakening <= 1.0f))
+    fail("ClusterSettings.preFracture.weakening must be in (0, 1], got ", f.weakening);
+  for (std::size_t i = 0; i < f.seeds.size(); ++i)
+    if (!f.seeds[i].allFinite())
+      fail("ClusterSettings.preFracture.seeds[", i, "] must be finite, got (", f.seeds[i].x(), ", ",
+           f.seeds[i].y(), ", ", f.seeds[i].z(), ")");
+  if (f.enabled() && c.model == ClusterModel::ShapeMatching)
+    fail(
+        "ClusterSettings.preFracture needs links: model must be DistanceNetwork or Both, got "
+        "ShapeMatching");
+  if (f.enabled() && !c.breakable)
+    fail("ClusterSettings.preFracture needs breakable links: breakable is false");
+}
+
+// Pre-fracture (ClusterSettings::preFracture): the piece of each lattice point (shape frame),
+// by its nearest seed (ties: the lower seed). Seeds are the user's, or `pieces` of the points
+// chosen by farthest point sampling from the point farthest from the centroid. Empty when off.
+std::vector<std::uint32_t> preFracturePieces(const std::vector<Vec3d>& points, const PreFracture& f,
+                                             std::vector<pbd::Vec3>& used) {
+  std::vector<std::uint32_t> piece;
+  if (!f.enabled() || points.empty()) return piece;
+  std::vector<Vec3d> seeds;
+  if (!f.seeds.empty()) {
+    for (const pbd::Vec3& s : f.seeds) seeds.push_back(s.cast<double>());
+  } else {
+    const std::size_t k = std::min<std::size_t>(f.pieces, points.size());
+    Vec3d mean = Vec3d::Zero();
+    for (const Vec3d& p : points) mean += p;
+    mean /= double(points.size());
+    // dist[i]: squared distance of point i to the nearest chosen seed (to the centroid first).
+    std::vector<double> dist(points.size());
+    for (std::size_t i = 0; i < points.size(); ++i) dist[i] = (points[i] - mean).squaredNorm();
+    while (seeds.size() < k) {
+      std::size_t far = 0;
+      for (std::size_t i = 1; i < points.size(); ++i)
+        if (dist[i] > dist[far]) far = i;
+      seeds.push_back(points[far]);
+      for (std::size_t i = 0; i < points.size(); ++i)
+        dist[i] = seeds.size() == 1 ? (points[i] - points[far]).squaredNorm()
+                                    : std::min(dist[i], (points[i] - points[far]).squaredNorm());
+    }
+  }
+  for (const Vec3d& sd : seeds) used.push_back(sd.cast<float>());
+  piece.resize(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    std::uint32_t best = 0;
+    double bestD = (points[i] - seeds[0]).squaredNorm();
+    for (std::size_t s = 1; s < seeds.size(); ++s) {
+      const double d = (points[i] - seeds[s]).squaredNorm();
+      if (d < bestD) {
+        bestD = d;
+        best = std::uint32_t(s);
+      }
+    }
+    piece[i] = best;
+  }
+  return piece;
 }
 
 struct Lattice {
@@ -576,6 +638,7 @@ std::shared_ptr<const ClusterTemplate> buildClusterTemplate(const ShapeDesc& sha
     overshoot = std::max(overshoot, r - prepared.depth(t->restOffsets[i].cast<double>()));
   }
   t->surfaceOvershoot = float(overshoot);
+  t->pieces = preFracturePieces(lat.points, settings.preFracture, t->pieceSeeds);
 
   if (settings.model != ClusterModel::ShapeMatching) {
     std::vector<std::int32_t> grid(std::size_t(lat.n[0]) * lat.n[1] * lat.n[2], -1);
@@ -594,8 +657,9 @@ std::shared_ptr<const ClusterTemplate> buildClusterTemplate(const ShapeDesc& sha
         if ((c.array() < 0).any() || (c.array() >= lat.n.array()).any()) continue;
         const std::int32_t j = grid[at(c)];
         if (j < 0) continue;
-        t->links.push_back(
-            {std::uint32_t(i), std::uint32_t(j), (t->restOffsets[i] - t->restOffsets[j]).norm()});
+        t->links.push_back({std::uint32_t(i), std::uint32_t(j),
+                            (t->restOffsets[i] - t->restOffsets[j]).norm(),
+                            !t->pieces.empty() && t->pieces[i] != t->pieces[std::size_t(j)]});
       }
   }
   return t;

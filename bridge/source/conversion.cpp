@@ -109,8 +109,10 @@ pbd::GroupDef rigidToCluster(const ClusterTemplate& t, const RigidState& s,
       d.b = l.b;
       d.restLength = l.restLength;
       d.compliance = t.settings.linkCompliance;
-      d.breakForce = t.settings.breakable ? t.settings.breakForce : inf;
-      d.breakStrain = t.settings.breakable ? t.settings.breakStrain : inf;
+      // Links across pre-fracture pieces break at PreFracture::weakening of the limits.
+      const float weak = l.acrossPieces ? t.settings.preFracture.weakening : 1.0f;
+      d.breakForce = t.settings.breakable ? weak * t.settings.breakForce : inf;
+      d.breakStrain = t.settings.breakable ? weak * t.settings.breakStrain : inf;
       g.distances.push_back(d);
     }
   }

@@ -74,6 +74,12 @@ Fragment makeFragment(const ClusterTemplate& t, std::vector<std::uint32_t> ids,
     ct->shape = f.shape;
     ct->massProperties = s.massProperties();
     ct->settings = t.settings;
+    // The pieces carry over (the seeds were in the parent's frame; the fragment's template
+    // keeps each particle's piece and which links cross pieces, so it cracks along them again).
+    ct->settings.preFracture.seeds.clear();
+    ct->settings.preFracture.pieces = 0;
+    if (!t.pieces.empty())
+      for (std::uint32_t i : f.particles) ct->pieces.push_back(t.pieces[i]);
     ct->restOffsets = local;
     ct->masses = fm;
     // Links inside the fragment, renumbered, rest lengths = their lengths at the split.
@@ -83,7 +89,8 @@ Fragment makeFragment(const ClusterTemplate& t, std::vector<std::uint32_t> ids,
       if (broken[l]) continue;
       const std::int64_t a = newIndex[t.links[l].a], b = newIndex[t.links[l].b];
       if (a < 0 || b < 0) continue;
-      ct->links.push_back({std::uint32_t(a), std::uint32_t(b), (local[a] - local[b]).norm()});
+      ct->links.push_back({std::uint32_t(a), std::uint32_t(b), (local[a] - local[b]).norm(),
+                           t.links[l].acrossPieces});
     }
     f.cluster = std::move(ct);
   }
@@ -122,7 +129,8 @@ std::vector<Fragment> splitFragments(const ClusterTemplate& t, std::span<const V
   // the broken links between merged pieces are restored. Deterministic: sizes and first
   // particles decide, ties by first particle.
   const std::uint32_t minSize = t.settings.minFragmentParticles;
-  if (minSize > 1) {
+  const bool debris = t.settings.smallFragments == SmallFragments::Debris;
+  if (minSize > 1 && !debris) {
     std::vector<std::uint32_t> size(t.size(), 0);
     for (std::uint32_t i = 0; i < t.size(); ++i) ++size[findRoot(parent, i)];
     // Only pieces still side by side merge: a broken link joins them while its length exceeds
@@ -177,7 +185,11 @@ std::vector<Fragment> splitFragments(const ClusterTemplate& t, std::span<const V
   }
   std::vector<Fragment> out;
   out.reserve(comps.size());
-  for (auto& c : comps) out.push_back(makeFragment(t, std::move(c), x, v, broken));
+  for (auto& c : comps) {
+    const bool small = debris && c.size() < minSize;
+    out.push_back(makeFragment(t, std::move(c), x, v, broken));
+    out.back().debris = small;
+  }
   return out;
 }
 

@@ -220,6 +220,20 @@ Comparison runComparison(const Scene& scene, const CompareOptions& options) {
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     run.meanProfile = scaled(sum, 1.0 / double(c.steps));
     run.maxProfile = mx;
+    {
+      std::vector<double> ms;
+      ms.reserve(run.timeline.size());
+      for (const StepSample& t : run.timeline) ms.push_back(t.report.profile.total);
+      std::sort(ms.begin(), ms.end());
+      // Nearest rank: the smallest value with at least q of the steps at or below it.
+      auto rank = [&ms](double q) {
+        return ms.empty() ? 0.0
+                          : ms[std::size_t(std::max(1.0, std::ceil(q * double(ms.size())))) - 1];
+      };
+      run.stepP50Ms = rank(0.5);
+      run.stepP99Ms = rank(0.99);
+      run.stepMaxMs = ms.empty() ? 0.0 : ms.back();
+    }
     c.runs.push_back(std::move(run));
   }
   return c;
@@ -232,20 +246,21 @@ std::string formatTable(const Comparison& c) {
                 c.scene.name.c_str(), c.steps, double(c.scene.settings.fixedDt), c.seconds);
   out += line;
   std::snprintf(line, sizeof line,
-                "%-10s %9s %9s %9s %10s %10s %10s %8s %6s %9s %8s %9s %9s %10s\n", "run", "mean ms",
-                "max ms", "wall s", "E drift", "E gain J", "rise5 J", "rise5 %", "@step", "|dp|",
-                "pen mm", "switches", "particles", "conv err");
+                "%-10s %9s %9s %9s %9s %9s %10s %10s %10s %8s %6s %9s %8s %9s %9s %10s\n", "run",
+                "mean ms", "p50 ms", "p99 ms", "max ms", "wall s", "E drift", "E gain J", "rise5 J",
+                "rise5 %", "@step", "|dp|", "pen mm", "switches", "particles", "conv err");
   out += line;
   for (const RunResult& r : c.runs) {
     const Rise rise = r.maxRise5();
     std::snprintf(
         line, sizeof line,
-        "%-10s %9.3f %9.3f %9.2f %+9.2f%% %10.4f %10.4f %7.2f%% %6zu %9.3f %8.2f %4d/%-4d %9u "
-        "%10.2g\n",
-        scenes::toString(r.mode), r.meanProfile.total, r.maxProfile.total, r.wallSeconds,
-        100.0 * r.energyDrift(), r.maxEnergyGain(), rise.rise, 100.0 * rise.rise / r.energyScale,
-        rise.to, r.momentumDrift(), 1000.0 * r.maxPenetration, r.switches, r.fractures,
-        r.maxParticles, std::max(r.conversion.maxLinearMomentum, r.conversion.maxAngularMomentum));
+        "%-10s %9.3f %9.3f %9.3f %9.3f %9.2f %+9.2f%% %10.4f %10.4f %7.2f%% %6zu %9.3f %8.2f "
+        "%4d/%-4d %9u %10.2g\n",
+        scenes::toString(r.mode), r.meanProfile.total, r.stepP50Ms, r.stepP99Ms, r.stepMaxMs,
+        r.wallSeconds, 100.0 * r.energyDrift(), r.maxEnergyGain(), rise.rise,
+        100.0 * rise.rise / r.energyScale, rise.to, r.momentumDrift(), 1000.0 * r.maxPenetration,
+        r.switches, r.fractures, r.maxParticles,
+        std::max(r.conversion.maxLinearMomentum, r.conversion.maxAngularMomentum));
     out += line;
   }
   char scale[160];

@@ -72,6 +72,9 @@ struct RunResult {
   Measures initial;                     ///< Before the first step.
   double energyScale = 0.0;             ///< J, energyScale() before the first step.
   StepProfile meanProfile, maxProfile;  ///< ms per stage over all steps.
+  /// Whole-step time (StepProfile::total) over the run's steps, ms: median, 99th percentile
+  /// (nearest rank) and largest. A game's frame budget is set by the largest.
+  double stepP50Ms = 0.0, stepP99Ms = 0.0, stepMaxMs = 0.0;
   double wallSeconds = 0.0;
   int switches = 0, toParticles = 0, toRigid = 0, fractures = 0, fragments = 0, quarantined = 0;
   std::uint32_t maxParticles = 0;

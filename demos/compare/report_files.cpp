@@ -1,4 +1,5 @@
 // The files of a comparison. summary.json holds per run: steps, mean and max ms per stage,
+// p50 / p99 / max of the whole step's ms,
 // energy (drift, max gain over E(0), largest rise within 5 steps, scale) and momentum drift,
 // max penetration, switches, particles, conversion errors.
 #include "report_files.h"
@@ -129,6 +130,7 @@ std::string summaryJson(const Comparison& c) {
     j["wallSeconds"] = r.wallSeconds;
     j["stepTimeMeanMs"] = profileJson(r.meanProfile);
     j["stepTimeMaxMs"] = profileJson(r.maxProfile);
+    j["stepTimeMs"] = {{"p50", r.stepP50Ms}, {"p99", r.stepP99Ms}, {"max", r.stepMaxMs}};
     j["energy"] = {{"initial", r.initial.energy()}, {"final", last.energy()},
                    {"drift", r.energyDrift()},      {"maxGain", r.maxEnergyGain()},
                    {"maxRise5", rise.rise},         {"maxRise5Fraction", rise.rise / r.energyScale},

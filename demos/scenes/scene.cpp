@@ -325,12 +325,21 @@ bridge::ShapeDesc readShape(const Reader& parent, const char* key) {
        "unknown shape \"" + type + "\" (expected one of: box, sphere, capsule, cylinder, cone)");
 }
 
+template <class F>
+void readArray(const Reader& r, const char* key, F&& each) {
+  if (!r.has(key)) return;
+  const json& a = r.raw(key);
+  if (!a.is_array()) fail(r.at(key), "must be an array");
+  for (std::size_t i = 0; i < a.size(); ++i) each(a[i], r.at(key) + "[" + std::to_string(i) + "]");
+}
+
 bridge::ClusterSettings readCluster(const Reader& parent) {
   bridge::ClusterSettings c;
   if (!parent.has("cluster")) return c;
-  const Reader r(parent.raw("cluster"), parent.at("cluster"),
-                 {"radius", "model", "stiffness", "diagonalLinks", "compliance", "breakable",
-                  "breakForce", "breakStrain", "minFragment"});
+  const Reader r(
+      parent.raw("cluster"), parent.at("cluster"),
+      {"radius", "model", "stiffness", "diagonalLinks", "compliance", "breakable", "breakForce",
+       "breakStrain", "minFragment", "smallFragments", "debrisLifetime", "preFracture"});
   c.particleRadius = r.positive("radius", c.particleRadius);
   sizeLimit(r.at("radius"), c.particleRadius);
   c.model =
@@ -349,6 +358,37 @@ bridge::ClusterSettings readCluster(const Reader& parent) {
       std::uint32_t(r.integer("minFragment", int(c.minFragmentParticles), 1, 1000000));
   if (c.breakable && !std::isfinite(c.breakForce) && !std::isfinite(c.breakStrain))
     fail(r.at("breakable"), "a breakable cluster needs breakForce or breakStrain");
+  c.smallFragments = r.choice<bridge::SmallFragments>(
+      "smallFragments", c.smallFragments,
+      {{"merge", bridge::SmallFragments::Merge}, {"debris", bridge::SmallFragments::Debris}});
+  c.debrisLifetime = r.positive("debrisLifetime", c.debrisLifetime);
+  limit(r.at("debrisLifetime"), c.debrisLifetime, 0.0, limits::kMaxRunSeconds, "s",
+        "limits::kMaxRunSeconds");
+  if (r.has("preFracture")) {
+    const Reader f(r.raw("preFracture"), r.at("preFracture"), {"seeds", "pieces", "weakening"});
+    bridge::PreFracture& pf = c.preFracture;
+    pf.pieces = std::uint32_t(f.integer("pieces", 0, 0, 4096));
+    pf.weakening = f.positive("weakening", pf.weakening);
+    if (pf.weakening > 1.0f)
+      fail(f.at("weakening"), "must be in (0, 1], got " + show(pf.weakening));
+    readArray(f, "seeds", [&](const json& e, const std::string& where) {
+      if (!e.is_array() || e.size() != 3) fail(where, "must be an array of 3 numbers");
+      Vec3 p;
+      for (int i = 0; i < 3; ++i) {
+        if (!e[std::size_t(i)].is_number()) fail(where, "must be an array of 3 numbers");
+        const double d = e[std::size_t(i)].get<double>();
+        if (!std::isfinite(d) || std::abs(d) > 1e30) fail(where, "must be finite");
+        p[i] = float(d);
+      }
+      extentLimit(where, p);
+      pf.seeds.push_back(p);
+    });
+    if (pf.seeds.size() > 4096) fail(f.at("seeds"), "at most 4096 seeds");
+    if (!pf.enabled()) fail(r.at("preFracture"), "needs seeds or pieces >= 2");
+    if (c.model == bridge::ClusterModel::ShapeMatching)
+      fail(r.at("preFracture"), "needs links: model must be distanceNetwork or both");
+    if (!c.breakable) fail(r.at("preFracture"), "needs breakable: true");
+  }
   return c;
 }
 
@@ -464,14 +504,6 @@ StaticDesc readStatic(const json& j, const std::string& path) {
   return s;
 }
 
-template <class F>
-void readArray(const Reader& r, const char* key, F&& each) {
-  if (!r.has(key)) return;
-  const json& a = r.raw(key);
-  if (!a.is_array()) fail(r.at(key), "must be an array");
-  for (std::size_t i = 0; i < a.size(); ++i) each(a[i], r.at(key) + "[" + std::to_string(i) + "]");
-}
-
 Scene readScene(const json& j) {
   const Reader r(j, "",
                  {"name", "description", "seconds", "world", "camera", "static", "bodies", "ropes",
@@ -483,7 +515,8 @@ Scene readScene(const json& j) {
   limit("seconds", s.seconds, 0.0, limits::kMaxRunSeconds, "s", "limits::kMaxRunSeconds");
   if (r.has("world")) {
     const Reader w(r.raw("world"), "world",
-                   {"dt", "substeps", "solverIterations", "gravity", "particleBudget"});
+                   {"dt", "substeps", "solverIterations", "gravity", "particleBudget",
+                    "maxFracturesPerStep", "maxSwitchesPerStep"});
     s.settings.fixedDt = w.positive("dt", s.settings.fixedDt);
     limit("world.dt", s.settings.fixedDt, limits::kMinDt, limits::kMaxDt, "s",
           "limits::kMinDt, kMaxDt");
@@ -495,6 +528,11 @@ Scene readScene(const json& j) {
           "limits::kMaxGravity");
     if (w.has("particleBudget"))
       s.settings.particleBudget = std::uint32_t(w.integer("particleBudget", 0, 1, 100000000));
+    // Per-step budgets of work (0: unlimited).
+    s.settings.maxFracturesPerStep =
+        std::uint32_t(w.integer("maxFracturesPerStep", 0, 0, int(limits::kMaxBodies)));
+    s.settings.maxSwitchesPerStep =
+        std::uint32_t(w.integer("maxSwitchesPerStep", 0, 0, int(limits::kMaxBodies)));
   }
   // The run a comparison makes: seconds at dt, a bounded number of steps.
   limit("seconds", std::ceil(double(s.seconds) / double(s.settings.fixedDt)), 1.0,

@@ -196,6 +196,8 @@ void HybridWorld::destroyBody(BodyId id) {
   // changes; a reused slot starts with no pending flags).
   std::erase(w.pendingSwitches, index);
   std::erase(w.pendingFractures, index);
+  std::erase(w.deferredSwitches, index);
+  std::erase(w.deferredFractures, index);
   w.releaseSlot(index);
   --w.liveBodies;
 }

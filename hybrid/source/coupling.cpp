@@ -238,6 +238,10 @@ void HybridWorld::Impl::stageGather() {
     groupMass.push_back(particles.mass(r.group));
     groupCentre.push_back(particles.centerOfMass(r.group));
   }
+  for (const pbd::GroupHandle d : debrisGroups) {
+    groupMass.push_back(particles.mass(d));
+    groupCentre.push_back(particles.centerOfMass(d));
+  }
   const float g = settings.gravity.norm();
   const Vec3 up = g > 0.0f ? Vec3(-settings.gravity / g) : Vec3::Zero();
   for (const detail::Rope& r : ropes)
@@ -245,6 +249,9 @@ void HybridWorld::Impl::stageGather() {
       groupBounds.push_back(
           inflate(particles.bounds(r.group),
                   maxSpeed(particles.velocities(r.group)) * dt + settings.particles.contactMargin));
+  for (const pbd::GroupHandle d : debrisGroups)
+    groupBounds.push_back(inflate(particles.bounds(d), maxSpeed(particles.velocities(d)) * dt +
+                                                           settings.particles.contactMargin));
   if (groupBounds.empty() && proxyCount == 0) return;  // all rigid: nothing to gather
   for (std::uint32_t i = 0; i < bodies.size(); ++i) {
     Body& b = bodies[i];

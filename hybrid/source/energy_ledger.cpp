@@ -53,6 +53,7 @@ double HybridWorld::Impl::ledgerSample(const char* stage) {
     ledgerBody[k] = e;
     total += e;
   }
+  for (const pbd::GroupHandle g : debrisGroups) total += groupEnergy(g);  // no body: no rise
   return total;
 }
 

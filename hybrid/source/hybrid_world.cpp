@@ -143,7 +143,15 @@ std::uint64_t HybridWorld::stateHash() const {
     for (const Vec3& x : w.particles.positions(r.group)) mixV(x);
     for (const Vec3& v : w.particles.velocities(r.group)) mixV(v);
   }
+  for (const pbd::GroupHandle g : w.debrisGroups) {
+    for (const Vec3& x : w.particles.positions(g)) mixV(x);
+    for (const Vec3& v : w.particles.velocities(g)) mixV(v);
+  }
   return h;
+}
+
+std::span<const pbd::GroupHandle> HybridWorld::debrisGroups() const {
+  return impl_->debrisGroups;
 }
 
 const pbd::ParticleWorld& HybridWorld::particleWorld() const {

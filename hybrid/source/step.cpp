@@ -41,7 +41,8 @@ const HybridStepReport& HybridWorld::step() {
     e.external = w.ledgerValid ? e.start - w.ledgerEnd : 0.0;
   }
   w.stageCommands();
-  if (ledger && (!w.switchEvents.empty() || !w.fractureEvents.empty()))
+  if (ledger &&
+      (!w.switchEvents.empty() || !w.fractureEvents.empty() || w.report.debris.removedPieces > 0))
     account(e.commands, "commands");
   lap(p.commands);
   w.stageRigidStep();

@@ -57,47 +57,109 @@ SwitchEvent switchEvent(BodyId body, Representation from, Representation to, Swi
 void HybridWorld::Impl::stageCommands() {
   // The particle world's contact list refers to the layout of the last step: read the counts
   // of the bodies about to turn rigid before any group is added or removed.
-  for (std::uint32_t i : pendingSwitches) {
+  auto readCounts = [this](std::uint32_t i) {
     Body& b = bodies[i];
     b.particle.contactsKnown = false;
     if (!b.alive || !b.pending.queued || b.rep != Representation::Particles ||
         b.pending.to != Representation::Rigid || b.policy.framesInRep == 0 || layoutChanged)
-      continue;
+      return;
     b.particle.lastContacts = particles.contactCount(b.particle.group);
     b.particle.contactsKnown = true;
-  }
+  };
+  for (std::uint32_t i : deferredSwitches) readCounts(i);
+  for (std::uint32_t i : pendingSwitches) readCounts(i);
   layoutChanged = false;
   switchEvents.clear();
   fractureEvents.clear();
   quarantined.clear();
-  // Fractures first (they destroy their parent), then switches, each in ascending body index.
-  std::sort(pendingFractures.begin(), pendingFractures.end());
-  for (std::size_t q = 0; q < pendingFractures.size(); ++q) {
-    const std::uint32_t i = pendingFractures[q];
+  removeExpiredDebris();
+  // The work of this step: what earlier budgets deferred (in its order), then this step's
+  // requests in ascending body index; at most `budget` of it (0: all), the rest deferred.
+  auto order = [this](std::vector<std::uint32_t>& deferred, std::vector<std::uint32_t>& pending) {
+    std::sort(pending.begin(), pending.end());
+    workQueue.clear();
+    workQueue.insert(workQueue.end(), deferred.begin(), deferred.end());
+    workQueue.insert(workQueue.end(), pending.begin(), pending.end());
+    deferred.clear();
+    pending.clear();
+  };
+  // Fractures first (they destroy their parent), then switches.
+  order(deferredFractures, pendingFractures);
+  std::uint32_t done = 0;
+  for (std::size_t q = 0; q < workQueue.size(); ++q) {
+    const std::uint32_t i = workQueue[q];
     if (!bodies[i].alive || !bodies[i].pending.fracture) continue;
+    if (settings.maxFracturesPerStep > 0 && done >= settings.maxFracturesPerStep) {
+      deferredFractures.push_back(i);  // stays pending.fracture
+      continue;
+    }
     bodies[i].pending.fracture = false;
-    if (bodies[i].rep == Representation::Particles) fracture(i);
+    if (bodies[i].rep != Representation::Particles) continue;
+    const std::size_t before = fractureEvents.size();
+    fracture(i);
+    done += fractureEvents.size() > before;  // links broke but it held together: not counted
   }
-  pendingFractures.clear();
-  std::sort(pendingSwitches.begin(), pendingSwitches.end());
-  for (std::size_t q = 0; q < pendingSwitches.size(); ++q) {
-    const std::uint32_t i = pendingSwitches[q];
+  order(deferredSwitches, pendingSwitches);
+  done = 0;
+  for (std::size_t q = 0; q < workQueue.size(); ++q) {
+    const std::uint32_t i = workQueue[q];
     Body& b = bodies[i];
     if (!b.alive || !b.pending.queued) continue;
+    if (b.pending.to == b.rep) {
+      b.pending.queued = false;
+      continue;
+    }
+    if (settings.maxSwitchesPerStep > 0 && done >= settings.maxSwitchesPerStep) {
+      deferredSwitches.push_back(i);  // stays pending.queued
+      continue;
+    }
     b.pending.queued = false;
-    if (b.pending.to == b.rep) continue;
-    if (b.pending.to == Representation::Particles)
-      toParticles(i, b.pending.cause);
-    else
-      toRigid(i, b.pending.cause);
+    // A refused switch (over the particle budget, non-finite state) does not count.
+    if (b.pending.to == Representation::Particles ? toParticles(i, b.pending.cause)
+                                                  : toRigid(i, b.pending.cause))
+      ++done;
   }
-  pendingSwitches.clear();
+  report.debris.livePieces = std::uint32_t(debrisGroups.size());
+  report.debris.liveParticles = debrisParticles;
+  report.deferredFractures = std::uint32_t(deferredFractures.size());
+  report.deferredSwitches = std::uint32_t(deferredSwitches.size());
   // Joints whose ends changed representation become Bullet constraints or particle-world
   // joints (joints.cpp).
   if (!switchEvents.empty() || !fractureEvents.empty()) refreshJoints();
   // The removed groups' storage goes here, in one pass for all of this step's switches and
   // fractures, so the commands stage carries their whole cost (the particle step would do it).
   particles.compact();
+}
+
+void HybridWorld::Impl::removeExpiredDebris() {
+  DebrisReport& d = report.debris;
+  d = DebrisReport{};
+  std::size_t kept = 0;
+  for (std::size_t k = 0; k < debrisGroups.size(); ++k) {
+    const pbd::GroupHandle g = debrisGroups[k];
+    if (debrisExpiry[k] > steps) {
+      debrisGroups[kept] = g;
+      debrisExpiry[kept] = debrisExpiry[k];
+      ++kept;
+      continue;
+    }
+    const auto x = particles.positions(g);
+    const auto v = particles.velocities(g);
+    const auto m = particles.masses(g);
+    for (std::size_t i = 0; i < x.size(); ++i) {
+      const Eigen::Vector3d p = double(m[i]) * v[i].cast<double>();
+      d.removedMass += double(m[i]);
+      d.removedLinearMomentum += p;
+      d.removedAngularMomentum += x[i].cast<double>().cross(p);
+    }
+    d.removedEnergy += groupEnergy(g);
+    d.removedParticles += std::uint32_t(x.size());
+    ++d.removedPieces;
+    debrisParticles -= std::uint32_t(x.size());
+    particles.removeGroup(g);
+  }
+  debrisGroups.resize(kept);
+  debrisExpiry.resize(kept);
 }
 
 void HybridWorld::requestSwitch(BodyId id, Representation to) {
@@ -122,6 +184,7 @@ void HybridWorld::Impl::queueSwitch(std::uint32_t index, Representation to, Swit
     if (b.pending.queued) {
       b.pending.queued = false;
       std::erase(pendingSwitches, index);
+      std::erase(deferredSwitches, index);
     }
     return;
   }
@@ -289,6 +352,21 @@ void HybridWorld::Impl::fracture(std::uint32_t index) {
   }
   const BodyDef parentDef = parent.def;
   const pbd::GroupHandle parentGroup = parent.particle.group;
+  // Debris pieces become particle groups of their own: their particles' state, read before
+  // the parent's group goes.
+  std::vector<pbd::GroupDef> debris;
+  for (const bridge::Fragment& f : fragments) {
+    if (!f.debris) continue;
+    const auto x = particles.positions(parentGroup);
+    const auto v = particles.velocities(parentGroup);
+    pbd::GroupDef g;
+    g.material = t.settings.material;
+    g.filter = parentDef.filter;
+    g.sensor = parentDef.sensor;  // no owner: debris is no body
+    for (std::uint32_t i : f.particles)
+      g.particles.push_back({x[i], v[i], t.masses[i], t.settings.particleRadius, false});
+    debris.push_back(std::move(g));
+  }
   removeJointsOf(index);  // a fractured body's joints go with it (hybrid/README.md, "Joints")
   if (parent.proxy.handle.isSet()) removeProxy(parent);
   particles.removeGroup(parentGroup);
@@ -297,7 +375,25 @@ void HybridWorld::Impl::fracture(std::uint32_t index) {
   releaseSlot(index);
   --liveBodies;
 
+  const std::uint64_t expiry =
+      steps + std::max<std::uint64_t>(1, std::uint64_t(std::ceil(double(t.settings.debrisLifetime) /
+                                                                 double(settings.fixedDt))));
+  for (const pbd::GroupDef& g : debris) {
+    const pbd::GroupHandle h = particles.addGroup(g);
+    debrisGroups.push_back(h);
+    debrisExpiry.push_back(expiry);
+    debrisParticles += std::uint32_t(g.particles.size());
+    ++e.debrisPieces;
+    e.debrisParticles += std::uint32_t(g.particles.size());
+    for (const pbd::ParticleDef& q : g.particles) {
+      const Eigen::Vector3d p = double(q.mass) * q.velocity.cast<double>();
+      e.debrisMass += q.mass;
+      e.linearMomentumAfter += p;
+      e.angularMomentumAfter += q.position.cast<double>().cross(p);
+    }
+  }
   for (bridge::Fragment& f : fragments) {
+    if (f.debris) continue;
     const bridge::RigidState& s = f.state;
     e.linearMomentumAfter += s.linearMomentum();
     e.angularMomentumAfter +=

@@ -51,6 +51,12 @@ struct KeyWriter {
     raw(c.breakStrain);
     raw(c.maxParticles);
     raw(c.minFragmentParticles);
+    raw(c.smallFragments);
+    raw(c.debrisLifetime);
+    raw(c.preFracture.seeds.size());
+    for (const Vec3& p : c.preFracture.seeds) vec(p);
+    raw(c.preFracture.pieces);
+    raw(c.preFracture.weakening);
     raw(c.material.staticFriction);
     raw(c.material.kineticFriction);
     raw(c.material.restitution);

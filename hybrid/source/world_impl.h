@@ -215,6 +215,17 @@ struct HybridWorld::Impl {
   // Queues of the next step's stage 1 (body indices; sorted before use).
   std::vector<std::uint32_t> pendingSwitches;
   std::vector<std::uint32_t> pendingFractures;
+  // Work left over by the per-step budgets (HybridSettings::maxSwitchesPerStep and
+  // maxFracturesPerStep), in order: applied before the pending queues in the next step.
+  std::vector<std::uint32_t> deferredSwitches;
+  std::vector<std::uint32_t> deferredFractures;
+  std::vector<std::uint32_t> workQueue;  // stage 1 scratch: deferred then pending
+  // Debris (ClusterSettings::smallFragments = Debris): groups, oldest first, and the step at
+  // which each is removed.
+  std::vector<pbd::GroupHandle> debrisGroups;
+  std::vector<std::uint64_t> debrisExpiry;
+  std::uint32_t debrisParticles = 0;
+  void removeExpiredDebris();
   std::vector<std::uint32_t> pendingTargets;  // kinematic bodies with a target for stage 2
 
   // Regions of interest.

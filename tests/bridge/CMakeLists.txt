@@ -5,6 +5,7 @@ add_executable(chimera_bridge_tests
   test_conversion.cpp
   test_bullet_translation.cpp
   test_fragments.cpp
+  test_prefracture.cpp
   test_skinning.cpp
   test_bad_input.cpp
   test_world_cluster.cpp)

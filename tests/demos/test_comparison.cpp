@@ -46,6 +46,12 @@ void expectSummaryFields(const nlohmann::json& run, int steps) {
     for (const char* stage : {"commands", "rigidStep", "gather", "particleStep", "writeBack",
                               "policies", "report", "total"})
       EXPECT_GE(run.at(profile).at(stage).get<double>(), 0.0) << profile << "." << stage;
+  // Whole-step percentiles: ordered, and the largest is the largest total of the profile.
+  const nlohmann::json& st = run.at("stepTimeMs");
+  EXPECT_GT(st.at("p50").get<double>(), 0.0);
+  EXPECT_LE(st.at("p50").get<double>(), st.at("p99").get<double>());
+  EXPECT_LE(st.at("p99").get<double>(), st.at("max").get<double>());
+  EXPECT_EQ(st.at("max").get<double>(), run.at("stepTimeMaxMs").at("total").get<double>());
   for (const char* f : {"initial", "final", "drift", "maxGain", "maxRise5", "maxRise5Fraction",
                         "maxRiseStep", "maxRiseFromStep", "scale"})
     EXPECT_TRUE(run.at("energy").contains(f)) << f;

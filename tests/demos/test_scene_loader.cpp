@@ -71,6 +71,32 @@ TEST(Scenes, GridCopiesABodyWithRowOffsets) {
   EXPECT_NEAR(w.world().centerOfMass(ids[4]).y(), 0.31f, 1e-5f);
 }
 
+// The pre-fracture and debris fields reach the body's ClusterSettings: seeds (body frame) or a
+// count, the weakening, the small-fragment mode and the debris lifetime.
+TEST(Scenes, PreFractureAndDebrisFieldsReachTheClusterSettings) {
+  const Scene s = parseScene(
+      withBody(R"({"name": "brick", "shape": {"type": "box", "half": [0.4, 0.2, 0.2]}, "mass": 1,
+                   "position": [0, 1, 0], "cluster": {"model": "distanceNetwork", "breakable": true,
+                   "breakStrain": 0.5, "minFragment": 4, "smallFragments": "debris",
+                   "debrisLifetime": 0.75, "preFracture": {"seeds": [[-0.2, 0, 0], [0.2, 0, 0]],
+                   "weakening": 0.25}}}, {"name": "b2", "shape": {"type": "box",
+                   "half": [0.4, 0.2, 0.2]}, "mass": 1, "position": [2, 1, 0], "cluster":
+                   {"model": "both", "breakable": true, "breakForce": 50, "preFracture":
+                   {"pieces": 3}}})"),
+      "prefracture.json");
+  ASSERT_EQ(s.bodies.size(), 2u);
+  const bridge::ClusterSettings& a = s.bodies[0].def.cluster;
+  EXPECT_EQ(a.smallFragments, bridge::SmallFragments::Debris);
+  EXPECT_EQ(a.debrisLifetime, 0.75f);
+  ASSERT_EQ(a.preFracture.seeds.size(), 2u);
+  EXPECT_EQ(a.preFracture.seeds[1], Vec3(0.2f, 0.0f, 0.0f));
+  EXPECT_EQ(a.preFracture.weakening, 0.25f);
+  const bridge::ClusterSettings& b = s.bodies[1].def.cluster;
+  EXPECT_EQ(b.smallFragments, bridge::SmallFragments::Merge);
+  EXPECT_EQ(b.preFracture.pieces, 3u);
+  EXPECT_EQ(b.preFracture.weakening, bridge::PreFracture{}.weakening);
+}
+
 struct BadCase {
   const char* what;
   std::string text;
@@ -128,6 +154,28 @@ TEST(Scenes, BadFilesNameTheFileTheFieldAndTheReason) {
            R"({"name": "b", "shape": {"type": "sphere", "radius": 0.2}, "mass": 1, "position": [0, 1, 0],
                     "grid": {"count": [2.5, 1, 1], "spacing": [1, 0, 0]}})"),
        "bodies[0].grid.count", "integers"},
+      {"pre-fracture weakening above 1",
+       withBody(R"({"name": "b", "shape": {"type": "box", "half": [0.2, 0.2, 0.2]}, "mass": 1,
+                    "position": [0, 1, 0], "cluster": {"model": "distanceNetwork", "breakable": true,
+                    "breakStrain": 0.1, "preFracture": {"pieces": 3, "weakening": 2}}})"),
+       "bodies[0].cluster.preFracture.weakening", "(0, 1]"},
+      {"pre-fracture seed not a vector",
+       withBody(R"({"name": "b", "shape": {"type": "box", "half": [0.2, 0.2, 0.2]}, "mass": 1,
+                    "position": [0, 1, 0], "cluster": {"model": "distanceNetwork", "breakable": true,
+                    "breakStrain": 0.1, "preFracture": {"seeds": [[0, 0, 0], [1, 2]]}}})"),
+       "bodies[0].cluster.preFracture.seeds[1]", "array of 3 numbers"},
+      {"pre-fracture without links",
+       withBody(R"({"name": "b", "shape": {"type": "box", "half": [0.2, 0.2, 0.2]}, "mass": 1,
+                    "position": [0, 1, 0], "cluster": {"preFracture": {"pieces": 3}}})"),
+       "bodies[0].cluster.preFracture", "needs links"},
+      {"unknown small-fragment mode",
+       withBody(R"({"name": "b", "shape": {"type": "box", "half": [0.2, 0.2, 0.2]}, "mass": 1,
+                    "position": [0, 1, 0], "cluster": {"smallFragments": "dust"}})"),
+       "bodies[0].cluster.smallFragments", "unknown value \"dust\""},
+      {"zero debris lifetime",
+       withBody(R"({"name": "b", "shape": {"type": "box", "half": [0.2, 0.2, 0.2]}, "mass": 1,
+                    "position": [0, 1, 0], "cluster": {"debrisLifetime": 0}})"),
+       "bodies[0].cluster.debrisLifetime", "must be > 0"},
       // Refused by HybridWorld itself (a box smaller than one particle cannot be sampled): the
       // loader builds the scene once, so this is found at load time too.
       {"body that cannot be sampled",

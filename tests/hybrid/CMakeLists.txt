@@ -5,6 +5,8 @@ add_executable(chimera_hybrid_tests
   test_switching.cpp
   test_coupling.cpp
   test_policies.cpp
+  test_prefracture.cpp
+  test_debris.cpp
   test_determinism.cpp
   test_bad_input.cpp
   test_energy.cpp

@@ -22,6 +22,34 @@ enum class ClusterModel : std::uint8_t {
   Both              ///< Both of the above.
 };
 
+/// Voronoi pre-fracture (bridge/README.md, "Pre-fracture"): the particles are grouped into
+/// pieces by their nearest seed (lattice positions in the body frame, before any inertia map),
+/// and the links between two pieces break at `weakening` times ClusterSettings::breakForce and
+/// breakStrain, so a hard hit cracks the body along the pieces' faces first: a few chunks, not
+/// powder. Needs a distance network (ClusterModel::DistanceNetwork or Both) and `breakable`.
+struct PreFracture {
+  /// Seeds, m, body frame (the frame of the ShapeDesc). When set, `pieces` is ignored.
+  std::vector<pbd::Vec3> seeds;
+  /// When `seeds` is empty: this many seeds chosen among the lattice points by farthest point
+  /// sampling (the first is the point farthest from the lattice centroid, each next one the
+  /// point farthest from those chosen; ties: lowest index), so the same body always gets the
+  /// same pieces. 0 and 1: no pre-fracture. More than the particles: one piece per particle.
+  std::uint32_t pieces = 0;
+  /// In (0, 1]: links across pieces break at weakening * breakForce and
+  /// weakening * breakStrain; links inside a piece at breakForce and breakStrain.
+  float weakening = 0.2f;
+  /// True when the settings ask for pieces.
+  bool enabled() const { return !seeds.empty() || pieces > 1; }
+};
+
+/// What splitFragments does with a piece of fewer than ClusterSettings::minFragmentParticles.
+enum class SmallFragments : std::uint8_t {
+  Merge,  ///< It joins its largest neighbour (bridge/README.md, "Minimum fragment size").
+  /// It stays as debris: free particles (no links, never a rigid body) that HybridWorld removes
+  /// after ClusterSettings::debrisLifetime (hybrid/README.md, "Debris").
+  Debris
+};
+
 /// How to sample and connect a cluster. Defaults: a rigid shape-matching cluster of particles of
 /// radius 5 cm on a lattice of spacing 2 * radius.
 struct ClusterSettings {
@@ -42,6 +70,12 @@ struct ClusterSettings {
   /// piece it had links to (bridge/README.md, "Fragments"), so no single-particle fragments
   /// fly off. 0 and 1: every piece is kept.
   std::uint32_t minFragmentParticles = 1;
+  /// What happens to pieces under minFragmentParticles: merged (default) or debris.
+  SmallFragments smallFragments = SmallFragments::Merge;
+  /// s, finite and > 0: how long debris particles live before HybridWorld removes them.
+  float debrisLifetime = 1.0f;
+  /// Voronoi pre-fracture (off by default).
+  PreFracture preFracture;
   pbd::Material material;  ///< Surface material of the particle group.
 };
 
@@ -49,6 +83,9 @@ struct ClusterSettings {
 struct ClusterLink {
   std::uint32_t a = 0, b = 0;
   float restLength = 0.0f;
+  /// The link joins two pre-fracture pieces (ClusterTemplate::pieces): it breaks at
+  /// PreFracture::weakening times the cluster's breakForce and breakStrain.
+  bool acrossPieces = false;
 };
 
 /// How buildClusterTemplate met the moments (see bridge/README.md, "Sampling").
@@ -80,6 +117,14 @@ struct ClusterTemplate {
   /// exact with the particles at their lattice positions (samplingPath).
   std::vector<float> masses;
   std::vector<ClusterLink> links;  ///< Empty unless the model has a distance network.
+  /// Pre-fracture piece of each particle (ClusterSettings::preFracture), pieces numbered in
+  /// the order of their seeds; empty without pre-fracture. A piece whose seed is nearest to no
+  /// particle has no particles.
+  std::vector<std::uint32_t> pieces;
+  /// The seeds of the pieces (the user's, or those farthest point sampling chose), m, in the
+  /// frame of the shape; empty without pre-fracture and in fragments' templates (their pieces
+  /// carry over, the seeds' frame does not).
+  std::vector<pbd::Vec3> pieceSeeds;
   /// The affine map from the raw lattice points p_i (body frame, the frame of the shape) to the
   /// rest offsets: r_i = inertiaMap p_i + samplingShift. Identity and zero on the mass paths
   /// (positions stay where the lattice put them, inside the surface; the masses put the centre

@@ -40,8 +40,31 @@ struct FractureEvent {
   bridge::Vec3d linearMomentumBefore = bridge::Vec3d::Zero();  ///< Parent's, kg m/s.
   /// Parent's about the world origin, kg m^2/s (the sum of the fragments' is comparable).
   bridge::Vec3d angularMomentumBefore = bridge::Vec3d::Zero();
-  bridge::Vec3d linearMomentumAfter = bridge::Vec3d::Zero();   ///< Sum over fragments.
+  /// Sum over fragments and debris, kg m/s.
+  bridge::Vec3d linearMomentumAfter = bridge::Vec3d::Zero();
   bridge::Vec3d angularMomentumAfter = bridge::Vec3d::Zero();  ///< Sum, about the origin.
+  /// Pieces kept as debris particles (ClusterSettings::smallFragments = Debris), not bodies.
+  std::uint32_t debrisPieces = 0;
+  std::uint32_t debrisParticles = 0;  ///< Their particles.
+  float debrisMass = 0.0f;            ///< Their mass, kg.
+};
+
+/// Debris of the step (hybrid/README.md, "Debris"): pieces of a fracture under
+/// ClusterSettings::minFragmentParticles kept as free particles (SmallFragments::Debris) and
+/// removed once their lifetime is over, in stage 1 of the step that reports them. What leaves
+/// the world with them is reported here (counters only: no allocation).
+struct DebrisReport {
+  std::uint32_t livePieces = 0;        ///< Debris pieces in the world after the step.
+  std::uint32_t liveParticles = 0;     ///< Their particles.
+  std::uint32_t removedPieces = 0;     ///< Pieces removed this step.
+  std::uint32_t removedParticles = 0;  ///< Their particles.
+  double removedMass = 0.0;            ///< kg removed this step.
+  /// Linear momentum, kg m/s, and angular momentum about the world origin, kg m^2/s, that left
+  /// the world with the removed debris.
+  bridge::Vec3d removedLinearMomentum = bridge::Vec3d::Zero();
+  bridge::Vec3d removedAngularMomentum = bridge::Vec3d::Zero();
+  /// Energy (kinetic + potential -m g.x) that left with it, J: part of EnergyLedger::commands.
+  double removedEnergy = 0.0;
 };
 
 /// Where a touching pair is in its life (ContactEvent).
@@ -99,9 +122,10 @@ struct StepProfile {
 /// destructions). A stage that should only dissipate (contacts, coupling) shows a positive
 /// entry when it made energy: see hybrid/README.md, "Energy ledger".
 struct EnergyLedger {
-  double start = 0.0;         ///< Before stage 1.
-  double external = 0.0;      ///< Since the previous step's end (user calls between steps).
-  double commands = 0.0;      ///< Stage 1: switches and fractures.
+  double start = 0.0;     ///< Before stage 1.
+  double external = 0.0;  ///< Since the previous step's end (user calls between steps).
+  /// Stage 1: switches, fractures and debris removal (DebrisReport::removedEnergy).
+  double commands = 0.0;
   double rigidStep = 0.0;     ///< Stage 2: Bullet's step (rigid bodies, user forces on them).
   double particleStep = 0.0;  ///< Stage 4: particle sub-steps (particle bodies and ropes).
   double writeBack = 0.0;     ///< Stage 5: the particles' impulses written onto Bullet bodies.
@@ -133,6 +157,12 @@ struct HybridStepReport {
   /// bodies by index before static geometry by index. Ends appear once, in the step after the
   /// last touch; a destroyed body's or removed static's pairs end without an event.
   std::span<const ContactEvent> contacts;
+  DebrisReport debris;  ///< Debris created and removed (ClusterSettings::smallFragments).
+  /// Fractures and switches left queued after this step's stage 1 by
+  /// HybridSettings::maxFracturesPerStep and maxSwitchesPerStep, to be applied in later steps
+  /// in the order they were queued.
+  std::uint32_t deferredFractures = 0;
+  std::uint32_t deferredSwitches = 0;
 };
 
 }  // namespace chimera

@@ -84,6 +84,12 @@ struct HybridSettings {
   /// world's contact summaries (pbd::WorldSettings::contactSummaries is set from this), merged
   /// per pair each step. O(manifolds + particle contacts).
   bool contactEvents = true;
+  /// Budget of work per step (hybrid/README.md, "Budgets"): at most this many fractures and
+  /// this many switches are applied in a step's stage 1; the rest stay queued, in the order
+  /// they were queued (within one step: ascending body index), and go first in later steps.
+  /// 0: unlimited (every queued fracture and switch is applied at once).
+  std::uint32_t maxFracturesPerStep = 0;
+  std::uint32_t maxSwitchesPerStep = 0;  ///< See maxFracturesPerStep.
 };
 
 /// A rope (chain of particles joined by distance constraints), optionally pinned two-way to
@@ -254,6 +260,10 @@ class HybridWorld {
   /// Particle positions of a body in Particles (empty in Rigid). Invalidated by any structural
   /// change (creation, destruction, switch).
   std::span<const Vec3> particlePositions(BodyId id) const;
+  /// Particle groups of the live debris (ClusterSettings::smallFragments = Debris), oldest
+  /// first; invalidated by the next step. Debris is no body: it collides with static geometry,
+  /// particle bodies and rigid bodies (through their proxies), and is not seen by queries.
+  std::span<const pbd::GroupHandle> debrisGroups() const;
 
   // ---- spatial queries (both representations; hybrid/README.md, "Spatial queries") ----
 

@@ -1,0 +1,241 @@
+// Debris (ClusterSettings::smallFragments = Debris) and the per-step budgets of fractures and
+// switches (HybridSettings::maxFracturesPerStep, maxSwitchesPerStep).
+#include "hybrid_fixtures.h"
+
+namespace chimera::test {
+namespace {
+
+// A brick (0.6 x 0.3 x 0.3 m, 3 kg) in particles, spinning at 15 rad/s about z in free flight,
+// pre-fractured by two seeds: its +x+y+z corner and its centre. Links inside a piece hold
+// 1000 N, links across pieces 1 N (weakening 1e-3), less than the centripetal pull on the
+// corner piece (its mass ~0.3 kg at ~0.3 m: ~20 N), so the corner tears off in the first steps.
+// With minFragment 12 and Debris the corner piece (fewer particles, asserted) becomes debris.
+BodyDef spinningBrick(const Vec3& at,
+                      bridge::SmallFragments mode = bridge::SmallFragments::Debris) {
+  BodyDef d = boxDef(Vec3(0.3f, 0.15f, 0.15f), 3.0f, at, Representation::Particles);
+  d.cluster.model = bridge::ClusterModel::DistanceNetwork;
+  d.cluster.breakable = true;
+  d.cluster.breakForce = 1000.0f;
+  d.cluster.preFracture.seeds = {Vec3(0.3f, 0.15f, 0.15f), Vec3::Zero()};
+  d.cluster.preFracture.weakening = 1e-3f;
+  d.cluster.minFragmentParticles = 12;
+  d.cluster.smallFragments = mode;
+  d.cluster.debrisLifetime = 0.5f;
+  d.policies.fracture.enabled = true;
+  d.angularVelocity = Vec3(0, 0, 15.0f);
+  return d;
+}
+
+std::size_t cornerPieceSize(const HybridWorld& w, BodyId id) {
+  const auto t = w.clusterTemplate(id);
+  return std::size_t(std::count(t->pieces.begin(), t->pieces.end(), 0u));
+}
+
+struct DebrisRun {
+  HybridWorld w;
+  BodyId brick;
+  std::vector<FractureEvent> fractures;
+  int fractureStep = -1;
+};
+
+// Steps until the first fracture (at most 60 steps).
+void runToFracture(DebrisRun& r) {
+  for (int i = 0; i < 60 && r.fractures.empty(); ++i) {
+    const HybridStepReport& rep = r.w.step();
+    for (const FractureEvent& e : rep.fractures) r.fractures.push_back(e);
+    if (!r.fractures.empty()) r.fractureStep = i;
+  }
+}
+
+// The corner tears off as debris, not as a body: the fracture reports one rigid fragment and
+// one debris piece of the corner's particles and mass (1e-6 relative: a float sum), the world
+// has one body (the fragment) and one debris group; linear and angular momentum across the
+// fracture, debris included, to 1e-5 relative (float state; the existing fracture tests hold
+// 1e-4 and 1e-3 with a contact in the same step). Every debris particle then flies on the
+// analytic parabola x0 + v0 t + g t^2 / 2 from its state at the end of the fracture's step:
+// within 1e-4 m over 0.5 s (the sub-step predictor is exact for constant acceleration; what is
+// left is float rounding of positions near 10 m, ~1e-6 m per sub-step over 300 sub-steps;
+// measured 4.9e-6 m).
+// After its lifetime (0.5 s = 30 steps after the fracture's step) the debris is gone in one step
+// that reports it: 1 piece, its particles, its mass (1e-6), the momentum it carried (m (v0 + g
+// t), 1e-4 relative: the float velocities of 30 steps of gravity), and its energy, which is the
+// whole stage-1 entry of the ledger that step (1e-9 J: no switch or fracture in that step).
+TEST(Debris, SmallPiecesFlyBallisticallyAndAreRemovedAfterTheirLifetime) {
+  DebrisRun r;
+  r.brick = r.w.createBody(spinningBrick(Vec3(0, 10, 0)));
+  const std::size_t corner = cornerPieceSize(r.w, r.brick);
+  std::printf("[ debris  ] corner piece %zu of %zu particles\n", corner,
+              r.w.clusterTemplate(r.brick)->size());
+  ASSERT_GT(corner, 0u);
+  ASSERT_LT(corner, 12u) << "the corner piece must be under minFragment";
+  double cornerMass = 0.0;
+  {
+    const auto t = r.w.clusterTemplate(r.brick);
+    for (std::size_t i = 0; i < t->size(); ++i)
+      if (t->pieces[i] == 0) cornerMass += t->masses[i];
+  }
+  runToFracture(r);
+  ASSERT_EQ(r.fractures.size(), 1u) << "the corner never tore off";
+  const FractureEvent& e = r.fractures[0];
+  std::printf(
+      "[ debris  ] fracture at step %d: %zu fragment(s), %u debris piece(s) of %u "
+      "particles, %.4f kg\n",
+      r.fractureStep, e.fragments.size(), e.debrisPieces, e.debrisParticles, e.debrisMass);
+  ASSERT_EQ(e.fragments.size(), 1u);
+  EXPECT_EQ(e.debrisPieces, 1u);
+  EXPECT_EQ(e.debrisParticles, corner);
+  EXPECT_NEAR(e.debrisMass, cornerMass, 1e-6 * cornerMass);
+  EXPECT_LE((e.linearMomentumAfter - e.linearMomentumBefore).norm(),
+            1e-5 * e.linearMomentumBefore.norm());
+  EXPECT_LE((e.angularMomentumAfter - e.angularMomentumBefore).norm(),
+            1e-5 * e.angularMomentumBefore.norm());
+  EXPECT_EQ(r.w.bodies().size(), 1u);
+  EXPECT_EQ(r.w.representation(e.fragments[0]), Representation::Rigid);
+  ASSERT_EQ(r.w.debrisGroups().size(), 1u);
+  EXPECT_EQ(r.w.lastReport().debris.livePieces, 1u);
+  EXPECT_EQ(r.w.lastReport().debris.liveParticles, corner);
+
+  const pbd::ParticleWorld& pw = r.w.particleWorld();
+  const pbd::GroupHandle g = r.w.debrisGroups()[0];
+  const std::vector<Vec3> x0(pw.positions(g).begin(), pw.positions(g).end());
+  const std::vector<Vec3> v0(pw.velocities(g).begin(), pw.velocities(g).end());
+  const std::vector<float> m(pw.masses(g).begin(), pw.masses(g).end());
+  const Vec3 grav = r.w.settings().gravity;
+  const float dt = r.w.settings().fixedDt;
+  double worst = 0.0;
+  int removedAt = -1;
+  DebrisReport removed;
+  double ledgerCommands = 0.0;
+  for (int k = 1; k <= 40 && removedAt < 0; ++k) {
+    const HybridStepReport& rep = r.w.step();
+    if (rep.debris.removedPieces > 0) {
+      removedAt = k;
+      removed = rep.debris;
+      ledgerCommands = rep.energy.commands;
+      break;
+    }
+    EXPECT_TRUE(rep.fractures.empty());
+    ASSERT_EQ(r.w.debrisGroups().size(), 1u);
+    const double t = double(k) * dt;
+    const auto x = pw.positions(r.w.debrisGroups()[0]);
+    for (std::size_t i = 0; i < x.size(); ++i) {
+      const Eigen::Vector3d want =
+          x0[i].cast<double>() + v0[i].cast<double>() * t + 0.5 * grav.cast<double>() * t * t;
+      worst = std::max(worst, (x[i].cast<double>() - want).norm());
+    }
+  }
+  std::printf("[ debris  ] parabola error %.2e m, removed after %d steps\n", worst, removedAt);
+  EXPECT_LE(worst, 1e-4);
+  EXPECT_EQ(removedAt, 30);
+  EXPECT_TRUE(r.w.debrisGroups().empty());
+  EXPECT_EQ(removed.removedPieces, 1u);
+  EXPECT_EQ(removed.removedParticles, corner);
+  EXPECT_EQ(removed.livePieces, 0u);
+  EXPECT_NEAR(removed.removedMass, cornerMass, 1e-6 * cornerMass);
+  Eigen::Vector3d p = Eigen::Vector3d::Zero();
+  double energy = 0.0;
+  const double t = double(removedAt - 1) * dt;  // the debris' last step was removedAt - 1
+  for (std::size_t i = 0; i < m.size(); ++i) {
+    const Eigen::Vector3d v = v0[i].cast<double>() + grav.cast<double>() * t;
+    p += double(m[i]) * v;
+    const Eigen::Vector3d x =
+        x0[i].cast<double>() + v0[i].cast<double>() * t + 0.5 * grav.cast<double>() * t * t;
+    energy += 0.5 * double(m[i]) * v.squaredNorm() - double(m[i]) * grav.cast<double>().dot(x);
+  }
+  EXPECT_LE((removed.removedLinearMomentum - p).norm(), 1e-4 * p.norm());
+  EXPECT_NEAR(removed.removedEnergy, energy, 1e-4 * std::abs(energy));
+  EXPECT_NEAR(ledgerCommands, -removed.removedEnergy, 1e-9);
+  EXPECT_EQ(pw.particleCount(), 0u);  // the fragment is rigid, the debris gone
+}
+
+// The same brick with SmallFragments::Merge: the corner joins the rest (it is the rest's only
+// neighbour), so the brick does not fracture and no debris appears.
+TEST(Debris, MergeModeKeepsTheCornerOnTheBrick) {
+  DebrisRun r;
+  r.brick = r.w.createBody(spinningBrick(Vec3(0, 10, 0), bridge::SmallFragments::Merge));
+  runToFracture(r);
+  EXPECT_TRUE(r.fractures.empty());
+  EXPECT_TRUE(r.w.debrisGroups().empty());
+  EXPECT_TRUE(r.w.contains(r.brick));
+}
+
+// ---- budgets ----
+
+// Six rigid boxes asked to turn to particles in one step, at most 2 switches per step: bodies
+// 0 and 1 switch in the first step, 2 and 3 in the second, 4 and 5 in the third, and each
+// report says how many are still queued (4, 2, 0). A box asked later with a lower index waits
+// behind the boxes already deferred (the queue drains in the order it was filled).
+TEST(Budget, SwitchesBeyondTheBudgetAreDeferredInOrder) {
+  HybridSettings s;
+  s.gravity = Vec3::Zero();
+  s.maxSwitchesPerStep = 2;
+  HybridWorld w(s);
+  std::vector<BodyId> ids;
+  for (int i = 0; i < 7; ++i)
+    ids.push_back(w.createBody(boxDef(Vec3::Constant(0.2f), 1.0f, Vec3(1.0f * i, 0, 0))));
+  for (int i = 1; i < 7; ++i) w.requestSwitch(ids[i], Representation::Particles);
+  std::vector<std::vector<std::uint32_t>> switched;
+  std::vector<std::uint32_t> deferred;
+  for (int step = 0; step < 4; ++step) {
+    if (step == 1) w.requestSwitch(ids[0], Representation::Particles);  // lower index, later
+    const HybridStepReport& r = w.step();
+    switched.emplace_back();
+    for (const SwitchEvent& e : r.switches) switched.back().push_back(e.body.index);
+    deferred.push_back(r.deferredSwitches);
+  }
+  const std::vector<std::vector<std::uint32_t>> want = {{ids[1].index, ids[2].index},
+                                                        {ids[3].index, ids[4].index},
+                                                        {ids[5].index, ids[6].index},
+                                                        {ids[0].index}};
+  EXPECT_EQ(switched, want);
+  EXPECT_EQ(deferred, (std::vector<std::uint32_t>{4, 3, 1, 0}));
+  for (BodyId id : ids) EXPECT_EQ(w.representation(id), Representation::Particles);
+}
+
+// Three spinning bricks that all tear in the same step, at most 1 fracture per step: they
+// fracture in three consecutive steps in ascending body order, the reports saying 2, 1, 0 still
+// queued; every fracture keeps momentum (1e-5 relative, as above). Two runs give bit-identical
+// state hashes every step (deferral is deterministic), and a budget above the work (10) gives
+// the same hashes as no budget (0, the default): the budget changes nothing until it binds.
+TEST(Budget, FracturesBeyondTheBudgetAreDeferredInOrderAndDeterministic) {
+  auto run = [](std::uint32_t budget, std::vector<std::uint64_t>* hashes,
+                std::vector<std::pair<int, std::uint32_t>>* order,
+                std::vector<std::uint32_t>* deferred) {
+    HybridSettings s;
+    s.maxFracturesPerStep = budget;
+    HybridWorld w(s);
+    std::vector<BodyId> ids;
+    for (int i = 0; i < 3; ++i) ids.push_back(w.createBody(spinningBrick(Vec3(3.0f * i, 10, 0))));
+    for (int step = 0; step < 60; ++step) {
+      const HybridStepReport& r = w.step();
+      for (const FractureEvent& e : r.fractures) {
+        if (order) order->push_back({step, e.parent.index});
+        EXPECT_LE((e.linearMomentumAfter - e.linearMomentumBefore).norm(),
+                  1e-5 * e.linearMomentumBefore.norm());
+      }
+      if (deferred && !r.fractures.empty()) deferred->push_back(r.deferredFractures);
+      hashes->push_back(w.stateHash());
+    }
+  };
+  std::vector<std::uint64_t> a, b, none, wide;
+  std::vector<std::pair<int, std::uint32_t>> order;
+  std::vector<std::uint32_t> deferred;
+  run(1, &a, &order, &deferred);
+  run(1, &b, nullptr, nullptr);
+  run(0, &none, nullptr, nullptr);
+  run(10, &wide, nullptr, nullptr);
+  ASSERT_EQ(order.size(), 3u);
+  std::printf("[ budget  ] fractures at steps %d %d %d\n", order[0].first, order[1].first,
+              order[2].first);
+  EXPECT_EQ(order[1].first, order[0].first + 1);
+  EXPECT_EQ(order[2].first, order[0].first + 2);
+  EXPECT_LT(order[0].second, order[1].second);
+  EXPECT_LT(order[1].second, order[2].second);
+  EXPECT_EQ(deferred, (std::vector<std::uint32_t>{2, 1, 0}));
+  EXPECT_EQ(a, b);
+  EXPECT_EQ(none, wide);
+  EXPECT_NE(a, none);  // the budget did bind
+}
+
+}  // namespace
+}  // namespace chimera::test
