@@ -9,11 +9,19 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <limits>
 #include <memory>
 
 namespace chimera::compare {
 namespace {
+
+// CPU time of the calling thread, ms (POSIX; excludes time the thread was not running).
+double threadCpuMs() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return double(t.tv_sec) * 1e3 + double(t.tv_nsec) * 1e-6;
+}
 
 double relative(const Eigen::Vector3d& before, const Eigen::Vector3d& after) {
   return (after - before).norm() / std::max(before.norm(), 1e-6);
@@ -170,12 +178,15 @@ Comparison runComparison(const Scene& scene, const CompareOptions& options) {
     render(0);
     const auto start = std::chrono::steady_clock::now();
     for (int i = 1; i <= c.steps; ++i) {
+      const double cpu0 = threadCpuMs();
       const HybridStepReport& rep = world.step();
+      const double cpu1 = threadCpuMs();
       if (renderer) drawList.observe(world, rep);
       StepSample s;
       s.step = world.world().stepCount();
       s.time = world.time();
       s.report = rep;
+      s.cpuMs = cpu1 - cpu0;
       s.report.switches = {};
       s.report.fractures = {};
       s.report.quarantined = {};
@@ -220,19 +231,20 @@ Comparison runComparison(const Scene& scene, const CompareOptions& options) {
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     run.meanProfile = scaled(sum, 1.0 / double(c.steps));
     run.maxProfile = mx;
-    {
+    for (int clock = 0; clock < 2; ++clock) {
       std::vector<double> ms;
       ms.reserve(run.timeline.size());
-      for (const StepSample& t : run.timeline) ms.push_back(t.report.profile.total);
+      for (const StepSample& t : run.timeline)
+        ms.push_back(clock == 0 ? t.report.profile.total : t.cpuMs);
       std::sort(ms.begin(), ms.end());
       // Nearest rank: the smallest value with at least q of the steps at or below it.
       auto rank = [&ms](double q) {
         return ms.empty() ? 0.0
                           : ms[std::size_t(std::max(1.0, std::ceil(q * double(ms.size())))) - 1];
       };
-      run.stepP50Ms = rank(0.5);
-      run.stepP99Ms = rank(0.99);
-      run.stepMaxMs = ms.empty() ? 0.0 : ms.back();
+      (clock == 0 ? run.stepP50Ms : run.cpuP50Ms) = rank(0.5);
+      (clock == 0 ? run.stepP99Ms : run.cpuP99Ms) = rank(0.99);
+      (clock == 0 ? run.stepMaxMs : run.cpuMaxMs) = ms.empty() ? 0.0 : ms.back();
     }
     c.runs.push_back(std::move(run));
   }
@@ -246,20 +258,21 @@ std::string formatTable(const Comparison& c) {
                 c.scene.name.c_str(), c.steps, double(c.scene.settings.fixedDt), c.seconds);
   out += line;
   std::snprintf(line, sizeof line,
-                "%-10s %9s %9s %9s %9s %9s %10s %10s %10s %8s %6s %9s %8s %9s %9s %10s\n", "run",
-                "mean ms", "p50 ms", "p99 ms", "max ms", "wall s", "E drift", "E gain J", "rise5 J",
-                "rise5 %", "@step", "|dp|", "pen mm", "switches", "particles", "conv err");
+                "%-10s %9s %9s %9s %9s %9s %9s %9s %10s %10s %10s %8s %6s %9s %8s %9s %9s %10s\n",
+                "run", "mean ms", "p50 ms", "p99 ms", "max ms", "cpu p50", "cpu max", "wall s",
+                "E drift", "E gain J", "rise5 J", "rise5 %", "@step", "|dp|", "pen mm", "switches",
+                "particles", "conv err");
   out += line;
   for (const RunResult& r : c.runs) {
     const Rise rise = r.maxRise5();
     std::snprintf(
         line, sizeof line,
-        "%-10s %9.3f %9.3f %9.3f %9.3f %9.2f %+9.2f%% %10.4f %10.4f %7.2f%% %6zu %9.3f %8.2f "
-        "%4d/%-4d %9u %10.2g\n",
+        "%-10s %9.3f %9.3f %9.3f %9.3f %9.3f %9.3f %9.2f %+9.2f%% %10.4f %10.4f %7.2f%% %6zu "
+        "%9.3f %8.2f %4d/%-4d %9u %10.2g\n",
         scenes::toString(r.mode), r.meanProfile.total, r.stepP50Ms, r.stepP99Ms, r.stepMaxMs,
-        r.wallSeconds, 100.0 * r.energyDrift(), r.maxEnergyGain(), rise.rise,
-        100.0 * rise.rise / r.energyScale, rise.to, r.momentumDrift(), 1000.0 * r.maxPenetration,
-        r.switches, r.fractures, r.maxParticles,
+        r.cpuP50Ms, r.cpuMaxMs, r.wallSeconds, 100.0 * r.energyDrift(), r.maxEnergyGain(),
+        rise.rise, 100.0 * rise.rise / r.energyScale, rise.to, r.momentumDrift(),
+        1000.0 * r.maxPenetration, r.switches, r.fractures, r.maxParticles,
         std::max(r.conversion.maxLinearMomentum, r.conversion.maxAngularMomentum));
     out += line;
   }

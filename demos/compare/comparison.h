@@ -29,6 +29,10 @@ struct StepSample {
   int switches = 0;       ///< This step.
   int fractures = 0;      ///< This step.
   int switchesSoFar = 0;  ///< Including this step.
+  /// CPU time of the step's thread, ms (CLOCK_THREAD_CPUTIME_ID around HybridWorld::step):
+  /// unlike the wall-clock profile it does not count time the thread was preempted, which on a
+  /// shared machine makes single steps of a few ms out of 0.03 ms ones.
+  double cpuMs = 0.0;
 };
 
 /// Conversion figures over all switches and fractures of a run (relative errors are against
@@ -75,6 +79,8 @@ struct RunResult {
   /// Whole-step time (StepProfile::total) over the run's steps, ms: median, 99th percentile
   /// (nearest rank) and largest. A game's frame budget is set by the largest.
   double stepP50Ms = 0.0, stepP99Ms = 0.0, stepMaxMs = 0.0;
+  /// The same of the step's thread CPU time (StepSample::cpuMs), ms.
+  double cpuP50Ms = 0.0, cpuP99Ms = 0.0, cpuMaxMs = 0.0;
   double wallSeconds = 0.0;
   int switches = 0, toParticles = 0, toRigid = 0, fractures = 0, fragments = 0, quarantined = 0;
   std::uint32_t maxParticles = 0;

@@ -91,6 +91,13 @@ const TimelineColumn kTimeline[] = {
     {"ms_policies", "%.6f", [](const StepSample& s) { return s.report.profile.policies; }},
     {"ms_report", "%.6f", [](const StepSample& s) { return s.report.profile.report; }},
     {"ms_total", "%.6f", [](const StepSample& s) { return s.report.profile.total; }},
+    {"cpu_ms", "%.6f", [](const StepSample& s) { return s.cpuMs; }},
+    {"deferred_fractures", "%.0f",
+     [](const StepSample& s) { return double(s.report.deferredFractures); }},
+    {"deferred_switches", "%.0f",
+     [](const StepSample& s) { return double(s.report.deferredSwitches); }},
+    {"debris_particles", "%.0f",
+     [](const StepSample& s) { return double(s.report.debris.liveParticles); }},
 };
 
 }  // namespace
@@ -131,6 +138,7 @@ std::string summaryJson(const Comparison& c) {
     j["stepTimeMeanMs"] = profileJson(r.meanProfile);
     j["stepTimeMaxMs"] = profileJson(r.maxProfile);
     j["stepTimeMs"] = {{"p50", r.stepP50Ms}, {"p99", r.stepP99Ms}, {"max", r.stepMaxMs}};
+    j["stepCpuMs"] = {{"p50", r.cpuP50Ms}, {"p99", r.cpuP99Ms}, {"max", r.cpuMaxMs}};
     j["energy"] = {{"initial", r.initial.energy()}, {"final", last.energy()},
                    {"drift", r.energyDrift()},      {"maxGain", r.maxEnergyGain()},
                    {"maxRise5", rise.rise},         {"maxRise5Fraction", rise.rise / r.energyScale},

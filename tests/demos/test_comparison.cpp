@@ -52,6 +52,10 @@ void expectSummaryFields(const nlohmann::json& run, int steps) {
   EXPECT_LE(st.at("p50").get<double>(), st.at("p99").get<double>());
   EXPECT_LE(st.at("p99").get<double>(), st.at("max").get<double>());
   EXPECT_EQ(st.at("max").get<double>(), run.at("stepTimeMaxMs").at("total").get<double>());
+  const nlohmann::json& cpu = run.at("stepCpuMs");
+  EXPECT_GE(cpu.at("p50").get<double>(), 0.0);
+  EXPECT_LE(cpu.at("p50").get<double>(), cpu.at("p99").get<double>());
+  EXPECT_LE(cpu.at("p99").get<double>(), cpu.at("max").get<double>());
   for (const char* f : {"initial", "final", "drift", "maxGain", "maxRise5", "maxRise5Fraction",
                         "maxRiseStep", "maxRiseFromStep", "scale"})
     EXPECT_TRUE(run.at("energy").contains(f)) << f;
