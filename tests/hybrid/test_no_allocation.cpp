@@ -156,5 +156,40 @@ TEST(NoAllocation, JointedBodiesStepWithoutAllocating) {
   EXPECT_EQ(bulletAllocations.load() - bulletSteady, 0);
 }
 
+// Debris (ClusterSettings::smallFragments = Debris): the corner of a spinning pre-fractured
+// brick tears off as debris (the fracture's step allocates: new bodies, groups); the steps while
+// the debris flies and the step that removes it after its lifetime (1 s) allocate nothing
+// (DebrisReport is counters only).
+TEST(NoAllocation, DebrisFlightAndRemovalAllocateNothing) {
+  installCountingBulletAllocator();
+  HybridWorld w;
+  BodyDef d = boxDef(Vec3(0.3f, 0.15f, 0.15f), 3.0f, Vec3(0, 10, 0), Representation::Particles);
+  d.cluster.model = bridge::ClusterModel::DistanceNetwork;
+  d.cluster.breakable = true;
+  d.cluster.breakForce = 1000.0f;
+  d.cluster.preFracture.seeds = {Vec3(0.3f, 0.15f, 0.15f), Vec3::Zero()};
+  d.cluster.preFracture.weakening = 1e-3f;
+  d.cluster.minFragmentParticles = 12;
+  d.cluster.smallFragments = bridge::SmallFragments::Debris;
+  d.cluster.debrisLifetime = 1.0f;
+  d.policies.fracture.enabled = true;
+  d.angularVelocity = Vec3(0, 0, 15.0f);
+  w.createBody(d);
+  int fractured = -1;
+  for (int s = 0; s < 30 && fractured < 0; ++s)
+    if (!w.step().fractures.empty()) fractured = s;
+  ASSERT_GE(fractured, 0);
+  ASSERT_EQ(w.debrisGroups().size(), 1u);
+  simulate(w, 5);  // warm-up of the new layout
+  const long before = chimera::test::allocations.load();
+  const long bulletSteady = bulletAllocations.load();
+  std::uint32_t removed = 0;
+  for (int s = 0; s < 60; ++s) removed += w.step().debris.removedPieces;
+  EXPECT_EQ(removed, 1u);
+  EXPECT_TRUE(w.debrisGroups().empty());
+  EXPECT_EQ(chimera::test::allocations.load() - before, 0);
+  EXPECT_EQ(bulletAllocations.load() - bulletSteady, 0);
+}
+
 }  // namespace
 }  // namespace chimera::test
