@@ -82,15 +82,21 @@ namespace {
 // pieces of 1-7 particles (the powder of issue 9).
 struct FragmentCount {
   int fragments = 0, small = 0;
+  std::uint32_t debrisParticles = 0;  // debris pieces' particles over the run
 };
-FragmentCount wallFragments(std::uint32_t minFragment) {
+FragmentCount wallFragments(std::uint32_t minFragment,
+                            bridge::SmallFragments mode = bridge::SmallFragments::Merge) {
   Scene scene = loadBundledScene("wall");
-  for (BodyDesc& b : scene.bodies) b.def.cluster.minFragmentParticles = minFragment;
+  for (BodyDesc& b : scene.bodies) {
+    b.def.cluster.minFragmentParticles = minFragment;
+    b.def.cluster.smallFragments = mode;
+  }
   SceneWorld w(scene, Mode::Hybrid);
   FragmentCount c;
   const int steps = int(scene.seconds / double(scene.settings.fixedDt) + 0.5);
   for (int s = 0; s < steps; ++s)
-    for (const FractureEvent& e : w.step().fractures)
+    for (const FractureEvent& e : w.step().fractures) {
+      c.debrisParticles += e.debrisParticles;
       for (BodyId f : e.fragments) {
         ++c.fragments;
         // Particles of the fragment: its hull's points, a flat fragment's spheres, or one.
@@ -100,8 +106,11 @@ FragmentCount wallFragments(std::uint32_t minFragment) {
                                                                           : 1;
         if (n < 8) ++c.small;
       }
-  std::printf("[ fragments ] minFragment %u: %d fragments, %d below 8 particles\n", minFragment,
-              c.fragments, c.small);
+    }
+  std::printf(
+      "[ fragments ] minFragment %u: %d fragments, %d below 8 particles, %u debris "
+      "particles\n",
+      minFragment, c.fragments, c.small, c.debrisParticles);
   return c;
 }
 
@@ -110,6 +119,16 @@ TEST(FragmentSize, DISABLED_WallFragmentsHaveAtLeastTheMinimumSize) {
   EXPECT_GT(plain.small, 0) << "without the minimum, small pieces fly";
   EXPECT_GT(merged.fragments, 0);
   EXPECT_LE(10 * merged.small, merged.fragments);
+}
+
+// The wall with small pieces as debris (ClusterSettings::smallFragments = Debris, minFragment 8):
+// no rigid fragment has fewer than 8 particles (the pieces the ball chips off fly as debris
+// particles and are removed after their lifetime), and there is debris.
+TEST(FragmentSize, WallDebrisModeLeavesNoSmallRigidFragments) {
+  const FragmentCount c = wallFragments(8, bridge::SmallFragments::Debris);
+  EXPECT_GT(c.fragments, 0);
+  EXPECT_EQ(c.small, 0);
+  EXPECT_GT(c.debrisParticles, 0u);
 }
 
 }  // namespace
