@@ -90,6 +90,28 @@ TEST(BadInput, InvalidDefinitionsThrowAndLeaveTheWorldUnchanged) {
   d = good;
   d.policies.fracture.enabled = true;
   expectRejected(d, "breakable");
+  // Pre-fracture and debris settings (ClusterSettings::preFracture, debrisLifetime), in both
+  // representations: the template is built at creation.
+  for (Representation rep : {Representation::Rigid, Representation::Particles}) {
+    BodyDef broken = good;
+    broken.representation = rep;
+    broken.cluster.model = bridge::ClusterModel::DistanceNetwork;
+    broken.cluster.breakable = true;
+    broken.cluster.breakStrain = 0.1f;
+    broken.cluster.preFracture.pieces = 3;
+    d = broken;
+    d.cluster.preFracture.weakening = 0.0f;
+    expectRejected(d, "preFracture.weakening");
+    d = broken;
+    d.cluster.preFracture.seeds = {Vec3(0, 0, INFINITY)};
+    expectRejected(d, "preFracture.seeds[0]");
+    d = broken;
+    d.cluster.model = bridge::ClusterModel::ShapeMatching;
+    expectRejected(d, "preFracture needs links");
+    d = broken;
+    d.cluster.debrisLifetime = -1.0f;
+    expectRejected(d, "debrisLifetime");
+  }
   EXPECT_THROW(w.addStaticPlane(Vec3::Zero(), 0.0f), Error);
   EXPECT_THROW(w.addStaticBox(Vec3(1, -1, 1), Pose{}), Error);
   EXPECT_THROW(w.applyImpulse(w.bodies()[0], Vec3(NAN, 0, 0), Vec3::Zero()), Error);
