@@ -19,6 +19,8 @@ struct PyStepReport {
   std::uint32_t liveParticles = 0, proxies = 0;
   EnergyLedger energy;
   std::string largestRiseStage;
+  DebrisReport debris;
+  std::uint32_t deferredFractures = 0, deferredSwitches = 0;
 };
 
 PyStepReport copyReport(const HybridStepReport& r) {
@@ -34,6 +36,9 @@ PyStepReport copyReport(const HybridStepReport& r) {
   out.energy = r.energy;
   out.largestRiseStage = r.energy.largestRiseStage ? r.energy.largestRiseStage : "";
   out.energy.largestRiseStage = "";  // the string above is the one Python reads
+  out.debris = r.debris;
+  out.deferredFractures = r.deferredFractures;
+  out.deferredSwitches = r.deferredSwitches;
   return out;
 }
 
@@ -105,7 +110,11 @@ void bindHybridWorld(py::module_& m) {
       .def_readwrite("auto_ccd", &HybridSettings::autoCcd,
                      "Sweep any body moving more than half its smallest extent in a step.")
       .def_readwrite("contact_events", &HybridSettings::contactEvents,
-                     "Report contact events in each step's report.");
+                     "Report contact events in each step's report.")
+      .def_readwrite("max_fractures_per_step", &HybridSettings::maxFracturesPerStep,
+                     "Fractures applied per step at most (0: unlimited); the rest wait, in order.")
+      .def_readwrite("max_switches_per_step", &HybridSettings::maxSwitchesPerStep,
+                     "Switches applied per step at most (0: unlimited); the rest wait, in order.");
 
   // ---- joints ----
   py::enum_<JointKind>(m, "JointKind", "What a joint holds.")
@@ -196,7 +205,24 @@ void bindHybridWorld(py::module_& m) {
       .def_readonly("linear_momentum_before", &FractureEvent::linearMomentumBefore)
       .def_readonly("angular_momentum_before", &FractureEvent::angularMomentumBefore)
       .def_readonly("linear_momentum_after", &FractureEvent::linearMomentumAfter)
-      .def_readonly("angular_momentum_after", &FractureEvent::angularMomentumAfter);
+      .def_readonly("angular_momentum_after", &FractureEvent::angularMomentumAfter,
+                    "Sum over fragments and debris, about the origin.")
+      .def_readonly("debris_pieces", &FractureEvent::debrisPieces,
+                    "Pieces kept as debris particles (ClusterSettings.small_fragments).")
+      .def_readonly("debris_particles", &FractureEvent::debrisParticles)
+      .def_readonly("debris_mass", &FractureEvent::debrisMass, "kg.");
+  py::class_<DebrisReport>(m, "DebrisReport",
+                           "Debris alive after the step and removed in it (after its lifetime).")
+      .def_readonly("live_pieces", &DebrisReport::livePieces)
+      .def_readonly("live_particles", &DebrisReport::liveParticles)
+      .def_readonly("removed_pieces", &DebrisReport::removedPieces)
+      .def_readonly("removed_particles", &DebrisReport::removedParticles)
+      .def_readonly("removed_mass", &DebrisReport::removedMass, "kg.")
+      .def_readonly("removed_linear_momentum", &DebrisReport::removedLinearMomentum, "kg m/s.")
+      .def_readonly("removed_angular_momentum", &DebrisReport::removedAngularMomentum,
+                    "kg m^2/s about the origin.")
+      .def_readonly("removed_energy", &DebrisReport::removedEnergy,
+                    "J, part of the ledger's commands entry.");
   py::enum_<ContactPhase>(m, "ContactPhase", "Where a contact is in its life.")
       .value("Begin", ContactPhase::Begin, "Touching this step, not in the previous one.")
       .value("Persist", ContactPhase::Persist, "Touching this step and the previous one.")
@@ -254,7 +280,12 @@ sampled at the stage boundaries. commands + rigid_step + particle_step + write_b
       .def_readonly("proxies", &PyStepReport::proxies)
       .def_readonly("energy", &PyStepReport::energy)
       .def_readonly("largest_rise_stage", &PyStepReport::largestRiseStage,
-                    "Stage of energy.largest_rise (empty when no body rose).");
+                    "Stage of energy.largest_rise (empty when no body rose).")
+      .def_readonly("debris", &PyStepReport::debris)
+      .def_readonly("deferred_fractures", &PyStepReport::deferredFractures,
+                    "Fractures left queued by HybridSettings.max_fractures_per_step.")
+      .def_readonly("deferred_switches", &PyStepReport::deferredSwitches,
+                    "Switches left queued by HybridSettings.max_switches_per_step.");
 
   // ---- the world ----
   using W = PyHybridWorld;

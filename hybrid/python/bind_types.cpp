@@ -235,6 +235,19 @@ further out. Build one with the static constructors (ShapeDesc.box(...), ...).)d
       .value("MomentMatchedMasses", bridge::SamplingPath::MomentMatchedMasses)
       .value("PositiveMasses", bridge::SamplingPath::PositiveMasses)
       .value("BlendedMap", bridge::SamplingPath::BlendedMap);
+  py::enum_<bridge::SmallFragments>(
+      m, "SmallFragments", "What a fracture does with pieces under min_fragment_particles.")
+      .value("Merge", bridge::SmallFragments::Merge, "Join the largest neighbour.")
+      .value("Debris", bridge::SmallFragments::Debris,
+             "Free debris particles, removed after debris_lifetime.");
+  py::class_<bridge::PreFracture>(m, "PreFracture",
+                                  "Voronoi pre-fracture: pieces by nearest seed, links across "
+                                  "pieces break at weakening x the limits.")
+      .def(py::init<>())
+      .def_readwrite("seeds", &bridge::PreFracture::seeds, "m, body frame.")
+      .def_readwrite("pieces", &bridge::PreFracture::pieces,
+                     "Seeds by farthest point sampling when seeds is empty (0, 1: off).")
+      .def_readwrite("weakening", &bridge::PreFracture::weakening, "In (0, 1].");
   py::class_<ClusterSettings>(m, "ClusterSettings",
                               "How a body is sampled into particles and connected (defaults: a "
                               "rigid shape-matching cluster of 5 cm particles).")
@@ -250,6 +263,11 @@ further out. Build one with the static constructors (ShapeDesc.box(...), ...).)d
       .def_readwrite("break_force", &ClusterSettings::breakForce, "N, > 0.")
       .def_readwrite("break_strain", &ClusterSettings::breakStrain, "Dimensionless, > 0.")
       .def_readwrite("max_particles", &ClusterSettings::maxParticles)
+      .def_readwrite("min_fragment_particles", &ClusterSettings::minFragmentParticles,
+                     "Fracture pieces of fewer particles merge (or become debris).")
+      .def_readwrite("small_fragments", &ClusterSettings::smallFragments)
+      .def_readwrite("debris_lifetime", &ClusterSettings::debrisLifetime, "s, > 0.")
+      .def_readwrite("pre_fracture", &ClusterSettings::preFracture)
       .def_readwrite("material", &ClusterSettings::material,
                      "Ignored by HybridWorld (the body's material is used).");
   py::class_<bridge::MassProperties>(m, "MassProperties",

@@ -522,6 +522,46 @@ class SamplingPath:
     @property
     def value(self) -> int: ...
 
+class SmallFragments:
+    """What a fracture does with pieces under min_fragment_particles.
+    
+    Members:
+    
+      Merge : Join the largest neighbour.
+    
+      Debris : Free debris particles, removed after debris_lifetime."""
+    Merge: SmallFragments
+    Debris: SmallFragments
+    def __init__(self, value: int) -> None: ...
+    def __int__(self) -> int: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def value(self) -> int: ...
+
+class PreFracture:
+    """Voronoi pre-fracture: pieces by nearest seed, links across pieces break at weakening x the limits."""
+    def __init__(self) -> None:
+        ...
+    @property
+    def seeds(self) -> List[numpy.typing.NDArray[Any]]:
+        """m, body frame."""
+        ...
+    @seeds.setter
+    def seeds(self, value: List[numpy.typing.NDArray[Any]]) -> None: ...
+    @property
+    def pieces(self) -> int:
+        """Seeds by farthest point sampling when seeds is empty (0, 1: off)."""
+        ...
+    @pieces.setter
+    def pieces(self, value: int) -> None: ...
+    @property
+    def weakening(self) -> float:
+        """In (0, 1]."""
+        ...
+    @weakening.setter
+    def weakening(self, value: float) -> None: ...
+
 class ClusterSettings:
     """How a body is sampled into particles and connected (defaults: a rigid shape-matching cluster of 5 cm particles)."""
     def __init__(self) -> None:
@@ -577,6 +617,28 @@ class ClusterSettings:
         ...
     @max_particles.setter
     def max_particles(self, value: int) -> None: ...
+    @property
+    def min_fragment_particles(self) -> int:
+        """Fracture pieces of fewer particles merge (or become debris)."""
+        ...
+    @min_fragment_particles.setter
+    def min_fragment_particles(self, value: int) -> None: ...
+    @property
+    def small_fragments(self) -> SmallFragments:
+        ...
+    @small_fragments.setter
+    def small_fragments(self, value: SmallFragments) -> None: ...
+    @property
+    def debris_lifetime(self) -> float:
+        """s, > 0."""
+        ...
+    @debris_lifetime.setter
+    def debris_lifetime(self, value: float) -> None: ...
+    @property
+    def pre_fracture(self) -> PreFracture:
+        ...
+    @pre_fracture.setter
+    def pre_fracture(self, value: PreFracture) -> None: ...
     @property
     def material(self) -> ParticleMaterial:
         """Ignored by HybridWorld (the body's material is used)."""
@@ -1404,6 +1466,18 @@ class HybridSettings:
         ...
     @contact_events.setter
     def contact_events(self, value: bool) -> None: ...
+    @property
+    def max_fractures_per_step(self) -> int:
+        """Fractures applied per step at most (0: unlimited); the rest wait, in order."""
+        ...
+    @max_fractures_per_step.setter
+    def max_fractures_per_step(self, value: int) -> None: ...
+    @property
+    def max_switches_per_step(self) -> int:
+        """Switches applied per step at most (0: unlimited); the rest wait, in order."""
+        ...
+    @max_switches_per_step.setter
+    def max_switches_per_step(self, value: int) -> None: ...
 
 class JointKind:
     """What a joint holds.
@@ -1698,6 +1772,49 @@ class FractureEvent:
         ...
     @property
     def angular_momentum_after(self) -> numpy.typing.NDArray[Any]:
+        """Sum over fragments and debris, about the origin."""
+        ...
+    @property
+    def debris_pieces(self) -> int:
+        """Pieces kept as debris particles (ClusterSettings.small_fragments)."""
+        ...
+    @property
+    def debris_particles(self) -> int:
+        ...
+    @property
+    def debris_mass(self) -> float:
+        """kg."""
+        ...
+
+class DebrisReport:
+    """Debris alive after the step and removed in it (after its lifetime)."""
+    @property
+    def live_pieces(self) -> int:
+        ...
+    @property
+    def live_particles(self) -> int:
+        ...
+    @property
+    def removed_pieces(self) -> int:
+        ...
+    @property
+    def removed_particles(self) -> int:
+        ...
+    @property
+    def removed_mass(self) -> float:
+        """kg."""
+        ...
+    @property
+    def removed_linear_momentum(self) -> numpy.typing.NDArray[Any]:
+        """kg m/s."""
+        ...
+    @property
+    def removed_angular_momentum(self) -> numpy.typing.NDArray[Any]:
+        """kg m^2/s about the origin."""
+        ...
+    @property
+    def removed_energy(self) -> float:
+        """J, part of the ledger's commands entry."""
         ...
 
 class ContactPhase:
@@ -1866,6 +1983,17 @@ class StepReport:
     @property
     def largest_rise_stage(self) -> str:
         """Stage of energy.largest_rise (empty when no body rose)."""
+        ...
+    @property
+    def debris(self) -> DebrisReport:
+        ...
+    @property
+    def deferred_fractures(self) -> int:
+        """Fractures left queued by HybridSettings.max_fractures_per_step."""
+        ...
+    @property
+    def deferred_switches(self) -> int:
+        """Switches left queued by HybridSettings.max_switches_per_step."""
         ...
 
 class HybridWorld:
