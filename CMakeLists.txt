@@ -28,6 +28,7 @@ if(PROJECT_IS_TOP_LEVEL AND NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYP
 endif()
 
 find_package(Eigen3 3.4 REQUIRED CONFIG)
+find_package(Threads REQUIRED)  # the particle world's ThreadPool
 include(${CMAKE_CURRENT_SOURCE_DIR}/.cmake/ChimeraBullet.cmake)
 
 if(CHIMERA_SANITIZE)

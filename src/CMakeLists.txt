@@ -16,6 +16,7 @@ chimera_add_module(pbd
   source/shape_matching.cpp
   source/solver_step.cpp
   source/spatial_hash.cpp
+  source/thread_pool.cpp
   source/triangle_mesh.cpp
   source/validation.cpp)
-target_link_libraries(chimera_pbd PUBLIC Eigen3::Eigen)
+target_link_libraries(chimera_pbd PUBLIC Eigen3::Eigen Threads::Threads)

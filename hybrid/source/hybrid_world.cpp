@@ -106,6 +106,10 @@ const HybridSettings& HybridWorld::settings() const {
   return impl_->settings;
 }
 
+void HybridWorld::setJobSystem(pbd::JobSystem* jobs) {
+  impl_->particles.setJobSystem(jobs);
+}
+
 std::uint64_t HybridWorld::stateHash() const {
   std::uint64_t h = 1469598103934665603ull;
   auto mix = [&h](float f) {

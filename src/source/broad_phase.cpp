@@ -5,6 +5,12 @@
 
 namespace chimera::pbd {
 
+namespace {
+// First particles per chunk of the threaded pair search (fixed: the chunks, and so the merged
+// order, never depend on the thread count).
+constexpr std::uint32_t kPairGrain = 1024;
+}  // namespace
+
 void ParticleWorld::Impl::findCandidates(float dt) {
   const std::size_t n = x.size();
   float vmax = 0.0f, rmax = 0.0f;
@@ -22,14 +28,33 @@ void ParticleWorld::Impl::findCandidates(float dt) {
   for (const GroupRec& g : groups) colliding += g.collideGroups ? 1u : 0u;
   if (colliding > 1) {
     hash.build(x, hashActive, 2.0f * rmax + margin);
-    hash.findPairs(
-        x, radius, margin,
-        [this](std::uint32_t a, std::uint32_t b) {
-          return owner[a] != owner[b] && (w[a] > 0.0f || w[b] > 0.0f) &&
-                 groups[owner[a]].filter.collides(groups[owner[b]].filter) &&
-                 !ignored(groups[owner[a]].owner, groups[owner[b]].owner);
-        },
-        pairs);
+    auto accept = [this](std::uint32_t a, std::uint32_t b) {
+      return owner[a] != owner[b] && (w[a] > 0.0f || w[b] > 0.0f) &&
+             groups[owner[a]].filter.collides(groups[owner[b]].filter) &&
+             !ignored(groups[owner[a]].owner, groups[owner[b]].owner);
+    };
+    const std::uint32_t count = static_cast<std::uint32_t>(n);
+    if (jobs() == nullptr || count <= kPairGrain) {
+      hash.findPairs(x, radius, margin, 0, count, accept, pairs);
+    } else {
+      // Each chunk of first particles fills its own list; the lists joined in chunk order
+      // are what the one-thread search gives (src/README.md, "Threads").
+      const std::uint32_t chunks = (count + kPairGrain - 1) / kPairGrain;
+      if (pairChunks.size() < chunks) pairChunks.resize(chunks);
+      parallelFor(0, count, kPairGrain, [&](std::uint32_t b, std::uint32_t e) {
+        std::vector<detail::CandidatePair>& out = pairChunks[b / kPairGrain];
+        out.clear();
+        hash.findPairs(x, radius, margin, b, e, accept, out);
+      });
+      std::size_t total = 0;
+      for (std::uint32_t c = 0; c < chunks; ++c) total += pairChunks[c].size();
+      pairs.resize(total);
+      std::size_t at = 0;
+      for (std::uint32_t c = 0; c < chunks; ++c) {
+        std::copy(pairChunks[c].begin(), pairChunks[c].end(), pairs.begin() + at);
+        at += pairChunks[c].size();
+      }
+    }
   }
   // Pairs with a sensor group are only tested for overlap at the end of the step.
   sensorPairs.clear();

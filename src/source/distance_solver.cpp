@@ -53,56 +53,94 @@ inline void ParticleWorld::Impl::projectFour(SweepParticle* ps, DistanceHot* hk)
 }
 #endif
 
+namespace {
+
+// The sweep's schedule (src/README.md, "Threads"): a group with at least kBigGroup links has
+// each colour run cut into ranges of about kSweepChunk constraints; smaller groups are packed
+// whole into ranges of about kSweepChunk. Fixed numbers: the ranges never depend on the
+// thread count. Particles are copied in and out of the sweep's records kCopyGrain at a time.
+constexpr std::uint32_t kSweepChunk = 512;
+constexpr std::uint32_t kBigGroup = 8192;
+constexpr std::uint32_t kCopyGrain = 4096;
+
+}  // namespace
+
 void ParticleWorld::Impl::rebuildDistanceHot(float h) {
   const float invH2 = 1.0f / (h * h);
   distanceHot.resize(distances.size());
+  hotGeneral = false;
   for (std::size_t k = 0; k < distances.size(); ++k) {
     const DistanceC& d = distances[k];
     const float denom = w[d.a] + w[d.b] + d.compliance * invH2;
     const float inv = denom > 0.0f ? 1.0f / denom : 0.0f;
     const bool starts =
         k == 0 || d.colour != distances[k - 1].colour || owner[d.a] != owner[distances[k - 1].a];
-    distanceHot[k] = {
-        d.a,          d.b, d.rest,   w[d.a] * inv,
-        w[d.b] * inv, inv, d.lambda, (d.simple && !d.broken ? 1u : 0u) | (starts ? 2u : 0u)};
+    const bool fast = d.simple && !d.broken;
+    hotGeneral = hotGeneral || !fast;
+    distanceHot[k] = {d.a,          d.b, d.rest,   w[d.a] * inv,
+                      w[d.b] * inv, inv, d.lambda, (fast ? 1u : 0u) | (starts ? 2u : 0u)};
   }
   hotH = h;
   hotDirty = false;
-}
 
-void ParticleWorld::Impl::solveDistances(float h) {
-  if (hotDirty || h != hotH) rebuildDistanceHot(h);
-  const float invH2 = 1.0f / (h * h);
-  // The sweep works on a padded copy holding each particle's position and correction in one
-  // 32-byte record: one cache line per particle touched instead of two, and aligned 4-wide
-  // arithmetic. The copies in and out are two linear passes; the sweep itself visits each
-  // particle about 2 * links / particles times in scattered order, which is what costs.
-  const std::size_t n = x.size();
-  sweep.resize(n);
-  // Distances are the first corrections of a sub-step: corr is still zero here.
-  {
-    const float* __restrict src = x.data()->data();
-    SweepParticle* __restrict dst = sweep.data();
-    for (std::size_t i = 0; i < n; ++i) {
-      dst[i].x = Eigen::Vector4f(src[3 * i], src[3 * i + 1], src[3 * i + 2], 0.0f);
-      dst[i].corr.setZero();
-    }
-  }
-  SweepParticle* __restrict ps = sweep.data();
-  DistanceHot* __restrict hot = distanceHot.data();
-  const std::size_t count = distanceHot.size();
-  bool general = false;
-  for (std::size_t k = 0; k < count; ++k) {
-    DistanceHot& hk = hot[k];
-    if (!(hk.fast & 1u)) {
-      general = true;
+  // The schedule. A range may only begin where the one-thread sweep over everything would
+  // stand: at a run start (four are never projected across one), or after a constraint or a
+  // four it would take.
+  sweepRanges.clear();
+  sweepPhases.clear();
+  const DistanceHot* hot = distanceHot.data();
+  auto openPhase = [&] {
+    if (sweepPhases.empty() || sweepPhases.back() != sweepRanges.size())
+      sweepPhases.push_back(static_cast<std::uint32_t>(sweepRanges.size()));
+  };
+  bool packing = false;  // the last phase packs small groups
+  for (const GroupRec& g : groups) {
+    const std::uint32_t gb = g.distances.first, ge = g.distances.end();
+    if (gb == ge) continue;
+    if (g.distances.count < kBigGroup) {
+      if (!packing) openPhase();
+      packing = true;
+      if (!sweepRanges.empty() && sweepPhases.back() < sweepRanges.size() &&
+          sweepRanges.back().end == gb && gb - sweepRanges.back().begin < kSweepChunk)
+        sweepRanges.back().end = ge;
+      else
+        sweepRanges.push_back({gb, ge});
       continue;
     }
+    packing = false;
+    std::uint32_t k = gb;
+    while (k < ge) {
+      openPhase();  // one phase per colour run
+      std::uint32_t chunk = k;
+      std::uint32_t runEnd = k + 1;
+      while (runEnd < ge && !(hot[runEnd].fast & 2u)) ++runEnd;
+      while (k < runEnd) {
+        if (k - chunk >= kSweepChunk) {
+          sweepRanges.push_back({chunk, k});
+          chunk = k;
+        }
+        const bool four = (hot[k].fast & 1u) && k + 3 < runEnd &&
+                          (hot[k + 1].fast & hot[k + 2].fast & hot[k + 3].fast & 1u);
+        k += four ? 4u : 1u;
+      }
+      sweepRanges.push_back({chunk, runEnd});
+    }
+  }
+  openPhase();  // the end of the last phase
+}
+
+// The sweep over distanceHot[begin, end): what the one-thread sweep does there.
+void ParticleWorld::Impl::sweepRange(std::uint32_t begin, std::uint32_t end) {
+  SweepParticle* __restrict ps = sweep.data();
+  DistanceHot* __restrict hot = distanceHot.data();
+  for (std::uint32_t k = begin; k < end; ++k) {
+    DistanceHot& hk = hot[k];
+    if (!(hk.fast & 1u)) continue;
 #if defined(__SSE2__)
     // Four constraints of one colour run share no particle: project them together, with one
     // square root and one division for all four (those bound the scalar loop's speed). Each
     // lane computes exactly what the scalar code below would.
-    if (k + 3 < count && (hot[k + 1].fast & hot[k + 2].fast & hot[k + 3].fast & 1u) &&
+    if (k + 3 < end && (hot[k + 1].fast & hot[k + 2].fast & hot[k + 3].fast & 1u) &&
         !((hot[k + 1].fast | hot[k + 2].fast | hot[k + 3].fast) & 2u)) {
       projectFour(ps, hot + k);
       k += 3;
@@ -128,18 +166,51 @@ void ParticleWorld::Impl::solveDistances(float h) {
     pb.x -= db;
     pb.corr -= db;
   }
-  {
+}
+
+void ParticleWorld::Impl::solveDistances(float h) {
+  if (hotDirty || h != hotH) rebuildDistanceHot(h);
+  const float invH2 = 1.0f / (h * h);
+  // The sweep works on a padded copy holding each particle's position and correction in one
+  // 32-byte record: one cache line per particle touched instead of two, and aligned 4-wide
+  // arithmetic. The copies in and out are two linear passes; the sweep itself visits each
+  // particle about 2 * links / particles times in scattered order, which is what costs.
+  const std::uint32_t n = static_cast<std::uint32_t>(x.size());
+  sweep.resize(n);
+  // Distances are the first corrections of a sub-step: corr is still zero here.
+  parallelFor(0, n, kCopyGrain, [this](std::uint32_t b, std::uint32_t e) {
+    const float* __restrict src = x.data()->data();
+    SweepParticle* __restrict dst = sweep.data();
+    for (std::uint32_t i = b; i < e; ++i) {
+      dst[i].x = Eigen::Vector4f(src[3 * i], src[3 * i + 1], src[3 * i + 2], 0.0f);
+      dst[i].corr.setZero();
+    }
+  });
+  // Phase by phase; the ranges of a phase touch disjoint particles.
+  for (std::size_t p = 0; p + 1 < sweepPhases.size(); ++p) {
+    const std::uint32_t r0 = sweepPhases[p], r1 = sweepPhases[p + 1];
+    if (r1 - r0 == 1) {
+      sweepRange(sweepRanges[r0].begin, sweepRanges[r0].end);
+      continue;
+    }
+    parallelFor(r0, r1, 1, [this](std::uint32_t b, std::uint32_t e) {
+      for (std::uint32_t r = b; r < e; ++r) sweepRange(sweepRanges[r].begin, sweepRanges[r].end);
+    });
+  }
+  parallelFor(0, n, kCopyGrain, [this](std::uint32_t b, std::uint32_t e) {
     float* __restrict xo = x.data()->data();
     float* __restrict co = corr.data()->data();
     const SweepParticle* __restrict src = sweep.data();
-    for (std::size_t i = 0; i < n; ++i) {
+    for (std::uint32_t i = b; i < e; ++i) {
       for (int c = 0; c < 3; ++c) {
         xo[3 * i + c] = src[i].x[c];
         co[3 * i + c] = src[i].corr[c];
       }
     }
-  }
-  if (!general) return;
+  });
+  DistanceHot* __restrict hot = distanceHot.data();
+  const std::size_t count = distanceHot.size();
+  if (!hotGeneral) return;
   // The rest (inequalities, breakable links) by the general projection, after the fast sweep.
   for (std::size_t k = 0; k < count; ++k) {
     DistanceC& d = distances[k];

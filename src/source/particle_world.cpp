@@ -32,7 +32,18 @@ ParticleWorld::ParticleWorld(const WorldSettings& s) : impl_(std::make_unique<Im
   if (s.preStabilizationIterations < 0)
     fail("WorldSettings.preStabilizationIterations must be >= 0, got ",
          s.preStabilizationIterations);
+  if (s.threads < 1 || s.threads > 256)
+    fail("WorldSettings.threads must be in [1, 256], got ", s.threads);
   impl_->settings = s;
+  if (s.threads > 1) impl_->pool = std::make_unique<ThreadPool>(s.threads);
+}
+
+void ParticleWorld::setJobSystem(JobSystem* jobs) {
+  impl_->userJobs = jobs;
+}
+
+JobSystem* ParticleWorld::jobSystem() const {
+  return impl_->jobs();
 }
 
 ParticleWorld::~ParticleWorld() = default;

@@ -90,8 +90,22 @@ bool ParticleWorld::Impl::isLiveBody(std::uint32_t k) const {
 // precision the centroid's rounding would shift every particle alike, a systematic drift of
 // momentum (about 1e-4 relative per step), so the residual net translation and rotation of the
 // d_i are removed explicitly: both are then conserved to rounding of the small d_i themselves.
+// Groups own disjoint particles and shapes, so groups run in parallel (chunks of kShapeGrain
+// groups, fixed: src/README.md, "Threads"); the shapes of one group, which may share
+// particles, run in order.
 void ParticleWorld::Impl::solveShapes() {
-  for (ShapeC& s : shapes) {
+  constexpr std::uint32_t kShapeGrain = 16;
+  if (shapes.empty()) return;
+  parallelFor(0, static_cast<std::uint32_t>(groups.size()), kShapeGrain,
+              [this](std::uint32_t gb, std::uint32_t ge) {
+                for (std::uint32_t gi = gb; gi < ge; ++gi)
+                  for (std::uint32_t k = groups[gi].shapes.first; k < groups[gi].shapes.end(); ++k)
+                    solveShape(shapes[k]);
+              });
+}
+
+void ParticleWorld::Impl::solveShape(ShapeC& s) {
+  {
     const std::uint32_t b = s.members.first, e = s.members.end();
     const Vec3 origin = x[shapeIdx[b]];  // offsets from a member keep the sums small
     Vec3 c = Vec3::Zero();

@@ -81,25 +81,41 @@ void ParticleWorld::Impl::predict(float h) {
       if (s2 > lim * lim) v[i] *= lim / std::sqrt(s2);
     }
   }
-  for (std::uint32_t k = 0; k < shapes.size(); ++k)
-    if (isLiveBody(k)) measureBody(k);  // at the positions before the move
+  // Rigid clusters, free particles and the copies below each write only their own entries:
+  // parallel in chunks of a fixed size (src/README.md, "Threads").
+  constexpr std::uint32_t kBodyGrain = 32, kParticleGrain = 4096;
+  const std::uint32_t bodyCount = static_cast<std::uint32_t>(shapes.size());
+  parallelFor(0, bodyCount, kBodyGrain, [this](std::uint32_t b, std::uint32_t e) {
+    for (std::uint32_t k = b; k < e; ++k)
+      if (isLiveBody(k)) measureBody(k);  // at the positions before the move
+  });
   // vSub and xHome serve contacts only: a step without contact candidates skips them.
   const bool contacts = !pairs.empty() || !statics.empty() || !proxyCands.empty();
-  const std::size_t n = x.size();
-  if (contacts) {
-    std::copy(v.begin(), v.end(), vSub.begin());
-    std::copy(x.begin(), x.end(), xHome.begin());
-    std::fill(contactCorr.begin(), contactCorr.end(), Vec3::Zero());
-  }
-  std::copy(x.begin(), x.end(), xPrev.begin());
-  Vec3* __restrict px = x.data();
-  const Vec3* __restrict pv = v.data();
-  const float* __restrict pw = w.data();
-  for (std::size_t i = 0; i < n; ++i)
-    if (pw[i] > 0.0f) px[i] += h * pv[i] + dg;
-  std::fill(corr.begin(), corr.end(), Vec3::Zero());
-  for (std::uint32_t k = 0; k < shapes.size(); ++k) {
-    if (!isLiveBody(k)) continue;
+  const std::uint32_t n = static_cast<std::uint32_t>(x.size());
+  parallelFor(0, n, kParticleGrain, [&](std::uint32_t b, std::uint32_t e) {
+    if (contacts) {
+      std::copy(v.begin() + b, v.begin() + e, vSub.begin() + b);
+      std::copy(x.begin() + b, x.begin() + e, xHome.begin() + b);
+      std::fill(contactCorr.begin() + b, contactCorr.begin() + e, Vec3::Zero());
+    }
+    std::copy(x.begin() + b, x.begin() + e, xPrev.begin() + b);
+    Vec3* __restrict px = x.data();
+    const Vec3* __restrict pv = v.data();
+    const float* __restrict pw = w.data();
+    for (std::uint32_t i = b; i < e; ++i)
+      if (pw[i] > 0.0f) px[i] += h * pv[i] + dg;
+    std::fill(corr.begin() + b, corr.begin() + e, Vec3::Zero());
+  });
+  parallelFor(0, bodyCount, kBodyGrain, [&](std::uint32_t kb, std::uint32_t ke) {
+    for (std::uint32_t k = kb; k < ke; ++k) predictBody(k, h, dg);
+  });
+}
+
+// A rigid cluster's predict: its particles move as the body would.
+void ParticleWorld::Impl::predictBody(std::uint32_t k, float h, const Vec3& dg) {
+  const float travel = settings.maxSubstepTravel;
+  {
+    if (!isLiveBody(k)) return;
     RigidBodyState& b = bodies[k];
     b.v = b.momentum * b.invMass;
     if (travel > 0.0f) {
@@ -134,12 +150,14 @@ void ParticleWorld::Impl::updateVelocities(float h) {
   const float invH = 1.0f / h;
   const Vec3 dv = h * settings.gravity;
   const float keep = std::max(0.0f, 1.0f - settings.linearDamping * h);
-  for (std::size_t i = 0; i < x.size(); ++i) {
-    if (w[i] > 0.0f)
-      v[i] = (v[i] + dv + corr[i] * invH) * keep;
-    else
-      v[i] = Vec3::Zero();
-  }
+  parallelFor(0, static_cast<std::uint32_t>(x.size()), 4096, [&](std::uint32_t b, std::uint32_t e) {
+    for (std::uint32_t i = b; i < e; ++i) {
+      if (w[i] > 0.0f)
+        v[i] = (v[i] + dv + corr[i] * invH) * keep;
+      else
+        v[i] = Vec3::Zero();
+    }
+  });
 }
 
 void ParticleWorld::Impl::quarantineNonFinite() {

@@ -24,11 +24,14 @@ class SpatialHash {
   void build(std::span<const Vec3> x, std::span<const std::uint8_t> active, float cellSize);
 
   /// Appends to `out` every pair (a < b) of active particles closer than
-  /// radius[a] + radius[b] + margin for which accept(a, b) is true. Requires cellSize >=
-  /// the largest such cutoff (the caller's job), or pairs are missed.
+  /// radius[a] + radius[b] + margin for which accept(a, b) is true, with a in [aBegin, aEnd),
+  /// ordered by a. Requires cellSize >= the largest such cutoff (the caller's job), or pairs
+  /// are missed. Read-only: calls on disjoint ranges may run concurrently, and their outputs
+  /// concatenated in range order are the output of one call over the union.
   template <class Accept>
   void findPairs(std::span<const Vec3> x, std::span<const float> radius, float margin,
-                 Accept&& accept, std::vector<CandidatePair>& out) const;
+                 std::uint32_t aBegin, std::uint32_t aEnd, Accept&& accept,
+                 std::vector<CandidatePair>& out) const;
 
  private:
   std::uint32_t bucketOf(int ix, int iy, int iz) const {
@@ -49,9 +52,9 @@ class SpatialHash {
 
 template <class Accept>
 void SpatialHash::findPairs(std::span<const Vec3> x, std::span<const float> radius, float margin,
-                            Accept&& accept, std::vector<CandidatePair>& out) const {
-  const std::uint32_t n = static_cast<std::uint32_t>(x.size());
-  for (std::uint32_t a = 0; a < n; ++a) {
+                            std::uint32_t aBegin, std::uint32_t aEnd, Accept&& accept,
+                            std::vector<CandidatePair>& out) const {
+  for (std::uint32_t a = aBegin; a < aEnd; ++a) {
     if (bucket_[a] == ~0u) continue;
     const Eigen::Vector3i ca = cell_[a];
     for (int dz = -1; dz <= 1; ++dz)

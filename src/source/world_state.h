@@ -235,6 +235,17 @@ using detail::worldPose;
 struct ParticleWorld::Impl {
   WorldSettings settings;
 
+  // Threads (src/README.md, "Threads"): the built-in pool (threads > 1) or the game's job
+  // system; nullptr runs every loop in order on the caller.
+  std::unique_ptr<ThreadPool> pool;
+  JobSystem* userJobs = nullptr;
+  JobSystem* jobs() const { return userJobs != nullptr ? userJobs : pool.get(); }
+  template <class Fn>
+  void parallelFor(std::uint32_t begin, std::uint32_t end, std::uint32_t grain,
+                   const Fn& fn) const {
+    pbd::parallelFor(jobs(), begin, end, grain, fn);
+  }
+
   // Particles (one array per attribute).
   // corr: the sub-step's position corrections as intended (not as rounded into x); velocities
   // come from it, so rounding of the positions never turns into momentum.
@@ -277,7 +288,20 @@ struct ParticleWorld::Impl {
 #endif
   float hotH = -1.0f;
   bool hotDirty = true;
+  bool hotGeneral = false;  // some constraint is not on the fast path (general, or broken)
   void rebuildDistanceHot(float h);
+  // The sweep's schedule, rebuilt with distanceHot (distance_solver.cpp): phases run one after
+  // the other; the ranges [begin, end) of distanceHot in one phase share no particle, so they
+  // may run in parallel. A large group's colour run is cut into ranges of about
+  // kSweepChunk constraints; small groups go whole, many to a phase. Each range starts where
+  // the one-thread sweep would be (a run start, or after a whole group of four), so every range
+  // does exactly what that sweep does on it.
+  struct SweepRange {
+    std::uint32_t begin, end;
+  };
+  std::vector<SweepRange> sweepRanges;
+  std::vector<std::uint32_t> sweepPhases;  // first range of each phase, and the end
+  void sweepRange(std::uint32_t begin, std::uint32_t end);
   std::vector<VolumeC> volumes;
   std::vector<AttachC> attachments;
   std::vector<ShapeC> shapes;
@@ -321,6 +345,9 @@ struct ParticleWorld::Impl {
   // Step scratch, reused: no allocation once sizes have been seen.
   detail::SpatialHash hash;
   std::vector<detail::CandidatePair> pairs;
+  // Candidate search with threads: each chunk of particles writes its own list, merged in chunk
+  // order (the order of the one-thread search). Reused: no allocation once sizes were seen.
+  std::vector<std::vector<detail::CandidatePair>> pairChunks;
   std::vector<StaticCandidate> statics;
   std::vector<ActiveContact> active;
   // Candidates involving a sensor (a group, collider or proxy with `sensor`): never solved,
@@ -485,11 +512,13 @@ struct ParticleWorld::Impl {
   void fitGroupToStart(std::uint32_t g);
   void substep(float h);
   void predict(float h);
+  void predictBody(std::uint32_t k, float h, const Vec3& dg);
   void solveDistances(float h);
   void solveVolumes(float h);
   void solveAttachments(float h);
   void solveGenerals(float h);
   void solveShapes();
+  void solveShape(ShapeC& s);
   void solveContacts(float h);
   void updateVelocities(float h);
   void velocityPass(float h);

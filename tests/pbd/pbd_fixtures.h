@@ -31,6 +31,44 @@ inline GroupDef cube(int n, float radius, const Vec3& centre, float mass = 1.0f,
   return def;
 }
 
+/// An r^3 lattice of particles spaced `s` from `origin` (x fastest, then y, then z), joined by
+/// hard links to the axis neighbours and across both diagonals of every lattice face, hanging
+/// from its four top corners (pinned): 3 r^2 (r - 1) + 6 r (r - 1)^2 links.
+inline GroupDef hangingLattice(int r, float s, const Vec3& origin) {
+  GroupDef def;
+  auto id = [r](int i, int j, int k) { return static_cast<std::uint32_t>(i + r * (j + r * k)); };
+  for (int k = 0; k < r; ++k)
+    for (int j = 0; j < r; ++j)
+      for (int i = 0; i < r; ++i) {
+        ParticleDef p;
+        p.position = origin + s * Vec3(float(i), float(j), float(k));
+        p.radius = 0.25f * s;
+        p.pinned = j == r - 1 && (i == 0 || i == r - 1) && (k == 0 || k == r - 1);
+        def.particles.push_back(p);
+      }
+  for (int k = 0; k < r; ++k)
+    for (int j = 0; j < r; ++j)
+      for (int i = 0; i < r; ++i) {
+        const std::uint32_t a = id(i, j, k);
+        if (i + 1 < r) def.distances.push_back({a, id(i + 1, j, k)});
+        if (j + 1 < r) def.distances.push_back({a, id(i, j + 1, k)});
+        if (k + 1 < r) def.distances.push_back({a, id(i, j, k + 1)});
+        if (i + 1 < r && j + 1 < r) {
+          def.distances.push_back({a, id(i + 1, j + 1, k)});
+          def.distances.push_back({id(i + 1, j, k), id(i, j + 1, k)});
+        }
+        if (j + 1 < r && k + 1 < r) {
+          def.distances.push_back({a, id(i, j + 1, k + 1)});
+          def.distances.push_back({id(i, j + 1, k), id(i, j, k + 1)});
+        }
+        if (i + 1 < r && k + 1 < r) {
+          def.distances.push_back({a, id(i + 1, j, k + 1)});
+          def.distances.push_back({id(i + 1, j, k), id(i, j, k + 1)});
+        }
+      }
+  return def;
+}
+
 /// Total linear momentum of every group.
 inline Vec3 totalMomentum(const ParticleWorld& w) {
   Vec3 p = Vec3::Zero();

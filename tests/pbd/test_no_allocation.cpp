@@ -42,5 +42,25 @@ TEST(NoAllocation, SteadyStateStepsAllocateNothing) {
       << "counted by " << chimera::test::kCountingMethod;
 }
 
+// The same with two threads of the built-in pool, on a scene whose loops run in several chunks
+// (a 16^3 lattice's coloured sweep and copies, 48 resting cubes' shape matching and predict, a
+// pair search over 5000 particles): dispatching a loop to the pool allocates nothing either.
+TEST(NoAllocation, SteadyStepsWithTwoThreadsAllocateNothing) {
+  WorldSettings settings;
+  settings.threads = 2;
+  ParticleWorld world(settings);
+  world.addCollider(Collider::plane(Vec3::UnitY(), 0.0f, Material{0.6f, 0.5f, 0.2f}));
+  for (int k = 0; k < 48; ++k)
+    world.addGroup(test::cube(3, 0.05f, Vec3(0.4f * (k % 8), 0.155f, 0.4f * (k / 8)), 1.0f,
+                              k % 2 ? 1.0f : 0.7f));
+  world.addGroup(test::hangingLattice(16, 0.1f, Vec3(0, 3, 0)));
+  ASSERT_NE(world.jobSystem(), nullptr);
+  for (int s = 0; s < 180; ++s) world.step(1.0f / 60.0f);
+  const long before = chimera::test::allocations.load();
+  for (int s = 0; s < 60; ++s) world.step(1.0f / 60.0f);
+  EXPECT_EQ(chimera::test::allocations.load() - before, 0)
+      << "counted by " << chimera::test::kCountingMethod;
+}
+
 }  // namespace
 }  // namespace chimera::pbd

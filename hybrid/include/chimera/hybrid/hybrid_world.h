@@ -301,6 +301,12 @@ class HybridWorld {
   /// Sets the velocities (Rigid: Bullet's convention), keeping the pose. Throws on non-finite.
   void setVelocity(BodyId id, const Vec3& linear, const Vec3& angular);
 
+  /// Runs the particle world's parallel loops on a game's job system instead of its built-in
+  /// pool (HybridSettings::particles.threads); nullptr goes back to the pool. Not owned: it must
+  /// outlive its use. The results are the same bits (pbd::ParticleWorld::setJobSystem). Bullet's
+  /// side stays single-threaded (hybrid/README.md, "Threads").
+  void setJobSystem(pbd::JobSystem* jobs);
+
   /// Hash of every live body's representation, pose and velocities and of every particle's
   /// position and velocity (FNV-1a over the bits): equal hashes mean bit-identical states.
   std::uint64_t stateHash() const;

@@ -12,6 +12,7 @@
 #include <chimera/pbd/error.h>
 #include <chimera/pbd/handle.h>
 #include <chimera/pbd/projections.h>
+#include <chimera/pbd/task_system.h>
 #include <chimera/pbd/types.h>
 
 #include <functional>
@@ -217,6 +218,11 @@ struct WorldSettings {
   /// Aggregate each step's contacts per touching pair into StepReport::contacts (src/README.md,
   /// "Contact summaries"): O(contacts) per sub-step, off by default.
   bool contactSummaries = false;
+  /// Threads of the world's built-in ThreadPool, in [1, 256] (src/README.md, "Threads"): 1
+  /// runs everything on the calling thread. The step's result does not depend on it (bit for
+  /// bit): only loops whose chunks write disjoint data run in parallel, cut into chunks that do
+  /// not depend on the thread count. Ignored while a JobSystem is set (setJobSystem).
+  int threads = 1;
 };
 
 /// What kind of thing a group touched (ContactSummary).
@@ -282,8 +288,10 @@ struct StepReport {
   std::span<const ContactSummary> contacts;
 };
 
-/// The particle world. Not thread-safe; no hidden threads; deterministic: the same calls give
-/// bit-identical results.
+/// The particle world. Not thread-safe: call it from one thread at a time. step() runs its
+/// parallel loops on WorldSettings::threads threads of its own pool, or on a game's JobSystem
+/// (setJobSystem); deterministic either way: the same calls give bit-identical results, for any
+/// thread count.
 class ParticleWorld {
  public:
   /// Throws chimera::Error on invalid settings (non-finite gravity, substeps < 1, ...).
@@ -295,6 +303,14 @@ class ParticleWorld {
   ParticleWorld& operator=(const ParticleWorld&) = delete;
 
   const WorldSettings& settings() const;
+
+  /// Runs the step's parallel loops on `jobs` (a game's job system) instead of the built-in
+  /// pool; nullptr goes back to the pool (WorldSettings::threads). Not owned: it must outlive
+  /// its use by the world (until set to nullptr or the world is destroyed). Results are the
+  /// same bits as with the pool.
+  void setJobSystem(JobSystem* jobs);
+  /// The job system step() uses: the one set, else the built-in pool, else nullptr (threads 1).
+  JobSystem* jobSystem() const;
 
   // ---- structure (between steps only) ----
 
