@@ -6,11 +6,12 @@ option(CHIMERA_BUILD_TESTS "Build Chimera's tests" ${PROJECT_IS_TOP_LEVEL})
 option(CHIMERA_BUILD_BENCHMARKS "Build Chimera's benchmarks (tests/bench)" ${PROJECT_IS_TOP_LEVEL})
 option(CHIMERA_BUILD_DEMOS "Build Chimera's demos" ${PROJECT_IS_TOP_LEVEL})
 option(CHIMERA_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(CHIMERA_TSAN "Build with ThreadSanitizer (tests/run --tsan)" OFF)
 option(CHIMERA_WERROR "Treat warnings as errors in Chimera's own targets (CI; off for users)" OFF)
 # The Python package (hybrid/python/README.md) needs the demos' scene and comparison libraries,
 # and is not built under the sanitizers (an ASan extension would need the runtime preloaded
 # into the interpreter).
-if(CHIMERA_SANITIZE)
+if(CHIMERA_SANITIZE OR CHIMERA_TSAN)
   set(_chimera_python_default OFF)
 else()
   set(_chimera_python_default ${PROJECT_IS_TOP_LEVEL})
@@ -34,6 +35,13 @@ include(${CMAKE_CURRENT_SOURCE_DIR}/.cmake/ChimeraBullet.cmake)
 if(CHIMERA_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
+endif()
+if(CHIMERA_TSAN)
+  if(CHIMERA_SANITIZE)
+    message(FATAL_ERROR "CHIMERA_TSAN and CHIMERA_SANITIZE cannot be combined")
+  endif()
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
 endif()
 
 # Warnings and determinism flags, applied PRIVATE to each of our targets.

@@ -21,10 +21,12 @@
 
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <ctime>
 #include <random>
+#include <string>
 #include <vector>
 
 namespace chimera::bench {
@@ -90,14 +92,19 @@ void buildRain(RainScene& scene, std::int64_t count) {
   scene.particles = static_cast<std::uint32_t>(added);
 }
 
-void BM_PbdParticleCollisions(benchmark::State& state) {
-  RainScene scene;
-  buildRain(scene, state.range(0));
+void runCollisions(benchmark::State& state, std::int64_t count, int threads) {
+  RainScene scene{pbd::ParticleWorld([threads] {
+    pbd::WorldSettings s;
+    s.threads = threads;
+    return s;
+  }())};
+  buildRain(scene, count);
   for (int i = 0; i < kWarmupSteps; ++i) scene.world.step(kDt);
 
   double pairs = 0.0;
   double colliderContacts = 0.0;
   const std::clock_t start = std::clock();
+  const auto wallStart = std::chrono::steady_clock::now();
   for (auto _ : state) {
     const pbd::StepReport& report = scene.world.step(kDt);
     pairs += report.particleContacts;
@@ -105,13 +112,21 @@ void BM_PbdParticleCollisions(benchmark::State& state) {
     benchmark::ClobberMemory();
   }
   const double elapsedNs = 1e9 * static_cast<double>(std::clock() - start) / CLOCKS_PER_SEC;
+  const double wallNs =
+      std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - wallStart)
+          .count();
 
   const double n = scene.particles;
   const auto steps = static_cast<double>(state.iterations());
   state.counters["particles"] = n;
   state.counters["ns_per_particle_step"] = elapsedNs / (n * steps);
+  state.counters["wall_ns_per_particle_step"] = wallNs / (n * steps);
   state.counters["pairs_per_particle"] = pairs / (n * steps);
   state.counters["collider_contacts"] = colliderContacts / steps;
+}
+
+void BM_PbdParticleCollisions(benchmark::State& state) {
+  runCollisions(state, state.range(0), 1);
 }
 
 // BM_PlainXpbdRain: the baseline of issue 13, the least a particle solver must do for the same
@@ -292,6 +307,20 @@ BENCHMARK(BM_PbdParticleCollisions)
     ->Arg(100000)
     ->Iterations(kTimedSteps)
     ->Unit(benchmark::kMillisecond);
+
+// BM_PbdParticleCollisions/100000/threads:T (issue 13, point 5): the same rain on T threads of
+// the world's pool, side by side; wall time (UseRealTime and wall_ns_per_particle_step: the
+// CPU-time counter sums every thread's time, so it cannot show a speed-up).
+const bool kThreadedRains = [] {
+  for (int t : {1, 2})
+    benchmark::RegisterBenchmark(
+        ("BM_PbdParticleCollisions/100000/threads:" + std::to_string(t)).c_str(),
+        [t](benchmark::State& state) { runCollisions(state, 100000, t); })
+        ->Iterations(kTimedSteps)
+        ->UseRealTime()
+        ->Unit(benchmark::kMillisecond);
+  return true;
+}();
 
 }  // namespace
 }  // namespace chimera::bench

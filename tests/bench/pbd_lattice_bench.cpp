@@ -15,7 +15,9 @@
 #include <benchmark/benchmark.h>
 #include <chimera/pbd/particle_world.h>
 
+#include <chrono>
 #include <cstdint>
+#include <string>
 
 #include "lattice.h"
 
@@ -50,19 +52,23 @@ pbd::GroupDef latticeGroup(const Lattice& lattice) {
   return def;
 }
 
-void BM_PbdDistanceLattice(benchmark::State& state) {
-  const int r = static_cast<int>(state.range(0));
+// One thread unless `threads` > 1 (WorldSettings::threads: the built-in pool).
+void runLattice(benchmark::State& state, int r, int threads) {
   const Lattice lattice = makeLattice(r, kSpacing, pbd::Vec3(0.0f, 1.0f, 0.0f));
   pbd::WorldSettings settings;
   settings.substeps = kSubsteps;
+  settings.threads = threads;
   pbd::ParticleWorld world(settings);
   const pbd::GroupHandle group = world.addGroup(latticeGroup(lattice));
 
+  const auto wallStart = std::chrono::steady_clock::now();
   for (auto _ : state) {
     const pbd::StepReport& report = world.step(kDt);
     benchmark::DoNotOptimize(&report);
     benchmark::ClobberMemory();
   }
+  const double wallSeconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - wallStart).count();
 
   if (world.isQuarantined(group)) state.SkipWithError("lattice went non-finite (quarantined)");
   const auto constraints = static_cast<double>(lattice.links.size());
@@ -71,9 +77,31 @@ void BM_PbdDistanceLattice(benchmark::State& state) {
   state.counters["mean_strain"] = meanStrain(lattice, world.positions(group));
   state.counters["proj_per_s"] =
       benchmark::Counter(constraints * kSubsteps, benchmark::Counter::kIsIterationInvariantRate);
+  // Projections per second of wall time, measured here (whatever clock the rate above uses).
+  state.counters["wall_proj_per_s"] =
+      constraints * kSubsteps * static_cast<double>(state.iterations()) / wallSeconds;
+}
+
+void BM_PbdDistanceLattice(benchmark::State& state) {
+  runLattice(state, static_cast<int>(state.range(0)), 1);
 }
 
 BENCHMARK(BM_PbdDistanceLattice)->Arg(20)->Arg(32)->Unit(benchmark::kMillisecond);
+
+// BM_PbdDistanceLattice/R/threads:T (issue 13, point 5): the same lattice stepped on T threads
+// of the world's pool, wall time (UseRealTime: Google Benchmark's CPU time is the calling
+// thread's only, so it would hide the workers), proj_per_s per wall second. /threads:1 and
+// /threads:2 run side by side, so their ratio is the speed-up within one run.
+const bool kThreadedLattices = [] {
+  for (int r : {20, 32})
+    for (int t : {1, 2})
+      benchmark::RegisterBenchmark(
+          ("BM_PbdDistanceLattice/" + std::to_string(r) + "/threads:" + std::to_string(t)).c_str(),
+          [r, t](benchmark::State& state) { runLattice(state, r, t); })
+          ->UseRealTime()
+          ->Unit(benchmark::kMillisecond);
+  return true;
+}();
 
 }  // namespace
 }  // namespace chimera::bench

@@ -120,6 +120,32 @@ TEST(NoAllocation, SteadyHybridSceneStepsAllocateNothing) {
   EXPECT_GE(contacts, 4u);
 }
 
+// The same with two particle threads (HybridSettings::particles.threads) and enough clusters for
+// the particle step's loops to run in several chunks (24 clusters: shape matching in chunks of 16
+// groups, the pair search in chunks of 1024 particles): the pool allocates nothing either.
+TEST(NoAllocation, SteadyHybridSceneWithTwoParticleThreadsAllocatesNothing) {
+  installCountingBulletAllocator();
+  HybridSettings settings;
+  settings.particles.threads = 2;
+  HybridWorld w(settings);
+  w.addStaticPlane(Vec3::UnitY(), 0.0f);
+  for (int k = 0; k < 2; ++k) {
+    const float x = 1.5f * float(k);
+    w.createBody(boxDef(Vec3::Constant(0.3f), 1.0f + 4.0f * float(k), Vec3(x, 0.3f, 0)));
+    w.createBody(boxDef(Vec3::Constant(0.2f), 2.0f, Vec3(x, 0.82f, 0), Representation::Particles));
+  }
+  for (int k = 0; k < 22; ++k)
+    w.createBody(boxDef(Vec3::Constant(0.2f), 2.0f,
+                        Vec3(0.6f * float(k % 11), 0.22f, 2.0f + float(k / 11)),
+                        Representation::Particles));
+  simulate(w, 120);
+  const long before = chimera::test::allocations.load();
+  const long bulletSteady = bulletAllocations.load();
+  simulate(w, 60);
+  EXPECT_EQ(chimera::test::allocations.load() - before, 0);
+  EXPECT_EQ(bulletAllocations.load() - bulletSteady, 0);
+}
+
 // Joints in both worlds: a pendulum chain whose top body is rigid (a Bullet constraint to the
 // world) and, separately, a rigid body joined to a cluster (a particle-world joint through the
 // rigid body's proxy) and a cluster hung from the world. Steady steps (no switch) allocate
