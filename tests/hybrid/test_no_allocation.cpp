@@ -26,6 +26,17 @@ long allocationsOf(F&& f) {
   return allocations.load() - before;
 }
 
+// 120 steps of warm-up (buffers reach their size, contacts settle), then 60 steps that must
+// allocate nothing, through the heap or through Bullet's allocator.
+void expectSteadyStepsAllocateNothing(HybridWorld& w) {
+  simulate(w, 120);
+  const long before = chimera::test::allocations.load();
+  const long bulletSteady = bulletAllocations.load();
+  simulate(w, 60);
+  EXPECT_EQ(chimera::test::allocations.load() - before, 0);
+  EXPECT_EQ(bulletAllocations.load() - bulletSteady, 0);
+}
+
 TEST(NoAllocation, TheCounterSeesEveryAllocator) {
   installCountingBulletAllocator();
   static void* volatile sink;
@@ -138,12 +149,7 @@ TEST(NoAllocation, SteadyHybridSceneWithTwoParticleThreadsAllocatesNothing) {
     w.createBody(boxDef(Vec3::Constant(0.2f), 2.0f,
                         Vec3(0.6f * float(k % 11), 0.22f, 2.0f + float(k / 11)),
                         Representation::Particles));
-  simulate(w, 120);
-  const long before = chimera::test::allocations.load();
-  const long bulletSteady = bulletAllocations.load();
-  simulate(w, 60);
-  EXPECT_EQ(chimera::test::allocations.load() - before, 0);
-  EXPECT_EQ(bulletAllocations.load() - bulletSteady, 0);
+  expectSteadyStepsAllocateNothing(w);
 }
 
 // Joints in both worlds: a pendulum chain whose top body is rigid (a Bullet constraint to the
@@ -174,12 +180,7 @@ TEST(NoAllocation, JointedBodiesStepWithoutAllocating) {
   up.anchorA = Vec3(0, 0.12f, 0);
   up.anchorB = Vec3(2, 2.12f, 0);
   w.addJoint(up);
-  simulate(w, 120);
-  const long before = chimera::test::allocations.load();
-  const long bulletSteady = bulletAllocations.load();
-  simulate(w, 60);
-  EXPECT_EQ(chimera::test::allocations.load() - before, 0);
-  EXPECT_EQ(bulletAllocations.load() - bulletSteady, 0);
+  expectSteadyStepsAllocateNothing(w);
 }
 
 }  // namespace
