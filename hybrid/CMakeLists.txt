@@ -20,5 +20,6 @@ chimera_add_module(hybrid
   source/policies.cpp
   source/quarantine.cpp
   source/step.cpp
-  source/energy_ledger.cpp)
+  source/energy_ledger.cpp
+  source/snapshot.cpp)
 target_link_libraries(chimera_hybrid PUBLIC chimera_bridge Chimera::Bullet)

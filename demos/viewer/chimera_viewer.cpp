@@ -3,7 +3,9 @@
 //
 //   chimera-viewer [--scene NAME] [--frames N] [--screenshot FILE.png] [--debug-draw]
 //
-// Controls: space pause, N single step, R restart; right drag orbits the camera, scroll zooms;
+// Controls: space pause, N single step, R restart, F5 save a snapshot of the three runs (held
+// in memory, one at a time; HybridWorld::saveSnapshot), F9 load it back (restoreSnapshot);
+// right drag orbits the camera, scroll zooms;
 // left click on a body switches its representation (the run under the mouse); shift + left
 // drag on a body throws it on release (velocity change kThrowGain x the drag in the view
 // plane, through HybridWorld::applyImpulse). The panel has the scene, layout, slow motion, how
@@ -133,11 +135,39 @@ struct Viewer {
   unsigned debugFlags = 0;  // DebugDrawFlags of the overlay
   double accumulator = 0.0;
   std::string lastSwitch = "(none yet)", message;
+  // The snapshot of F5 (one per run, of this scene), empty until saved.
+  std::array<std::vector<std::uint8_t>, 3> snapshot;
+  double snapshotTime = 0.0;
 
   void load(const std::string& name) {
     scene = scenes::loadBundledScene(name);
     camera.from(scene.camera);
+    for (auto& s : snapshot) s.clear();  // another scene's worlds: not restorable here
     restart();
+  }
+  void saveSnapshot() {
+    std::size_t bytes = 0;
+    for (std::size_t i = 0; i < runs.size(); ++i) {
+      snapshot[i] = runs[i].world->world().saveSnapshot();
+      bytes += snapshot[i].size();
+    }
+    snapshotTime = runs[0].world->time();
+    message = "snapshot saved at t = " + std::to_string(snapshotTime) + " s (" +
+              std::to_string(bytes / 1024) + " kB)";
+  }
+  void loadSnapshot() {
+    if (snapshot[0].empty()) {
+      message = "no snapshot yet (F5 saves one)";
+      return;
+    }
+    try {
+      for (std::size_t i = 0; i < runs.size(); ++i)
+        runs[i].world->world().restoreSnapshot(snapshot[i]);
+      accumulator = 0.0;
+      message = "snapshot of t = " + std::to_string(snapshotTime) + " s loaded";
+    } catch (const Error& e) {
+      message = e.what();
+    }
   }
   void restart() {
     for (std::size_t i = 0; i < runs.size(); ++i) {
@@ -274,6 +304,10 @@ struct Viewer {
     if (ImGui::Button("step")) stepOnce = true;
     ImGui::SameLine();
     if (ImGui::Button("restart")) restart();
+    if (ImGui::Button("save snapshot (F5)")) saveSnapshot();
+    ImGui::SameLine();
+    if (ImGui::Button("load snapshot (F9)")) loadSnapshot();
+    ImGui::TextWrapped("Keys: space pause, N step, R restart, F5 save / F9 load a snapshot");
     ImGui::SliderFloat("slow motion", &timeScale, 0.05f, 1.0f, "x %.2f");
     ImGui::Checkbox("cluster meshes", &render.clusterMeshes);
     ImGui::SameLine();
@@ -427,6 +461,8 @@ int main(int argc, char** argv) {
         if (ImGui::IsKeyPressed(GLFW_KEY_SPACE)) viewer.paused = !viewer.paused;
         if (ImGui::IsKeyPressed(GLFW_KEY_N)) viewer.stepOnce = true;
         if (ImGui::IsKeyPressed(GLFW_KEY_R)) viewer.restart();
+        if (ImGui::IsKeyPressed(GLFW_KEY_F5)) viewer.saveSnapshot();
+        if (ImGui::IsKeyPressed(GLFW_KEY_F9)) viewer.loadSnapshot();
       }
       const double now = glfwGetTime();
       if (frames >= 0) {

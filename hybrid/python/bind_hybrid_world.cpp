@@ -5,6 +5,8 @@
 
 #include <pybind11/functional.h>  // QueryFilter.accept: a Python callable
 
+#include <string_view>
+
 namespace chimera::python {
 namespace {
 
@@ -490,7 +492,26 @@ raises chimera.Error). Deterministic.)doc")
           "Sets the velocities (Rigid: Bullet's convention), keeping the pose.")
       .def(
           "state_hash", [](const W& w) { return w.get().stateHash(); },
-          "FNV-1a hash of every body's and particle's state: equal = bit-identical.");
+          "FNV-1a hash of every body's and particle's state: equal = bit-identical.")
+      // snapshots
+      .def(
+          "save_snapshot",
+          [](const W& w) {
+            const std::vector<std::uint8_t> b = w.get().saveSnapshot();
+            return py::bytes(reinterpret_cast<const char*>(b.data()), b.size());
+          },
+          "The whole world as bytes (versioned, sectioned, CRC-32): bodies in either "
+          "representation, ids, queued switches, ropes, joints, settings.")
+      .def(
+          "restore_snapshot",
+          [](W& w, const py::bytes& snapshot) {
+            const std::string_view s = snapshot;
+            w.get().restoreSnapshot(
+                std::span(reinterpret_cast<const std::uint8_t*>(s.data()), s.size()));
+          },
+          py::arg("snapshot"),
+          "Replaces the world by a snapshot's; raises chimera.Error naming the section and "
+          "field of a corrupt or truncated one, world unchanged. Particle views turn stale.");
 }
 
 }  // namespace chimera::python

@@ -56,9 +56,7 @@ void HybridWorld::Impl::eraseParticleBody(std::uint32_t index) {
   if (it != particleBodies.end() && *it == index) particleBodies.erase(it);
 }
 
-BodyId HybridWorld::createBody(const BodyDef& def) {
-  Impl& w = *impl_;
-  // Validation first: nothing changes until everything that can throw has run.
+void detail::validateBodyDefinition(const BodyDef& def, std::size_t slots) {
   bridge::validate(def.shape);
   if (!std::isfinite(def.mass) || !(def.mass > 0.0f))
     fail("BodyDef.mass = ", def.mass, " must be finite and > 0");
@@ -67,7 +65,7 @@ BodyId HybridWorld::createBody(const BodyDef& def) {
   if (!finite(def.linearVelocity)) fail("BodyDef.linearVelocity must be finite");
   if (!finite(def.angularVelocity)) fail("BodyDef.angularVelocity must be finite");
   validateBodyDefLimits(def);  // the ranges single-precision physics can honour (limits.h)
-  validateCountLimits(w.bodies.size() + 1, 0);
+  validateCountLimits(slots + 1, 0);
   const Policies& p = def.policies;
   if (p.impact.enabled && (!std::isfinite(p.impact.threshold) || !(p.impact.threshold > 0.0f)))
     fail("BodyDef.policies.impact.threshold = ", p.impact.threshold, " must be finite and > 0");
@@ -86,7 +84,12 @@ BodyId HybridWorld::createBody(const BodyDef& def) {
     fail("BodyDef.motion = ", int(def.motion), " is not a Motion");
   if (p.fracture.enabled && !def.cluster.breakable && !def.clusterTemplate)
     fail("BodyDef.policies.fracture is enabled but BodyDef.cluster.breakable is false");
+}
 
+BodyId HybridWorld::createBody(const BodyDef& def) {
+  Impl& w = *impl_;
+  // Validation first: nothing changes until everything that can throw has run.
+  detail::validateBodyDefinition(def, w.bodies.size());
   bridge::BulletShape shape = bridge::makeBulletShape(def.shape);
   btVector3 inertia(0, 0, 0);
   shape.get()->calculateLocalInertia(def.mass, inertia);

@@ -10,8 +10,7 @@ using detail::fail;
 using detail::kNone;
 using detail::particleMaterial;
 
-RopeId HybridWorld::createRope(const RopeDef& def) {
-  Impl& w = *impl_;
+void detail::validateRopeDefinition(const RopeDef& def) {
   if (def.points.size() < 2) fail("RopeDef.points has ", def.points.size(), " points; need >= 2");
   for (std::size_t i = 0; i < def.points.size(); ++i)
     if (!def.points[i].allFinite()) fail("RopeDef.points[", i, "] is not finite");
@@ -22,14 +21,9 @@ RopeId HybridWorld::createRope(const RopeDef& def) {
     fail("RopeDef.radius = ", def.radius, " must be finite and > 0");
   if (!std::isfinite(def.compliance) || def.compliance < 0.0f)
     fail("RopeDef.compliance = ", def.compliance, " must be finite and >= 0");
-  std::uint32_t ends[2] = {kNone, kNone};
-  const BodyId ids[2] = {def.startBody, def.endBody};
-  for (int k = 0; k < 2; ++k) {
-    if (!ids[k].isSet()) continue;
-    ends[k] = w.indexOf(ids[k]);
-    if (w.bodies[ends[k]].rep != Representation::Rigid)
-      fail("RopeDef: body (index ", ends[k], ") must be rigid to be pinned");
-  }
+}
+
+pbd::GroupDef detail::ropeGroupDef(const RopeDef& def) {
   pbd::GroupDef g;
   for (const Vec3& p : def.points) {
     pbd::ParticleDef pd;
@@ -47,6 +41,21 @@ RopeId HybridWorld::createRope(const RopeDef& def) {
   }
   g.material = particleMaterial(def.material);
   g.filter = def.filter;
+  return g;
+}
+
+RopeId HybridWorld::createRope(const RopeDef& def) {
+  Impl& w = *impl_;
+  detail::validateRopeDefinition(def);
+  std::uint32_t ends[2] = {kNone, kNone};
+  const BodyId ids[2] = {def.startBody, def.endBody};
+  for (int k = 0; k < 2; ++k) {
+    if (!ids[k].isSet()) continue;
+    ends[k] = w.indexOf(ids[k]);
+    if (w.bodies[ends[k]].rep != Representation::Rigid)
+      fail("RopeDef: body (index ", ends[k], ") must be rigid to be pinned");
+  }
+  const pbd::GroupDef g = detail::ropeGroupDef(def);
   const pbd::GroupHandle group = w.particles.addGroup(g);
   w.layoutChanged = true;
   // Also when the pins below are refused: the group was added and removed again, which may
@@ -69,7 +78,7 @@ RopeId HybridWorld::createRope(const RopeDef& def) {
     if (ends[k] != kNone) ++w.bodies[ends[k]].proxy.ropePins;
   const RopeId id = w.ropeSlots.acquire();
   if (id.index == w.ropes.size()) w.ropes.emplace_back();
-  w.ropes[id.index] = {group, ends[0], ends[1]};
+  w.ropes[id.index] = {group, ends[0], ends[1], def};
   return id;
 }
 

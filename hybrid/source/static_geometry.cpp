@@ -71,8 +71,15 @@ StaticId HybridWorld::addStaticPlane(const Vec3& normal, float offset, const Mat
   validateStaticPlaneLimits(normal, offset);
   const Vec3 unit = normal / n;
   const pbd::Collider c = pbd::Collider::plane(unit, offset, particleMaterial(m));
-  return impl_->addStatic(std::make_unique<btStaticPlaneShape>(detail::bt(unit), offset), nullptr,
-                          btTransform::getIdentity(), m, &c, filter, sensor);
+  const StaticId id =
+      impl_->addStatic(std::make_unique<btStaticPlaneShape>(detail::bt(unit), offset), nullptr,
+                       btTransform::getIdentity(), m, &c, filter, sensor);
+  detail::StaticGeometry& g = impl_->statics[id.index];
+  g.kind = 0;
+  g.normal = normal;
+  g.offset = offset;
+  g.material = m;
+  return id;
 }
 
 StaticId HybridWorld::addStaticBox(const Vec3& half, const Pose& pose, const Material& m,
@@ -85,9 +92,15 @@ StaticId HybridWorld::addStaticBox(const Vec3& half, const Pose& pose, const Mat
   validateMaterial(m, "addStaticBox: material");
   const Pose unit{pose.position, pose.orientation.normalized()};
   const pbd::Collider c = pbd::Collider::box(half, unit, particleMaterial(m));
-  return impl_->addStatic(std::make_unique<btBoxShape>(detail::bt(half)), nullptr,
-                          btTransform(detail::bt(unit.orientation), detail::bt(unit.position)), m,
-                          &c, filter, sensor);
+  const StaticId id = impl_->addStatic(
+      std::make_unique<btBoxShape>(detail::bt(half)), nullptr,
+      btTransform(detail::bt(unit.orientation), detail::bt(unit.position)), m, &c, filter, sensor);
+  detail::StaticGeometry& g = impl_->statics[id.index];
+  g.kind = 1;
+  g.half = half;
+  g.pose = pose;
+  g.material = m;
+  return id;
 }
 
 StaticId HybridWorld::addStaticMesh(std::span<const Vec3> vertices,
@@ -112,8 +125,14 @@ StaticId HybridWorld::addStaticMesh(std::span<const Vec3> vertices,
       pbd::TriangleMeshShape::create({vertices.begin(), vertices.end()},
                                      {triangles.begin(), triangles.end()}),
       Pose{}, particleMaterial(m));
-  return impl_->addStatic(std::move(shape), std::move(mesh), btTransform::getIdentity(), m, &c,
-                          filter, sensor);
+  const StaticId id = impl_->addStatic(std::move(shape), std::move(mesh),
+                                       btTransform::getIdentity(), m, &c, filter, sensor);
+  detail::StaticGeometry& g = impl_->statics[id.index];
+  g.kind = 2;
+  g.vertices.assign(vertices.begin(), vertices.end());
+  g.triangles.assign(triangles.begin(), triangles.end());
+  g.material = m;
+  return id;
 }
 
 }  // namespace chimera

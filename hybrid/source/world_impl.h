@@ -86,6 +86,15 @@ struct StaticGeometry {
   pbd::ColliderHandle collider;
   CollisionFilter filter;
   bool sensor = false;
+  // The definition as given (snapshots rebuild the geometry from it): kind 0 plane (normal,
+  // offset), 1 box (half, pose), 2 mesh (vertices, triangles).
+  std::uint8_t kind = 0;
+  Vec3 normal = Vec3::UnitY(), half = Vec3::Zero();
+  float offset = 0.0f;
+  Pose pose;
+  std::vector<Vec3> vertices;
+  std::vector<std::array<std::uint32_t, 3>> triangles;
+  Material material;
 };
 
 // A touching pair of one step (contact_events.cpp): key = a's body slot << 32 | (the other
@@ -106,6 +115,14 @@ struct PairContact {
 inline void addToBullet(btDiscreteDynamicsWorld& w, btRigidBody& b, const CollisionFilter& f) {
   w.addRigidBody(&b, int(f.layer), int(f.mask));
 }
+
+// createBody's checks of a definition (shape, mass, material, pose, velocities, limits,
+// policies, motion), with `slots` body slots in use; throws chimera::Error naming the field.
+void validateBodyDefinition(const BodyDef& def, std::size_t slots);
+
+// createRope's checks of a definition, and the particle group it makes of one (ropes.cpp).
+void validateRopeDefinition(const RopeDef& def);
+pbd::GroupDef ropeGroupDef(const RopeDef& def);
 
 // Key of an unordered pair of body slots in the ignore list.
 inline std::uint64_t pairKey(std::uint32_t a, std::uint32_t b) {
@@ -150,6 +167,7 @@ struct Joint {
 struct Rope {
   pbd::GroupHandle group;
   std::uint32_t startBody = kNone, endBody = kNone;
+  RopeDef def;  // as created (snapshots rebuild the rope's group and pins from it)
 };
 
 }  // namespace chimera::detail

@@ -305,6 +305,62 @@ bool ParticleWorld::isBroken(GroupHandle g, std::uint32_t constraint) const {
   return impl_->distances[impl_->distanceSlot[rec.distances.first + constraint]].broken;
 }
 
+GroupCarry ParticleWorld::groupCarry(GroupHandle g) const {
+  const Impl& m = *impl_;
+  const GroupRec& rec = m.group(g);
+  GroupCarry c;
+  c.broken.resize(rec.distances.count);
+  for (std::uint32_t k = 0; k < rec.distances.count; ++k)
+    c.broken[k] = m.distances[m.distanceSlot[rec.distances.first + k]].broken ? 1 : 0;
+  for (std::uint32_t k = rec.shapes.first; k < rec.shapes.end(); ++k) {
+    c.rotations.push_back(m.shapes[k].q);
+    c.tracked.push_back(m.bodies[k].tracked ? 1 : 0);
+    c.momentum.push_back(m.bodies[k].momentum);
+    c.angularMomentum.push_back(m.bodies[k].angularMomentum);
+  }
+  c.quarantined = rec.quarantined;
+  return c;
+}
+
+void ParticleWorld::setGroupCarry(GroupHandle g, const GroupCarry& c) {
+  Impl& m = *impl_;
+  GroupRec& rec = m.group(g);
+  if (c.broken.size() != rec.distances.count)
+    fail("setGroupCarry: broken has ", c.broken.size(), " entries for ", rec.distances.count,
+         " distance constraints");
+  const std::size_t n = rec.shapes.count;
+  if (c.rotations.size() != n || c.tracked.size() != n || c.momentum.size() != n ||
+      c.angularMomentum.size() != n)
+    fail("setGroupCarry: rotations, tracked, momentum and angularMomentum need ", n,
+         " entries each (got ", c.rotations.size(), ", ", c.tracked.size(), ", ", c.momentum.size(),
+         ", ", c.angularMomentum.size(), ")");
+  for (std::size_t k = 0; k < n; ++k) {
+    const float norm = c.rotations[k].norm();
+    if (!std::isfinite(norm) || std::fabs(norm - 1.0f) > 1e-3f)
+      fail("setGroupCarry: rotations[", k, "] has norm ", norm, "; it must be unit");
+    if (!c.momentum[k].allFinite() || !c.angularMomentum[k].allFinite())
+      fail("setGroupCarry: momentum[", k, "] or angularMomentum[", k, "] is not finite");
+  }
+  if (c.quarantined) {
+    for (std::uint32_t i = rec.particles.first; i < rec.particles.end(); ++i) {
+      m.w[i] = 0.0f;
+      m.v[i] = Vec3::Zero();
+    }
+    rec.quarantined = true;
+    m.untrack(rec);
+  }
+  for (std::uint32_t k = 0; k < rec.distances.count; ++k)
+    m.distances[m.distanceSlot[rec.distances.first + k]].broken = c.broken[k] != 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::uint32_t s = rec.shapes.first + std::uint32_t(k);
+    m.shapes[s].q = c.rotations[k];
+    m.bodies[s].tracked = c.tracked[k] != 0;
+    m.bodies[s].momentum = c.momentum[k];
+    m.bodies[s].angularMomentum = c.angularMomentum[k];
+  }
+  m.hotDirty = true;  // broken flags and inverse masses feed the fast sweep's factors
+}
+
 Quat ParticleWorld::shapeMatchRotation(GroupHandle g, std::uint32_t cluster) const {
   const GroupRec& rec = impl_->group(g);
   if (cluster >= rec.shapes.count)

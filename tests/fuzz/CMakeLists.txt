@@ -4,7 +4,8 @@
 # tests/fuzz/run in its clang build) the libFuzzer executables fuzz_<target> are built too.
 
 # The entry functions and the API driver, shared by the tests and the fuzzers.
-add_library(chimera_fuzz_entries STATIC api_driver.cpp fuzz_hybrid_world.cpp fuzz_bridge.cpp)
+add_library(chimera_fuzz_entries STATIC api_driver.cpp fuzz_hybrid_world.cpp fuzz_bridge.cpp
+  fuzz_snapshot.cpp)
 target_link_libraries(chimera_fuzz_entries PUBLIC chimera::hybrid)
 chimera_target_options(chimera_fuzz_entries)
 if(CHIMERA_BUILD_DEMOS)
@@ -29,7 +30,7 @@ endif()
 
 option(CHIMERA_FUZZ_LIBFUZZER "Build the libFuzzer targets (clang; see tests/fuzz/run)" OFF)
 if(CHIMERA_FUZZ_LIBFUZZER)
-  set(targets hybrid_world bridge)
+  set(targets hybrid_world bridge snapshot)
   if(CHIMERA_BUILD_DEMOS)
     list(APPEND targets scene_loader)
   endif()

@@ -6,6 +6,7 @@
 // chimera::Error is fine) and throws or aborts when a promise is broken.
 #include <cstddef>
 #include <cstdint>
+#include <vector>
 
 namespace chimera::fuzz {
 
@@ -21,5 +22,15 @@ void fuzzHybridWorld(const std::uint8_t* data, std::size_t size);
 /// of mass and inertia must be the body's) -> rigid -> cluster -> rigid round trip (momenta and
 /// velocities must come back within float rounding).
 void fuzzBridge(const std::uint8_t* data, std::size_t size);
+
+/// Bytes -> HybridWorld::restoreSnapshot of a small world (the first byte's bit 0: reseal the
+/// checksum first, so mutations reach the parser). A refusal (chimera::Error) must leave the
+/// world's stateHash and saved bytes unchanged; an accepted snapshot must save back to itself
+/// and step to finite states.
+void fuzzSnapshot(const std::uint8_t* data, std::size_t size);
+/// The seed of the snapshot target: flag byte 1 and a real snapshot of a mixed scene (ground,
+/// ledge, a rigid box, a cluster, a freed slot, a pinned rope, a joint, an ignored pair, a
+/// queued switch). tests/fuzz/corpus/snapshot/seed0.bin holds it (test_regressions.cpp checks).
+std::vector<std::uint8_t> snapshotSeed();
 
 }  // namespace chimera::fuzz

@@ -4,8 +4,11 @@
 // crash stays fixed, and the entry functions themselves run in every test run.
 #include "fuzz_entries.h"
 
+#include <chimera/hybrid/hybrid.h>
+
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -50,6 +53,32 @@ TEST(FuzzRegressions, HybridWorldInputs) {
 }
 TEST(FuzzRegressions, BridgeInputs) {
   EXPECT_GT(replay("bridge", fuzzBridge), 0);
+}
+TEST(FuzzRegressions, SnapshotInputs) {
+  EXPECT_GT(replay("snapshot", fuzzSnapshot), 0);
+}
+// The committed seed (a snapshot written by snapshotSeed(); regenerate it with
+// CHIMERA_WRITE_SNAPSHOT_SEED=1 after a format change, which also bumps the format's version)
+// is still a snapshot this build accepts, and so is a fresh one.
+TEST(FuzzRegressions, SnapshotSeedIsAccepted) {
+  const std::filesystem::path file =
+      std::filesystem::path(CHIMERA_FUZZ_DIR) / "corpus" / "snapshot" / "seed0.bin";
+  if (std::getenv("CHIMERA_WRITE_SNAPSHOT_SEED")) {
+    const std::vector<std::uint8_t> seed = snapshotSeed();
+    std::filesystem::create_directories(file.parent_path());
+    std::ofstream(file, std::ios::binary)
+        .write(reinterpret_cast<const char*>(seed.data()), std::streamsize(seed.size()));
+  }
+  std::ifstream in(file, std::ios::binary);
+  const std::vector<char> bytes((std::istreambuf_iterator<char>(in)),
+                                std::istreambuf_iterator<char>());
+  ASSERT_GT(bytes.size(), 1u);
+  HybridWorld w;
+  EXPECT_NO_THROW(w.restoreSnapshot(std::span<const std::uint8_t>(
+      reinterpret_cast<const std::uint8_t*>(bytes.data()) + 1, bytes.size() - 1)));
+  EXPECT_GT(w.bodyCount(), 0u);
+  const std::vector<std::uint8_t> fresh = snapshotSeed();
+  EXPECT_NO_THROW(w.restoreSnapshot(std::span<const std::uint8_t>(fresh).subspan(1)));
 }
 
 }  // namespace

@@ -18,7 +18,8 @@ add_executable(chimera_hybrid_tests
   test_ccd.cpp
   test_joints.cpp
   test_contact_events.cpp
-  test_debug_draw.cpp)
+  test_debug_draw.cpp
+  test_snapshot.cpp)
 target_link_libraries(chimera_hybrid_tests PRIVATE chimera::hybrid GTest::gtest_main)
 chimera_target_options(chimera_hybrid_tests)
 gtest_discover_tests(chimera_hybrid_tests DISCOVERY_TIMEOUT 60)

@@ -6,7 +6,7 @@ set(_chimera_py_env
   "PYTHONPATH=${PROJECT_BINARY_DIR}/hybrid/python"
   "PYTHONDONTWRITEBYTECODE=1"
   "CHIMERA_DEMO_EXE=$<TARGET_FILE:chimera-demo>")
-foreach(name drop errors views compare report game)
+foreach(name drop errors views compare report game snapshot)
   add_test(NAME chimera_python_${name}
            COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider
                    ${CMAKE_CURRENT_SOURCE_DIR}/test_${name}.py)

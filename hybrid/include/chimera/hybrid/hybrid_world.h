@@ -301,6 +301,24 @@ class HybridWorld {
   /// Sets the velocities (Rigid: Bullet's convention), keeping the pose. Throws on non-finite.
   void setVelocity(BodyId id, const Vec3& linear, const Vec3& angular);
 
+  // ---- snapshots (hybrid/README.md, "Snapshots") ----
+
+  /// The whole world as bytes (save games, rollback): settings, static geometry, every body in
+  /// its current representation (Bullet state, or the particle group's full solver state),
+  /// ids with their generations and free lists, queued switches and fractures, policy
+  /// counters, ropes, joints, kinematic targets, ignore lists, regions of interest, the step
+  /// counter. A versioned, sectioned, little-endian format with a CRC-32 (hybrid/README.md).
+  /// Not saved (rebuilt by the next step): Bullet's contact manifolds and warm starting, the
+  /// particle world's proxies and caches, lastReport().
+  std::vector<std::uint8_t> saveSnapshot() const;
+  /// Replaces the world by the one `bytes` describe (from saveSnapshot of any world). A fresh
+  /// world is built from the bytes and swapped in only when everything parsed and validated;
+  /// otherwise throws chimera::Error naming the section and field, this world unchanged. Ids
+  /// (bodies, statics, ropes, joints) and the ids handed out afterwards equal the original's;
+  /// two worlds restored from one snapshot evolve bit-identically. Spans into the particle
+  /// storage and the last report are invalidated.
+  void restoreSnapshot(std::span<const std::uint8_t> bytes);
+
   /// Hash of every live body's representation, pose and velocities and of every particle's
   /// position and velocity (FNV-1a over the bits): equal hashes mean bit-identical states.
   std::uint64_t stateHash() const;

@@ -282,6 +282,23 @@ struct StepReport {
   std::span<const ContactSummary> contacts;
 };
 
+/// What a group carries from one step to the next besides its positions and velocities
+/// (HybridWorld's snapshots read and restore it): the state a rebuilt group would otherwise
+/// start without.
+struct GroupCarry {
+  /// Per distance constraint, in definition order: 1 when it has broken.
+  std::vector<std::uint8_t> broken;
+  /// Per shape-matching cluster: the rotation of its last fit (the next fit's warm start).
+  std::vector<Quat> rotations;
+  /// Per shape-matching cluster: 1 when the solver carries a rigid cluster's momenta from
+  /// sub-step to sub-step (src/README.md, "Rigid clusters"), with those momenta (kg m/s, and
+  /// kg m^2/s about the cluster's centre of mass); 0: they are re-derived from the velocities.
+  std::vector<std::uint8_t> tracked;
+  std::vector<Vec3> momentum, angularMomentum;
+  /// Frozen after a non-finite step (isQuarantined).
+  bool quarantined = false;
+};
+
 /// The particle world. Not thread-safe; no hidden threads; deterministic: the same calls give
 /// bit-identical results.
 class ParticleWorld {
@@ -403,6 +420,13 @@ class ParticleWorld {
   std::uint32_t contactCount(GroupHandle g) const;
   /// True while the group is quarantined after a non-finite step.
   bool isQuarantined(GroupHandle g) const;
+
+  /// The group's carried state (GroupCarry). Throws chimera::Error on a stale handle.
+  GroupCarry groupCarry(GroupHandle g) const;
+  /// Restores a carried state, after setPositions / setVelocities (which clear it). Throws
+  /// chimera::Error, the group unchanged, on a stale handle, sizes other than the group's
+  /// constraint and cluster counts, or non-finite or non-unit (within 1e-3) values.
+  void setGroupCarry(GroupHandle g, const GroupCarry& c);
 
   // ---- per-group queries ----
 

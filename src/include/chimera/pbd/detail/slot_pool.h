@@ -55,6 +55,46 @@ class SlotPool {
   // Slots ever acquired (alive or free).
   std::uint32_t size() const { return std::uint32_t(slots_.size()); }
 
+  // The whole state (snapshots): per slot its generation and liveness, and the free list in
+  // the order acquire() pops it (from the back).
+  struct State {
+    std::vector<std::uint32_t> generations;
+    std::vector<std::uint8_t> alive;
+    std::vector<std::uint32_t> freeList;
+  };
+  State state() const {
+    State s;
+    for (const Slot& slot : slots_) {
+      s.generations.push_back(slot.generation);
+      s.alive.push_back(slot.alive ? 1 : 0);
+    }
+    s.freeList = free_;
+    return s;
+  }
+  // Replaces the state; throws chimera::Error naming `what` (the pool unchanged) unless the
+  // free list holds every dead slot exactly once and no live one.
+  void setState(const State& s, const char* what) {
+    const std::size_t n = s.generations.size();
+    if (s.alive.size() != n)
+      throw Error(std::string(what) + ": " + std::to_string(s.alive.size()) +
+                  " liveness flags for " + std::to_string(n) + " slots");
+    std::vector<std::uint8_t> listed(n, 0);
+    std::size_t dead = 0;
+    for (std::size_t i = 0; i < n; ++i) dead += s.alive[i] ? 0 : 1;
+    for (std::uint32_t i : s.freeList) {
+      if (i >= n || s.alive[i] || listed[i])
+        throw Error(std::string(what) + ": free list entry " + std::to_string(i) +
+                    " is out of range, live or listed twice");
+      listed[i] = 1;
+    }
+    if (s.freeList.size() != dead)
+      throw Error(std::string(what) + ": free list has " + std::to_string(s.freeList.size()) +
+                  " entries for " + std::to_string(dead) + " free slots");
+    slots_.resize(n);
+    for (std::size_t i = 0; i < n; ++i) slots_[i] = {s.generations[i], s.alive[i] != 0};
+    free_ = s.freeList;
+  }
+
  private:
   struct Slot {
     std::uint32_t generation;
