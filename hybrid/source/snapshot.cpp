@@ -5,9 +5,10 @@
 //   per section: u32 tag (four ASCII letters), u64 payload length, payload,
 //   u32 CRC-32 (IEEE 802.3, reflected, polynomial 0xEDB88320) of every byte before it.
 // Sections, in this order: SETT settings, TMPL cluster templates given explicitly (fragments',
-// users'), STAT static geometry, BODY bodies, ROPE ropes, ORDR the order of Bullet's
-// collision objects and of the particle groups, JOIN joints, WRLD queues, regions, ignore
-// list, counters, the previous step's contacts and the energy ledger.
+// users'), STAT static geometry, BODY bodies, ROPE ropes, ORDR the ignore list, the order of
+// Bullet's collision objects (with their broadphase ids) and of the particle groups, JOIN
+// joints, WRLD queues, regions, counters, the previous step's touching pairs and the energy
+// ledger, CONT Bullet's contact manifolds.
 //
 // Restore parses into a fresh world and swaps it in at the end: any refusal leaves this world
 // as it was.
@@ -30,7 +31,7 @@ namespace {
 
 constexpr char kMagic[8] = {'C', 'H', 'I', 'M', 'S', 'N', 'A', 'P'};
 constexpr std::uint32_t kVersion = 1;
-constexpr std::uint32_t kSectionCount = 8;
+constexpr std::uint32_t kSectionCount = 9;
 // Slots of static geometry, ropes and joints a snapshot may hold (bodies: limits::kMaxBodies).
 constexpr std::size_t kMaxOtherSlots = std::size_t(1) << 20;
 
@@ -38,8 +39,15 @@ constexpr std::uint32_t tag(const char* s) {
   return std::uint32_t(std::uint8_t(s[0])) | std::uint32_t(std::uint8_t(s[1])) << 8 |
          std::uint32_t(std::uint8_t(s[2])) << 16 | std::uint32_t(std::uint8_t(s[3])) << 24;
 }
-constexpr const char* kSectionNames[kSectionCount] = {"SETT", "TMPL", "STAT", "BODY",
-                                                      "ROPE", "ORDR", "JOIN", "WRLD"};
+constexpr const char* kSectionNames[kSectionCount] = {"SETT", "TMPL", "STAT", "BODY", "ROPE",
+                                                      "ORDR", "JOIN", "WRLD", "CONT"};
+
+// A Bullet collision object of the world as the snapshot names it: a body slot, or 1 << 32 |
+// a static slot.
+std::uint64_t objectKey(const btCollisionObject* c) {
+  return c->getUserIndex() >= 0 ? std::uint64_t(std::uint32_t(c->getUserIndex()))
+                                : (std::uint64_t(1) << 32) | std::uint32_t(c->getUserIndex2());
+}
 
 // CRC-32 by a byte table (the bitwise definition, tabulated once at compile time).
 constexpr std::array<std::uint32_t, 256> kCrcTable = [] {
@@ -715,13 +723,26 @@ std::vector<std::uint8_t> HybridWorld::saveSnapshot() const {
   // Bullet's collision objects and the particle groups, in their worlds' order (the order the
   // solvers visit them in).
   o.begin(tag("ORDR"));
+  // The ignore list first: Bullet's broadphase asks the pair filter when objects are added.
+  o.count(w.ignoredPairs.size());
+  for (std::uint64_t k : w.ignoredPairs) o.u64(k);
   const btCollisionObjectArray& objects = w.world->getCollisionObjectArray();
+  // The rank of each object's broadphase id (the order of the ids decides which object of a
+  // pair is body 0 of its contact manifold; the values themselves count every proxy ever made).
+  std::vector<int> uids;
+  for (int k = 0; k < objects.size(); ++k)
+    uids.push_back(objects[k]->getBroadphaseHandle()->m_uniqueId);
+  std::vector<int> sortedUids = uids;
+  std::sort(sortedUids.begin(), sortedUids.end());
   o.count(std::size_t(objects.size()));
   for (int k = 0; k < objects.size(); ++k) {
     const btCollisionObject* c = objects[k];
     const bool isBody = c->getUserIndex() >= 0;
     o.b(!isBody);
     o.u32(std::uint32_t(isBody ? c->getUserIndex() : c->getUserIndex2()));
+    o.u32(
+        std::uint32_t(std::lower_bound(sortedUids.begin(), sortedUids.end(), uids[std::size_t(k)]) -
+                      sortedUids.begin()));
   }
   const std::vector<pbd::GroupHandle> groups = w.particles.groups();
   // Group owners: body slots, or rope slots (ropes have no owner; found by handle).
@@ -774,8 +795,6 @@ std::vector<std::uint8_t> HybridWorld::saveSnapshot() const {
     o.vec(w.roiCentres[k]);
     o.f32(w.roiRadii[k]);
   }
-  o.count(w.ignoredPairs.size());
-  for (std::uint64_t k : w.ignoredPairs) o.u64(k);
   o.u64(w.steps);
   o.b(w.layoutChanged);
   o.b(w.anyForce);
@@ -800,6 +819,39 @@ std::vector<std::uint8_t> HybridWorld::saveSnapshot() const {
   o.b(w.ledgerValid);
   o.end();
 
+  // Bullet's contact cache: the manifolds with points, in the dispatcher's order, each point
+  // whole (its warm-starting impulses included).
+  o.begin(tag("CONT"));
+  btDispatcher& dispatcher = *w.world->getDispatcher();
+  std::uint32_t manifolds = 0;
+  for (int k = 0; k < dispatcher.getNumManifolds(); ++k)
+    manifolds += dispatcher.getManifoldByIndexInternal(k)->getNumContacts() > 0 ? 1u : 0u;
+  o.u32(manifolds);
+  for (int k = 0; k < dispatcher.getNumManifolds(); ++k) {
+    const btPersistentManifold& m = *dispatcher.getManifoldByIndexInternal(k);
+    if (m.getNumContacts() == 0) continue;
+    o.u64(objectKey(m.getBody0()));
+    o.u64(objectKey(m.getBody1()));
+    o.i32(m.getNumContacts());
+    for (int q = 0; q < m.getNumContacts(); ++q) {
+      const btManifoldPoint& p = m.getContactPoint(q);
+      for (const btVector3* v :
+           {&p.m_localPointA, &p.m_localPointB, &p.m_positionWorldOnB, &p.m_positionWorldOnA,
+            &p.m_normalWorldOnB, &p.m_lateralFrictionDir1, &p.m_lateralFrictionDir2})
+        o.vec(fromBt(*v));
+      for (float f :
+           {p.m_distance1, p.m_combinedFriction, p.m_combinedRollingFriction,
+            p.m_combinedSpinningFriction, p.m_combinedRestitution, p.m_appliedImpulse, p.m_prevRHS,
+            p.m_appliedImpulseLateral1, p.m_appliedImpulseLateral2, p.m_contactMotion1,
+            p.m_contactMotion2, p.m_contactCFM, p.m_contactERP, p.m_frictionCFM})
+        o.f32(f);
+      for (int i :
+           {p.m_partId0, p.m_partId1, p.m_index0, p.m_index1, p.m_contactPointFlags, p.m_lifeTime})
+        o.i32(i);
+    }
+  }
+  o.end();
+
   o.u32(crc32(o.out));
   return std::move(o.out);
 }
@@ -807,7 +859,8 @@ std::vector<std::uint8_t> HybridWorld::saveSnapshot() const {
 // ---- restore ---------------------------------------------------------------------------------
 
 void HybridWorld::restoreSnapshot(std::span<const std::uint8_t> bytes) {
-  Reader r{bytes};
+  Reader r;
+  r.d = bytes;
   // The envelope: magic, version, checksum, before anything is built.
   r.need(8 + 4 + 4 + 4, "header");
   if (std::memcmp(bytes.data(), kMagic, 8) != 0)
@@ -937,6 +990,9 @@ void HybridWorld::restoreSnapshot(std::span<const std::uint8_t> bytes) {
   r.pool(bodyPool, "body slots", limits::kMaxBodies);
   w.bodies.resize(bodyPool.size());
   std::vector<GroupState> bodyGroups(bodyPool.size());
+  // Bullet's activation state and deactivation time, set again after the joints are realised
+  // (realising a Bullet constraint activates its bodies).
+  std::vector<std::pair<int, float>> activity(bodyPool.size());
   for (std::uint32_t i = 0; i < bodyPool.size(); ++i) {
     if (!bodyPool.alive(i)) continue;
     r.where = "bodies[" + std::to_string(i) + "]";
@@ -1071,6 +1127,7 @@ void HybridWorld::restoreSnapshot(std::span<const std::uint8_t> bytes) {
     rb.updateInertiaTensor();
     rb.forceActivationState(activation);
     rb.setDeactivationTime(deactivation);
+    activity[i] = {activation, deactivation};
     rb.setSleepingThresholds(tuning[0], tuning[1]);
     rb.setDamping(tuning[2], tuning[3]);
     rb.setFriction(tuning[4]);
@@ -1139,19 +1196,38 @@ void HybridWorld::restoreSnapshot(std::span<const std::uint8_t> bytes) {
   // ORDR: Bullet's objects in the original's order, then the particle groups.
   openSection(5);
   limit();
+  w.ignoredPairs.resize(r.count("ignoredPairs", 8));
+  for (std::size_t k = 0; k < w.ignoredPairs.size(); ++k) {
+    const std::uint64_t key = r.u64("ignoredPairs");
+    const std::uint32_t a = std::uint32_t(key >> 32), b = std::uint32_t(key);
+    if (a >= b || b >= w.bodies.size() || !w.bodies[a].alive || !w.bodies[b].alive ||
+        (k > 0 && key <= w.ignoredPairs[k - 1]))
+      r.bad("ignoredPairs", "pair (" + std::to_string(a) + ", " + std::to_string(b) +
+                                ") is not two live bodies in ascending, unique order");
+    w.ignoredPairs[k] = key;
+  }
+  if (!w.ignoredPairs.empty()) w.pushIgnoredPairs();
   for (std::uint32_t i = 0; i < w.statics.size(); ++i)
     if (w.statics[i].body) w.world->removeRigidBody(w.statics[i].body.get());
   {
     std::vector<std::uint8_t> seenBody(w.bodies.size(), 0), seenStatic(w.statics.size(), 0);
-    const std::uint32_t n = r.count("bullet objects", 5);
+    const std::uint32_t n = r.count("bullet objects", 9);
+    struct Object {
+      btRigidBody* body;
+      CollisionFilter filter;
+      int uid;
+      int activation;
+    };
+    std::vector<Object> objects;
     for (std::uint32_t k = 0; k < n; ++k) {
       const bool isStatic = r.b("bullet objects");
       const std::uint32_t i = r.u32("bullet objects");
+      const int uid = r.i32("bullet objects broadphase rank");
       if (isStatic) {
         if (i >= w.statics.size() || !w.statics[i].body || seenStatic[i])
           r.bad("bullet objects", "static " + std::to_string(i) + " is not live or listed twice");
         seenStatic[i] = 1;
-        detail::addToBullet(*w.world, *w.statics[i].body, w.statics[i].filter);
+        objects.push_back({w.statics[i].body.get(), w.statics[i].filter, uid, 0});
       } else {
         if (i >= w.bodies.size() || !w.bodies[i].alive || seenBody[i] ||
             w.bodies[i].rep != Representation::Rigid || w.bodies[i].rigid.quarantined)
@@ -1159,10 +1235,29 @@ void HybridWorld::restoreSnapshot(std::span<const std::uint8_t> bytes) {
                                       " is not a live rigid body, quarantined or listed twice");
         seenBody[i] = 1;
         Body& b = w.bodies[i];
-        const int activation = b.rigid.body->getActivationState();
-        detail::addToBullet(*w.world, *b.rigid.body, b.def.filter);
-        b.rigid.body->forceActivationState(activation);
+        objects.push_back(
+            {b.rigid.body.get(), b.def.filter, uid, b.rigid.body->getActivationState()});
       }
+    }
+    // Added in the order of the original's broadphase ids (so every pair orders its two objects
+    // as the original's did), then placed in the original's collision object order.
+    std::vector<std::uint32_t> byUid(objects.size());
+    for (std::uint32_t k = 0; k < byUid.size(); ++k) byUid[k] = k;
+    std::sort(byUid.begin(), byUid.end(),
+              [&](std::uint32_t a, std::uint32_t b) { return objects[a].uid < objects[b].uid; });
+    for (std::size_t k = 1; k < byUid.size(); ++k)
+      if (objects[byUid[k]].uid == objects[byUid[k - 1]].uid)
+        r.bad("bullet objects broadphase rank",
+              "two objects share the rank " + std::to_string(objects[byUid[k]].uid));
+    for (std::uint32_t k : byUid) {
+      Object& o = objects[k];
+      detail::addToBullet(*w.world, *o.body, o.filter);
+      if (!o.body->isStaticObject()) o.body->forceActivationState(o.activation);
+    }
+    btCollisionObjectArray& array = w.world->getCollisionObjectArray();
+    for (int k = 0; k < array.size(); ++k) {
+      array[k] = objects[std::size_t(k)].body;
+      array[k]->setWorldArrayIndex(k);
     }
     for (std::uint32_t i = 0; i < w.bodies.size(); ++i)
       if (w.bodies[i].alive && w.bodies[i].rep == Representation::Rigid &&
@@ -1312,17 +1407,6 @@ void HybridWorld::restoreSnapshot(std::span<const std::uint8_t> bytes) {
     w.roiRadii[k] = r.f32("roiSpheres");
     if (!(w.roiRadii[k] > 0.0f)) r.bad("roiSpheres", "a radius must be > 0");
   }
-  w.ignoredPairs.resize(r.count("ignoredPairs", 8));
-  for (std::size_t k = 0; k < w.ignoredPairs.size(); ++k) {
-    const std::uint64_t key = r.u64("ignoredPairs");
-    const std::uint32_t a = std::uint32_t(key >> 32), b = std::uint32_t(key);
-    if (a >= b || b >= w.bodies.size() || !w.bodies[a].alive || !w.bodies[b].alive ||
-        (k > 0 && key <= w.ignoredPairs[k - 1]))
-      r.bad("ignoredPairs", "pair (" + std::to_string(a) + ", " + std::to_string(b) +
-                                ") is not two live bodies in ascending, unique order");
-    w.ignoredPairs[k] = key;
-  }
-  if (!w.ignoredPairs.empty()) w.pushIgnoredPairs();
   w.steps = r.u64("steps");
   w.layoutChanged = r.b("layoutChanged");
   w.anyForce = r.b("anyForce");
@@ -1357,6 +1441,69 @@ void HybridWorld::restoreSnapshot(std::span<const std::uint8_t> bytes) {
   w.ledgerValid = r.b("ledgerValid");
   closeSection();
   unlimit();
+
+  // CONT: Bullet's contact cache. A collision detection pass makes the pairs and their
+  // manifolds; each manifold of a pair the snapshot has gets the saved points, in the saved
+  // order at the front of the dispatcher's list; the others are emptied (the next step finds
+  // their contacts anew, as the original would have).
+  openSection(8);
+  limit();
+  {
+    w.world->performDiscreteCollisionDetection();
+    btDispatcher& dispatcher = *w.world->getDispatcher();
+    const int total = dispatcher.getNumManifolds();
+    std::vector<btPersistentManifold*> order;
+    std::vector<std::uint8_t> used(std::size_t(std::max(total, 0)), 0);
+    const std::uint32_t n = r.count("manifolds", 20);
+    for (std::uint32_t k = 0; k < n; ++k) {
+      r.where = "manifolds[" + std::to_string(k) + "]";
+      const std::uint64_t key0 = r.u64("body0"), key1 = r.u64("body1");
+      const int points = r.i32("point count");
+      if (points < 1 || points > MANIFOLD_CACHE_SIZE)
+        r.bad("point count", std::to_string(points) + " is not in [1, " +
+                                 std::to_string(MANIFOLD_CACHE_SIZE) + "]");
+      std::vector<btManifoldPoint> saved(static_cast<std::size_t>(points));
+      for (btManifoldPoint& p : saved) {
+        for (btVector3* v :
+             {&p.m_localPointA, &p.m_localPointB, &p.m_positionWorldOnB, &p.m_positionWorldOnA,
+              &p.m_normalWorldOnB, &p.m_lateralFrictionDir1, &p.m_lateralFrictionDir2})
+          *v = detail::bt(r.vec("point vectors"));
+        for (float* f : {&p.m_distance1, &p.m_combinedFriction, &p.m_combinedRollingFriction,
+                         &p.m_combinedSpinningFriction, &p.m_combinedRestitution,
+                         &p.m_appliedImpulse, &p.m_prevRHS, &p.m_appliedImpulseLateral1,
+                         &p.m_appliedImpulseLateral2, &p.m_contactMotion1, &p.m_contactMotion2,
+                         &p.m_contactCFM, &p.m_contactERP, &p.m_frictionCFM})
+          *f = r.f32("point scalars");
+        for (int* i : {&p.m_partId0, &p.m_partId1, &p.m_index0, &p.m_index1, &p.m_contactPointFlags,
+                       &p.m_lifeTime})
+          *i = r.i32("point integers");
+      }
+      for (int m = 0; m < total; ++m) {
+        btPersistentManifold* pm = dispatcher.getManifoldByIndexInternal(m);
+        if (used[std::size_t(m)] || objectKey(pm->getBody0()) != key0 ||
+            objectKey(pm->getBody1()) != key1)
+          continue;
+        used[std::size_t(m)] = 1;
+        pm->clearManifold();
+        for (const btManifoldPoint& p : saved) pm->addManifoldPoint(p);
+        order.push_back(pm);
+        break;
+      }
+    }
+    r.where.clear();
+    for (int m = 0; m < total; ++m)
+      if (!used[std::size_t(m)]) {
+        dispatcher.getManifoldByIndexInternal(m)->clearManifold();
+        order.push_back(dispatcher.getManifoldByIndexInternal(m));
+      }
+    btPersistentManifold** list = dispatcher.getInternalManifoldPointer();
+    for (std::size_t m = 0; m < order.size(); ++m) {
+      list[m] = order[m];
+      order[m]->m_index1a = int(m);
+    }
+  }
+  closeSection();
+  unlimit();
   if (r.pos != r.d.size())
     r.bad("trailing bytes", std::to_string(r.d.size() - r.pos) + " bytes after the last section");
 
@@ -1366,6 +1513,11 @@ void HybridWorld::restoreSnapshot(std::span<const std::uint8_t> bytes) {
     r.section = "JOIN";
     r.bad("joints", e.what());
   }
+  for (std::uint32_t i = 0; i < w.bodies.size(); ++i)
+    if (w.bodies[i].alive) {
+      w.bodies[i].rigid.body->forceActivationState(activity[i].first);
+      w.bodies[i].rigid.body->setDeactivationTime(activity[i].second);
+    }
   // Everything parsed and validated: the fresh world becomes this one. A restore is a
   // structural change of this world (its particle storage is new): the counter advances from
   // this world's, so spans checked against it are seen to be stale.

@@ -57,12 +57,10 @@ void build(Scene& s, int steps) {
   s.ledge = w.addStaticBox(Vec3(0.5f, 0.1f, 0.5f), Pose{Vec3(3.0f, 1.0f, 0.0f), Quat::Identity()});
   s.boxA = w.createBody(boxDef(Vec3::Constant(0.2f), 2.0f, Vec3(0.0f, 0.2f, 0.0f)));
   s.boxB = w.createBody(boxDef(Vec3::Constant(0.2f), 1.0f, Vec3(0.0f, 0.6f, 0.0f)));
-  s.gone = w.createBody(boxDef(Vec3::Constant(0.1f), 1.0f, Vec3(5.0f, 2.0f, 0.0f)));
   BodyDef c =
       boxDef(Vec3::Constant(0.15f), 1.5f, Vec3(0.05f, 1.3f, 0.02f), Representation::Particles);
   c.cluster.particleRadius = 0.05f;
   s.cluster = w.createBody(c);
-  w.destroyBody(s.gone);
   // Pendulum: arm from (-2, 2, 0) hanging along -y, bob at its end.
   BodyDef arm = boxDef(Vec3(0.05f, 0.25f, 0.05f), 1.0f, Vec3(-2.0f, 1.75f, 0.0f));
   s.pendulum = w.createBody(arm);
@@ -91,6 +89,8 @@ void build(Scene& s, int steps) {
   r.startBody = s.anchor;
   r.startLocal = Vec3(0.0f, 0.1f, 0.0f);
   s.rope = w.createRope(r);
+  s.gone = w.createBody(boxDef(Vec3::Constant(0.1f), 1.0f, Vec3(5.0f, 2.0f, 0.0f)));
+  w.destroyBody(s.gone);
   simulate(w, steps);
   w.requestSwitch(s.boxB, Representation::Particles);
 }
@@ -135,10 +135,12 @@ TEST(Snapshot, RestoredWorldFollowsTheOriginalWithin1e4MetresOverOneSecond) {
     worst = std::max(worst, maxDifference(s.world, restored, s.rope));
   }
   std::printf("restored vs original over 1 s: max position difference %.3g m\n", worst);
-  // The bound. What differs: Bullet's contact manifolds and warm starting are rebuilt
-  // by the first step (their impulses start from zero), proxies are recreated in another
-  // order, and the clusters' shape-matching rest shapes are re-derived from the template at
-  // the fitted pose (float rounding). Everything else is restored bit for bit.
+  // The bound (measured 6.2e-5 m, in the cluster and the rope that touch the others).
+  // Bullet's contact manifolds are restored with their warm-starting impulses (without them a
+  // resting box got a 1 cm/s kick in the first step, the rope's anchor 0.1 m/s, and the worlds
+  // parted by 3 cm); what still differs by float rounding: the proxies are made again in
+  // another order, the particle joint's and the clusters' rest shapes are derived again from
+  // their templates, and Bullet's joint constraints start from zero impulses.
   EXPECT_LE(worst, 1e-4f);
 }
 
