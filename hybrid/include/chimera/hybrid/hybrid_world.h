@@ -307,9 +307,10 @@ class HybridWorld {
   /// its current representation (Bullet state, or the particle group's full solver state),
   /// ids with their generations and free lists, queued switches and fractures, policy
   /// counters, ropes, joints, kinematic targets, ignore lists, regions of interest, the step
-  /// counter. A versioned, sectioned, little-endian format with a CRC-32 (hybrid/README.md).
-  /// Not saved (rebuilt by the next step): Bullet's contact manifolds and warm starting, the
-  /// particle world's proxies and caches, lastReport().
+  /// counter, Bullet's contact manifolds with their warm-starting impulses. A versioned,
+  /// sectioned, little-endian format with a CRC-32 (hybrid/README.md, "Snapshots"). Rebuilt
+  /// instead (float-rounding differences): Bullet's broadphase and joint constraints, the
+  /// particle world's proxies and caches; lastReport() is empty until the next step.
   std::vector<std::uint8_t> saveSnapshot() const;
   /// Replaces the world by the one `bytes` describe (from saveSnapshot of any world). A fresh
   /// world is built from the bytes and swapped in only when everything parsed and validated;
