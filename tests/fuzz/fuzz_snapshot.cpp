@@ -68,7 +68,7 @@ std::vector<std::uint8_t> snapshotSeed() {
   w.addJoint(j);
   w.ignoreCollision(a, b);
   for (int i = 0; i < 5; ++i) w.step();
-  w.requestSwitch(a, Representation::Particles);
+  w.requestSwitch(b, Representation::Rigid);
   std::vector<std::uint8_t> input{1};  // flags: reseal the checksum
   const std::vector<std::uint8_t> s = w.saveSnapshot();
   input.insert(input.end(), s.begin(), s.end());

@@ -309,6 +309,60 @@ TEST(Snapshot, SingleByteFlipsAreRefusedWithTheWorldUnchanged) {
   EXPECT_TRUE(Fingerprint(target.world) == before);
 }
 
+// Changes behind the checksum (resealed, as the fuzz target does): 600 seeded corruptions of
+// one to four bytes each (random values, or a byte's bits flipped) must each be refused with
+// chimera::Error and the world unchanged, or be accepted as a world that saves back to the same
+// bytes and steps to finite states. Neither can fail silently: a crash, another exception or a
+// changed world fails the test.
+TEST(Snapshot, ResealedCorruptionsAreRefusedOrGiveAValidWorld) {
+  Scene src;
+  buildSmall(src);
+  const Bytes snap = src.world.saveSnapshot();
+  Scene target;
+  buildSmall(target);
+  const Fingerprint reference(target.world);
+  Fingerprint before = reference;
+  std::uint64_t state = 12345;
+  auto next = [&state]() {  // SplitMix64
+    std::uint64_t z = (state += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+  };
+  int refused = 0, accepted = 0;
+  for (int t = 0; t < 600; ++t) {
+    Bytes b = snap;
+    const int changes = 1 + int(next() % 4);
+    for (int c = 0; c < changes; ++c) {
+      const std::size_t at = 16 + next() % (b.size() - 20);  // behind the header, before the CRC
+      b[at] = next() % 2 ? std::uint8_t(next()) : std::uint8_t(b[at] ^ (1u << (next() % 8)));
+    }
+    reseal(b);
+    try {
+      target.world.restoreSnapshot(b);
+    } catch (const Error&) {
+      ++refused;
+      ASSERT_TRUE(Fingerprint(target.world) == before) << "corruption " << t;
+      continue;
+    }
+    ++accepted;
+    const Bytes saved = target.world.saveSnapshot();
+    HybridWorld again;
+    again.restoreSnapshot(saved);
+    EXPECT_EQ(again.saveSnapshot(), saved) << "corruption " << t;
+    simulate(target.world, 3);
+    for (BodyId id : target.world.bodies())
+      ASSERT_TRUE(target.world.centerOfMass(id).allFinite()) << "corruption " << t;
+    // Back to the reference world (a restore advances the structure version).
+    target.world.restoreSnapshot(reference.bytes);
+    before = Fingerprint(target.world);
+    ASSERT_EQ(before.bytes, reference.bytes);
+    ASSERT_EQ(before.hash, reference.hash);
+  }
+  std::printf("resealed corruptions: %d refused, %d accepted\n", refused, accepted);
+  EXPECT_GT(refused, 0);
+}
+
 // The message names what was wrong: a changed magic, version or section tag, resealed so the
 // checksum holds, and a broken checksum.
 TEST(Snapshot, RefusalsNameTheSectionAndField) {
