@@ -2017,6 +2017,12 @@ class HybridWorld:
     def state_hash(self) -> int:
         """FNV-1a hash of every body's and particle's state: equal = bit-identical."""
         ...
+    def save_snapshot(self) -> bytes:
+        """The whole world as bytes (versioned, sectioned, CRC-32): bodies in either representation, ids, queued switches, ropes, joints, settings."""
+        ...
+    def restore_snapshot(self, snapshot: bytes) -> None:
+        """Replaces the world by a snapshot's; raises chimera.Error naming the section and field of a corrupt or truncated one, world unchanged. Particle views turn stale."""
+        ...
 
 class Mode:
     """Which representation a scene run uses.
