@@ -364,7 +364,8 @@ int usage(const char* why) {
   if (why) std::fprintf(stderr, "chimera-viewer: %s\n", why);
   std::fprintf(stderr,
                "usage: chimera-viewer [--scene NAME] [--frames N] [--screenshot FILE.png] "
-               "[--debug-draw]\n");
+               "[--debug-draw]\n"
+               "keys: space pause, N step, R restart, F5 save a snapshot, F9 load it\n");
   return 2;
 }
 

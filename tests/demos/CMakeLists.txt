@@ -1,6 +1,7 @@
 # Tests of the demos: every bundled scene loads, bad scene files give the promised errors, the
 # comparison runner (library and chimera-demo) writes every file with the expected fields, and
-# the viewer's throw and skinned cluster meshes do what they promise (no window needed).
+# the viewer's throw, skinned cluster meshes and snapshot keys do what they promise (no window
+# needed).
 find_package(nlohmann_json 3 REQUIRED)
 add_executable(chimera_demos_tests
   test_scene_loader.cpp

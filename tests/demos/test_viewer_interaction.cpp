@@ -1,8 +1,10 @@
 // The viewer's interaction and drawing, without a window: skinned cluster meshes follow a rigidly
 // moving cluster exactly, a throw changes the body's velocity by gain x drag in both
-// representations, and picking and view-plane drags use the camera as drawn.
+// representations, and picking and view-plane drags use the camera as drawn; its F5 / F9
+// snapshot keys bring a scene's three runs back to the saved moment.
 #include "body_mesh.h"
 #include "interaction.h"
+#include "scene_world.h"
 
 #include <gtest/gtest.h>
 
@@ -179,6 +181,38 @@ TEST(ViewerThrow, PickingFindsTheBodyUnderThePixel) {
   c.target = Vec3::Zero();
   EXPECT_EQ(viewer::pickBody(w, viewer::pixelRay(c, 200, 100, 100.0, 50.0)), id);
   EXPECT_FALSE(viewer::pickBody(w, viewer::pixelRay(c, 200, 100, 5.0, 5.0)).isSet());
+}
+
+// The viewer's F5 / F9 (Viewer::saveSnapshot / loadSnapshot): each run's SceneWorld saves its
+// HybridWorld, runs on, and loads it back: the run is at the saved moment (state hash, time),
+// and every load replays the same motion bit for bit, in all three modes of the showcase scene
+// (switches, fractures and fragments in the hybrid run). (A replay is not bit for bit the run
+// that went on from the save: Bullet's broadphase is rebuilt, hybrid/README.md "Snapshots".)
+TEST(ViewerSnapshots, EveryLoadReplaysTheSameMotionFromTheSavedMoment) {
+  const scenes::Scene scene = scenes::loadBundledScene("showcase");
+  for (scenes::Mode mode : scenes::kAllModes) {
+    scenes::SceneWorld run(scene, mode);
+    for (int k = 0; k < 40; ++k) run.step();
+    const std::vector<std::uint8_t> saved = run.world().saveSnapshot();
+    const std::uint64_t hashAtSave = run.world().stateHash();
+    const double timeAtSave = run.time();
+    for (int k = 0; k < 30; ++k) run.step();
+    std::vector<std::uint64_t> replay;
+    for (int load = 0; load < 2; ++load) {
+      run.world().restoreSnapshot(saved);
+      EXPECT_EQ(run.world().stateHash(), hashAtSave) << scenes::toString(mode);
+      EXPECT_EQ(run.time(), timeAtSave);
+      for (int k = 0; k < 30; ++k) {
+        run.step();
+        if (load == 0)
+          replay.push_back(run.world().stateHash());
+        else
+          ASSERT_EQ(run.world().stateHash(), replay[std::size_t(k)])
+              << scenes::toString(mode) << ", step " << k << " after the second load";
+      }
+    }
+    EXPECT_NE(replay.back(), hashAtSave);  // it moved
+  }
 }
 
 }  // namespace
