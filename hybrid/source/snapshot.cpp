@@ -540,6 +540,10 @@ std::shared_ptr<const bridge::ClusterTemplate> readTemplate(Reader& r) {
                          " out of range or equal (" + std::to_string(n) + " particles)");
     if (!(l.restLength > 0.0f)) r.bad("links.restLength", "must be > 0");
   }
+  // A shape-matching template has no links (its groups get no distance constraints, which the
+  // fracture's reading of the links would then miss).
+  if (t->settings.model == bridge::ClusterModel::ShapeMatching && !t->links.empty())
+    r.bad("links", std::to_string(t->links.size()) + " links in a ShapeMatching template");
   t->samplingShift = r.vec("samplingShift");
   for (int i = 0; i < 3; ++i)
     for (int c = 0; c < 3; ++c) t->inertiaMap(i, c) = r.f32("inertiaMap");
@@ -1099,6 +1103,8 @@ void HybridWorld::restoreSnapshot(std::span<const std::uint8_t> bytes) {
     b.torque = r.vec("torque");
     b.kinematicTarget = r.pose("kinematicTarget");
     b.targetPending = r.b("targetPending");
+    if (kinematic && b.pending.queued && b.pending.to == Representation::Particles)
+      r.bad("pending.to", "Particles queued for a kinematic body (it cannot switch)");
 
     // The btRigidBody, built as createBody and fracture build it, then given its state.
     b.alive = true;

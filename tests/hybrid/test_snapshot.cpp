@@ -9,6 +9,7 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <string>
 #include <vector>
@@ -310,7 +311,7 @@ TEST(Snapshot, SingleByteFlipsAreRefusedWithTheWorldUnchanged) {
 }
 
 // Changes behind the checksum (resealed, as the fuzz target does): 600 seeded corruptions of
-// one to four bytes each (random values, or a byte's bits flipped) must each be refused with
+// one to four bytes each (random values, or a byte's bit flipped) must each be refused with
 // chimera::Error and the world unchanged, or be accepted as a world that saves back to the same
 // bytes and steps to finite states. Neither can fail silently: a crash, another exception or a
 // changed world fails the test.
@@ -330,7 +331,9 @@ TEST(Snapshot, ResealedCorruptionsAreRefusedOrGiveAValidWorld) {
     return z ^ (z >> 31);
   };
   int refused = 0, accepted = 0;
-  for (int t = 0; t < 600; ++t) {
+  // CHIMERA_FUZZ_LONG=1 (the fuzz tests' convention) tries ten times as many.
+  const int tries = std::getenv("CHIMERA_FUZZ_LONG") ? 6000 : 600;
+  for (int t = 0; t < tries; ++t) {
     Bytes b = snap;
     const int changes = 1 + int(next() % 4);
     for (int c = 0; c < changes; ++c) {
