@@ -201,10 +201,9 @@ TEST(Snapshot, SaveRestoreSaveGivesIdenticalBytes) {
   EXPECT_EQ(other.world.saveSnapshot(), first);
 }
 
-TEST(Snapshot, FragmentsAndTheirTemplatesRoundTrip) {
-  // A breakable slab hit by a ball fractures into rigid fragments with templates of their own
-  // (section TMPL), which the snapshot carries; the restored worlds continue alike.
-  HybridWorld w;
+// A breakable slab hit by a ball, stepped until it fractures into rigid fragments with
+// templates of their own (section TMPL), then 2 steps more; false if it never fractured.
+bool buildFractured(HybridWorld& w) {
   w.addStaticPlane(Vec3::UnitY(), -2.0f);
   w.createBody(test::breakableSlab(4.0f, Vec3::Zero()));
   BodyDef p = boxDef(Vec3::Constant(0.1f), 2.0f, Vec3(0.05f, 0.05f, -1.0f));
@@ -213,8 +212,14 @@ TEST(Snapshot, FragmentsAndTheirTemplatesRoundTrip) {
   w.createBody(p);
   bool fractured = false;
   for (int i = 0; i < 120 && !fractured; ++i) fractured = !w.step().fractures.empty();
-  ASSERT_TRUE(fractured);
   simulate(w, 2);
+  return fractured;
+}
+
+TEST(Snapshot, FragmentsAndTheirTemplatesRoundTrip) {
+  // The fragments' templates travel in the snapshot; the restored worlds continue alike.
+  HybridWorld w;
+  ASSERT_TRUE(buildFractured(w));
   const Bytes snap = w.saveSnapshot();
   HybridWorld a, b;
   a.restoreSnapshot(snap);
@@ -316,9 +321,14 @@ TEST(Snapshot, SingleByteFlipsAreRefusedWithTheWorldUnchanged) {
 // bytes and steps to finite states. Neither can fail silently: a crash, another exception or a
 // changed world fails the test.
 TEST(Snapshot, ResealedCorruptionsAreRefusedOrGiveAValidWorld) {
+  // The small scene's snapshot, and half of the tries on the fractured slab's (templates of
+  // fragments, hull shapes).
   Scene src;
   buildSmall(src);
-  const Bytes snap = src.world.saveSnapshot();
+  const Bytes small = src.world.saveSnapshot();
+  HybridWorld fractured;
+  ASSERT_TRUE(buildFractured(fractured));
+  const Bytes fragments = fractured.saveSnapshot();
   Scene target;
   buildSmall(target);
   const Fingerprint reference(target.world);
@@ -334,7 +344,7 @@ TEST(Snapshot, ResealedCorruptionsAreRefusedOrGiveAValidWorld) {
   // CHIMERA_FUZZ_LONG=1 (the fuzz tests' convention) tries ten times as many.
   const int tries = std::getenv("CHIMERA_FUZZ_LONG") ? 6000 : 600;
   for (int t = 0; t < tries; ++t) {
-    Bytes b = snap;
+    Bytes b = t % 2 ? fragments : small;
     const int changes = 1 + int(next() % 4);
     for (int c = 0; c < changes; ++c) {
       const std::size_t at = 16 + next() % (b.size() - 20);  // behind the header, before the CRC
