@@ -140,6 +140,7 @@ void HybridWorld::Impl::removeExpiredDebris() {
     if (debrisExpiry[k] > steps) {
       debrisGroups[kept] = g;
       debrisExpiry[kept] = debrisExpiry[k];
+      debrisLook[kept] = debrisLook[k];
       ++kept;
       continue;
     }
@@ -160,6 +161,7 @@ void HybridWorld::Impl::removeExpiredDebris() {
   }
   debrisGroups.resize(kept);
   debrisExpiry.resize(kept);
+  debrisLook.resize(kept);
 }
 
 void HybridWorld::requestSwitch(BodyId id, Representation to) {
@@ -382,6 +384,7 @@ void HybridWorld::Impl::fracture(std::uint32_t index) {
     const pbd::GroupHandle h = particles.addGroup(g);
     debrisGroups.push_back(h);
     debrisExpiry.push_back(expiry);
+    debrisLook.push_back({g.material, g.filter, g.sensor});
     debrisParticles += std::uint32_t(g.particles.size());
     ++e.debrisPieces;
     e.debrisParticles += std::uint32_t(g.particles.size());

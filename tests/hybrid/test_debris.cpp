@@ -237,5 +237,48 @@ TEST(Budget, FracturesBeyondTheBudgetAreDeferredInOrderAndDeterministic) {
   EXPECT_NE(a, none);  // the budget did bind
 }
 
+// A snapshot taken right after a fracture, with one debris piece flying and two fractures
+// deferred by the budget, holds both: a restored world has the same debris (count, particles,
+// mass), the same deferred fractures, which then land in the same later steps as in the original,
+// and removes the debris in the same step; two restores evolve bit-identically, and saving a
+// restored world gives the same bytes.
+TEST(Budget, SnapshotsKeepDebrisAndDeferredFractures) {
+  HybridSettings s;
+  s.maxFracturesPerStep = 1;
+  HybridWorld w(s);
+  for (int i = 0; i < 3; ++i) w.createBody(spinningBrick(Vec3(3.0f * i, 10, 0)));
+  int step = 0;
+  while (step < 60 && w.step().fractures.empty()) ++step;
+  ASSERT_EQ(w.debrisGroups().size(), 1u);
+  ASSERT_EQ(w.lastReport().deferredFractures, 2u);
+  const std::vector<std::uint8_t> bytes = w.saveSnapshot();
+  HybridWorld a, b;
+  a.restoreSnapshot(bytes);
+  b.restoreSnapshot(bytes);
+  EXPECT_EQ(a.saveSnapshot(), bytes);
+  ASSERT_EQ(a.debrisGroups().size(), 1u);
+  EXPECT_EQ(a.particleWorld().positions(a.debrisGroups()[0]).size(),
+            w.particleWorld().positions(w.debrisGroups()[0]).size());
+  EXPECT_EQ(a.particleWorld().mass(a.debrisGroups()[0]),
+            w.particleWorld().mass(w.debrisGroups()[0]));
+  // Fracture and debris-removal steps of each world after the snapshot.
+  auto events = [](HybridWorld& x, std::vector<std::uint64_t>* hashes) {
+    std::vector<std::pair<int, int>> e;  // (step, fractures) and (step, -removed pieces)
+    for (int k = 0; k < 40; ++k) {
+      const HybridStepReport& r = x.step();
+      if (!r.fractures.empty()) e.push_back({k, int(r.fractures.size())});
+      if (r.debris.removedPieces > 0) e.push_back({k, -int(r.debris.removedPieces)});
+      if (hashes) hashes->push_back(x.stateHash());
+    }
+    return e;
+  };
+  std::vector<std::uint64_t> ha, hb;
+  const auto original = events(w, nullptr), ea = events(a, &ha), eb = events(b, &hb);
+  EXPECT_EQ(ha, hb);
+  EXPECT_EQ(ea, eb);
+  EXPECT_EQ(ea, original);
+  ASSERT_GE(original.size(), 3u);  // the two deferred fractures and the debris removal
+}
+
 }  // namespace
 }  // namespace chimera::test
