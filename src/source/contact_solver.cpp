@@ -200,17 +200,15 @@ void ParticleWorld::Impl::solveContacts(float h) {
   }
   // Static geometry: particles of rigid clusters before the proxies (the cluster takes a
   // proxy's correction as one body), the others after them (when there are proxies), so a
-  // particle a rigid proxy
-  // presses into the ground (the body's share of the correction goes to Bullet as an impulse)
-  // ends the sweep out of the ground.
-  for (std::uint32_t k = 0; k < statics.size(); ++k) {
+  // particle a rigid proxy presses into the ground (the body's share of the correction goes to
+  // Bullet as an impulse) ends the sweep out of the ground.
+  auto staticContact = [&](std::uint32_t k) {
     const StaticCandidate& s = statics[k];
     const std::uint32_t i = s.particle;
-    if (rigidOf[i] == kNone && !proxyCands.empty()) continue;  // after the proxies
     const Collider& col = colliders[s.collider].collider;
     const SurfacePoint sp = closestSurface(col, col.pose, x[i], radius[i]);
     const float pen = radius[i] - sp.distance;
-    if (pen <= 0.0f) continue;
+    if (pen <= 0.0f) return;
     const Vec3& n = sp.normal;
     const float old = std::clamp(
         radius[i] - closestSurface(col, col.pose, xHome[i], radius[i]).distance, 0.0f, pen);
@@ -228,7 +226,10 @@ void ParticleWorld::Impl::solveContacts(float h) {
         {i, kNone, n, n.dot(vSub[i]), combineRestitution(m.restitution, col.material.restitution),
          combineFriction(m.kineticFriction, col.material.kineticFriction), (pen - old) / (h * w[i]),
          0.0f, Vec3::Zero(), static_cast<std::uint32_t>(pairs.size()) + k, kNone, pen, stick});
-  }
+  };
+  const bool split = !proxyCands.empty();
+  for (std::uint32_t k = 0; k < statics.size(); ++k)
+    if (!split || rigidOf[statics[k].particle] != kNone) staticContact(k);
   // Particles against rigid proxies: a two-body contact. The particle moves by its share
   // w_p / (w_p + w_body) of the depth; the body's share becomes an impulse on it, so it
   // answers in the following sub-steps and the owner gets it back (Mueller et al. 2020).
@@ -273,32 +274,9 @@ void ParticleWorld::Impl::solveContacts(float h) {
          combineFriction(m.kineticFriction, pr.material.kineticFriction), (pen - old) / (h * ws),
          0.0f, Vec3::Zero(), proxyBase + k, c.proxy, pen, stick});
   }
-  for (std::uint32_t k = 0; k < statics.size(); ++k) {
-    const StaticCandidate& s = statics[k];
-    const std::uint32_t i = s.particle;
-    if (rigidOf[i] != kNone || proxyCands.empty()) continue;  // done before the proxies
-    const Collider& col = colliders[s.collider].collider;
-    const SurfacePoint sp = closestSurface(col, col.pose, x[i], radius[i]);
-    const float pen = radius[i] - sp.distance;
-    if (pen <= 0.0f) continue;
-    const Vec3& n = sp.normal;
-    const float old = std::clamp(
-        radius[i] - closestSurface(col, col.pose, xHome[i], radius[i]).distance, 0.0f, pen);
-    separate(i, pen * n, old * n);
-    const Material& m = groups[owner[i]].material;
-    const Vec3 rel = x[i] - xPrev[i];
-    const Vec3 tangential = rel - n.dot(rel) * n;
-    Vec3 stick = Vec3::Zero();
-    if (std::fabs(n.dot(vSub[i])) <= resting &&
-        tangential.norm() < combineFriction(m.staticFriction, col.material.staticFriction) * pen) {
-      contactMove(i, -tangential);
-      stick = -tangential / (h * w[i]);
-    }
-    active.push_back(
-        {i, kNone, n, n.dot(vSub[i]), combineRestitution(m.restitution, col.material.restitution),
-         combineFriction(m.kineticFriction, col.material.kineticFriction), (pen - old) / (h * w[i]),
-         0.0f, Vec3::Zero(), static_cast<std::uint32_t>(pairs.size()) + k, kNone, pen, stick});
-  }
+  if (split)
+    for (std::uint32_t k = 0; k < statics.size(); ++k)
+      if (rigidOf[statics[k].particle] == kNone) staticContact(k);
 }
 
 void ParticleWorld::Impl::velocityPass(float h) {
