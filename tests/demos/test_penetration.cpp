@@ -68,11 +68,9 @@ TEST_P(Penetration, EveryModeStaysUnderOneCentimetre) {
 namespace chimera::scenes {
 namespace {
 
-// Fragments worth simulating (issue 9, point 2): the wall's bricks have "minFragment": 8. In the
-// hybrid run every fracture fragment has at least 8 particles (its hull's points, or a flat
-// fragment's spheres), or is a piece that had already flown apart from the rest (no merge across a
-// gap; counted and bounded: at most one in 10 fragments). With "minFragment": 1 the same run leaves
-// pieces of 1-7 particles (the powder of issue 9).
+// Fragments worth simulating (issue 9, point 2): the wall's bricks have "minFragment": 8 and
+// "smallFragments": "debris". With "minFragment": 1 the hybrid run leaves pieces of 1-7 particles
+// flying as rigid bodies (the powder of issue 9).
 struct FragmentCount {
   int fragments = 0, small = 0;
   std::uint32_t debrisParticles = 0;  // debris pieces' particles over the run
@@ -107,6 +105,11 @@ FragmentCount wallFragments(std::uint32_t minFragment,
   return c;
 }
 
+// Merge mode alone (the other choice of ClusterSettings::smallFragments) merges a small piece only
+// into a piece it still lies against: in the wall 6 of 10 fragments are pieces under 8 particles
+// that had already flown apart (no merge across a gap, which would move mass through the air).
+// Disabled: the bound below (at most one in 10) holds with Debris, the bundled wall's choice
+// (next test), not with Merge.
 TEST(FragmentSize, DISABLED_WallFragmentsHaveAtLeastTheMinimumSize) {
   const FragmentCount plain = wallFragments(1), merged = wallFragments(8);
   EXPECT_GT(plain.small, 0) << "without the minimum, small pieces fly";

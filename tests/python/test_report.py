@@ -7,7 +7,7 @@ import chimera
 
 def test_wall_fractures_conserve_momentum_and_the_ledger_adds_up():
     # The wall's hybrid run: the ball turns bricks into particles on impact, they break into
-    # rigid fragments (README: 7 switches, 6 fractures in 3 s).
+    # rigid fragments and, below 8 particles, debris (README: the wall table).
     sw = chimera.SceneWorld(chimera.load_scene("wall"), chimera.Mode.Hybrid)
     world = sw.world
     fractures, switches = [], []
@@ -30,7 +30,7 @@ def test_wall_fractures_conserve_momentum_and_the_ledger_adds_up():
         assert np.linalg.norm(rep.linear_momentum_after - rep.linear_momentum_before) <= 1e-5 * scale
     for f in fractures:
         assert not world.contains(f.parent)
-        assert len(f.fragments) >= 2
+        assert len(f.fragments) + f.debris_pieces >= 2  # rigid fragments and debris pieces
         for frag in f.fragments:
             assert world.contains(frag) or any(frag == g.parent for g in fractures)
         scale = max(np.linalg.norm(f.linear_momentum_before), 1e-6)
