@@ -164,6 +164,12 @@ void append(const bridge::ShapeDesc& s, const Pose& pose, TriangleMesh& m) {
       hull(s.points, s.margin, m);
       break;
     case ShapeType::Compound:
+      if (isFlatFragment(s)) {
+        std::vector<Vec3> centres;
+        for (const bridge::ShapeChild& child : s.children) centres.push_back(child.pose.position);
+        hull(centres, s.children.front().shape.radius, m);
+        break;
+      }
       for (const bridge::ShapeChild& child : s.children) {
         Pose p;
         p.position = pose.position + pose.orientation * child.pose.position;
@@ -177,6 +183,16 @@ void append(const bridge::ShapeDesc& s, const Pose& pose, TriangleMesh& m) {
 }
 
 }  // namespace
+
+bool isFlatFragment(const bridge::ShapeDesc& s) {
+  if (s.type != bridge::ShapeType::Compound || s.children.size() < 2) return false;
+  for (const bridge::ShapeChild& c : s.children)
+    if (c.shape.type != bridge::ShapeType::Sphere ||
+        c.shape.radius != s.children.front().shape.radius ||
+        c.pose.orientation.coeffs() != Quat::Identity().coeffs())
+      return false;
+  return true;
+}
 
 TriangleMesh shapeMesh(const bridge::ShapeDesc& s) {
   TriangleMesh m;

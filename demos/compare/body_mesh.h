@@ -25,8 +25,13 @@ struct TriangleMesh {
 /// The surface of `s` in its body frame: boxes with subdivided faces, spheres, capsules,
 /// cylinders and cones as lathes, triangle meshes as given, convex hulls as their flat faces
 /// grown by the margin (fragments: the hull of their particles, margin = particle radius),
-/// compounds as their children.
+/// compounds as their children (a flat fragment, isFlatFragment: the hull of its spheres' centres
+/// grown by their radius).
 TriangleMesh shapeMesh(const bridge::ShapeDesc& s);
+
+/// True for a fracture fragment too flat for a hull (a compound of equal spheres, unrotated):
+/// drawn, like hull fragments, as the convex hull of its particles grown by their radius.
+bool isFlatFragment(const bridge::ShapeDesc& s);
 
 /// `m` with every vertex moved by `pose` (body -> world).
 TriangleMesh posed(const TriangleMesh& m, const Pose& pose);

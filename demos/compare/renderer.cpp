@@ -307,6 +307,10 @@ struct Renderer::Impl {
         addSkinned(posed(meshOf(s), pose), c, true);
         break;
       case ShapeType::Compound:
+        if (isFlatFragment(s)) {  // the hull of its spheres, flat faces, like hull fragments
+          addSkinned(posed(meshOf(s), pose), c, true);
+          break;
+        }
         for (const bridge::ShapeChild& child : s.children) {
           Pose p;
           p.position = pose.position + pose.orientation * child.pose.position;

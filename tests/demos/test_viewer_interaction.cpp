@@ -100,6 +100,39 @@ TEST(ViewerMeshes, ConvexHullsAreDrawnAsTheirFacesGrownByTheMargin) {
   }
 }
 
+// A flat fragment (its particles in one plane: no hull, Bullet gets a compound of its spheres) is
+// drawn like the others, as the hull of its particles grown by their radius: a unit square of 4
+// spheres of r = 5 cm becomes a slab whose volume lies between 2 r (the square pushed out to both
+// sides: the two face directions reach it) and Steiner's 2 r A + pi r^2 P + 4/3 pi r^3 (A = 1,
+// P = 4), every vertex within r of the square. A compound that is not a fragment (a box and a
+// sphere) is still drawn child by child.
+TEST(ViewerMeshes, FlatFragmentsAreDrawnAsTheHullOfTheirSpheres) {
+  const float r = 0.05f;
+  std::vector<bridge::ShapeChild> balls;
+  for (int i = 0; i < 4; ++i)
+    balls.push_back({Pose{Vec3(i & 1 ? 0.5f : -0.5f, i & 2 ? 0.5f : -0.5f, 0.0f), Quat::Identity()},
+                     bridge::ShapeDesc::sphere(r)});
+  const bridge::ShapeDesc flat = bridge::ShapeDesc::compound(balls);
+  ASSERT_TRUE(compare::isFlatFragment(flat));
+  const compare::TriangleMesh slab = compare::shapeMesh(flat);
+  const double pi = std::numbers::pi;
+  EXPECT_GT(meshVolume(slab), 2.0 * r);
+  EXPECT_LT(meshVolume(slab), 2.0 * r + pi * r * r * 4.0 + 4.0 / 3.0 * pi * r * r * r);
+  for (const Vec3& v : slab.vertices) {
+    const float out = Vec3((std::fabs(v.x()) - 0.5f), (std::fabs(v.y()) - 0.5f), std::fabs(v.z()))
+                          .cwiseMax(0.0f)
+                          .norm();
+    EXPECT_LE(out, r + 1e-5f) << v.transpose();
+  }
+  const bridge::ShapeDesc mixed = bridge::ShapeDesc::compound(
+      {{Pose{}, bridge::ShapeDesc::box(Vec3::Constant(0.1f))},
+       {Pose{Vec3(0.5f, 0, 0), Quat::Identity()}, bridge::ShapeDesc::sphere(r)}});
+  EXPECT_FALSE(compare::isFlatFragment(mixed));
+  EXPECT_EQ(compare::shapeMesh(mixed).vertices.size(),
+            compare::shapeMesh(bridge::ShapeDesc::box(Vec3::Constant(0.1f))).vertices.size() +
+                compare::shapeMesh(bridge::ShapeDesc::sphere(r)).vertices.size());
+}
+
 TEST(ViewerMeshes, SkinnedMeshOfARigidlyMovingClusterIsTheRigidMeshMoved) {
   for (const bridge::ShapeDesc& s :
        {bridge::ShapeDesc::box(Vec3(0.3f, 0.2f, 0.25f)), bridge::ShapeDesc::sphere(0.3f),
