@@ -5,6 +5,20 @@
 
 namespace chimera::pbd::detail {
 
+namespace {
+
+// The cell of a coordinate in cell units: floor, clamped to +-2^30 so that the conversion to
+// int is defined for any float (a particle 10^28 m away from a corrupted but well-formed input,
+// NaN); every cell within the clamp is exact, as before.
+int cellIndex(float s) {
+  constexpr float kLimit = 1073741824.0f;  // 2^30
+  if (!(s > -kLimit)) return -(1 << 30);
+  if (!(s < kLimit)) return 1 << 30;
+  return static_cast<int>(std::floor(s));
+}
+
+}  // namespace
+
 void SpatialHash::build(std::span<const Vec3> x, std::span<const std::uint8_t> active,
                         float cellSize) {
   const std::size_t n = x.size();
@@ -23,9 +37,7 @@ void SpatialHash::build(std::span<const Vec3> x, std::span<const std::uint8_t> a
       continue;
     }
     const Vec3 s = x[i] * invCell_;
-    cell_[i] =
-        Eigen::Vector3i(static_cast<int>(std::floor(s.x())), static_cast<int>(std::floor(s.y())),
-                        static_cast<int>(std::floor(s.z())));
+    cell_[i] = Eigen::Vector3i(cellIndex(s.x()), cellIndex(s.y()), cellIndex(s.z()));
     bucket_[i] = bucketOf(cell_[i].x(), cell_[i].y(), cell_[i].z());
     ++bucketStart_[bucket_[i] + 1];
   }
