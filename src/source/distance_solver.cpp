@@ -182,7 +182,8 @@ void ParticleWorld::Impl::solveDistances(float h) {
     const float* __restrict src = x.data()->data();
     SweepParticle* __restrict dst = sweep.data();
     for (std::uint32_t i = b; i < e; ++i) {
-      dst[i].x = Eigen::Vector4f(src[3 * i], src[3 * i + 1], src[3 * i + 2], 0.0f);
+      const std::size_t k = 3 * std::size_t(i);
+      dst[i].x = Eigen::Vector4f(src[k], src[k + 1], src[k + 2], 0.0f);
       dst[i].corr.setZero();
     }
   });
