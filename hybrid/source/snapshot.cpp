@@ -998,8 +998,8 @@ void HybridWorld::restoreSnapshot(std::span<const std::uint8_t> bytes) {
   closeSection();
   unlimit();
 
-  // STAT: in slot order through the public calls (dead slots held by placeholders), then the
-  // pool's generations and free list.
+  // STAT: in slot order through the public calls (a dead slot gets an empty record and stays
+  // free), then the pool's generations and free list.
   openSection(2);
   limit();
   chimera::detail::SlotPool<StaticTag> staticPool;
