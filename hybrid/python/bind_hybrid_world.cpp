@@ -110,7 +110,8 @@ void bindHybridWorld(py::module_& m) {
       .def_readwrite("ccd_motion", &HybridSettings::ccdMotion,
                      "m: a CCD body moving more than this in a step is swept.")
       .def_readwrite("auto_ccd", &HybridSettings::autoCcd,
-                     "Sweep any body moving more than half its smallest extent in a step.")
+                     "Sweep any body moving more than half its smallest extent in a step, and meet "
+                     "bounces on static planes at their time of impact.")
       .def_readwrite("contact_events", &HybridSettings::contactEvents,
                      "Report contact events in each step's report.")
       .def_readwrite("max_fractures_per_step", &HybridSettings::maxFracturesPerStep,

@@ -110,7 +110,77 @@ btVector3 touchingPoint(const btCollisionShape& shape, const btTransform& t, con
   return approaching > 0 ? sum / btScalar(approaching) : deepest;
 }
 
+// A dynamic body whose impacts with the static plane `plane` bounce (Bullet's product of the
+// restitutions is positive): they are resolved at their time of impact within the step, so the
+// rebound does not depend on where in the step the body arrives (Bullet's discrete contact
+// asks for e v - d / dt at a gap d, or meets the body only after it sank into the plane).
+bool bouncesOn(const btRigidBody& body, const btCollisionObject& plane) {
+  return btManifoldResult::calculateCombinedRestitution(&body, &plane) > btScalar(0);
+}
+
+// The restitution that makes Bullet's solver give a contact found at a gap d > 0, approached
+// at v (this step's gravity included), the rebound of an impact at its time of impact: the point
+// reaches the plane at d / v, leaves it at e v and ends the step e (v dt - d) out. Bullet asks
+// for e' v0 - d / dt (v0 = v - g dt, the velocity without this step's gravity) and ends the step
+// d + u dt out; e' is chosen so that both end states have the same apex under Bullet's
+// semi-implicit Euler flight, Q = u^2 / 2 + g (gap) - g u dt / 2 (g: gravity into the plane),
+// which that integrator conserves exactly. A point that will not reach the plane within the step
+// (d >= v dt) gets 0: Bullet's speculative contact then only keeps it from passing the plane,
+// instead of slowing it before it arrives (e v0 - d / dt > -v).
+btScalar speculativeRestitution(btScalar e, btScalar v, btScalar d, btScalar g, btScalar dt) {
+  const btScalar v0 = v - g * dt;
+  if (d >= v * dt || v0 <= btScalar(0)) return btScalar(0);
+  const btScalar q =
+      btScalar(0.5) * e * e * v * v + g * e * (v * dt - d) - btScalar(0.5) * g * e * v * dt;
+  const btScalar half = btScalar(0.5) * g * dt;
+  const btScalar disc = half * half - btScalar(2) * (g * d - q);
+  if (disc <= btScalar(0)) return btScalar(0);
+  const btScalar u = -half + btSqrt(disc);
+  return std::max(btScalar(0), (u + d / dt) / v0);
+}
+
 }  // namespace
+
+bool CcdDynamicsWorld::bouncing(const btRigidBody& body, const btCollisionObject& plane) const {
+  return bounceAtImpact_ && bouncesOn(body, plane);
+}
+
+void CcdDynamicsWorld::recordImpact(const btRigidBody& body, const btTransform& pose,
+                                    const btCollisionObject& plane, const btVector3& point,
+                                    const btVector3& n, btScalar depth, btScalar normalImpulse,
+                                    const btVector3& frictionImpulse) {
+  btDispatcher& dispatcher = *getDispatcher();
+  for (int m = 0; m < dispatcher.getNumManifolds(); ++m) {
+    btPersistentManifold& manifold = *dispatcher.getManifoldByIndexInternal(m);
+    const bool bodyFirst = manifold.getBody0() == &body && manifold.getBody1() == &plane;
+    if (!bodyFirst && !(manifold.getBody1() == &body && manifold.getBody0() == &plane)) continue;
+    const btCollisionObject& a = bodyFirst ? static_cast<const btCollisionObject&>(body) : plane;
+    const btCollisionObject& b = bodyFirst ? plane : static_cast<const btCollisionObject&>(body);
+    const btVector3 onPlane = point + n * depth;
+    const btVector3 onA = bodyFirst ? point : onPlane, onB = bodyFirst ? onPlane : point;
+    // normalWorldOnB points from body 1 to body 0.
+    const btVector3 normalOnB = bodyFirst ? n : -n;
+    // Local points in each object's frame at the impact (the body's pose there, `pose`): the
+    // body's own frame moves with it, so the next step's refresh measures the point where it
+    // is then.
+    const btTransform& poseA = bodyFirst ? pose : plane.getWorldTransform();
+    const btTransform& poseB = bodyFirst ? plane.getWorldTransform() : pose;
+    btManifoldPoint cp(poseA.invXform(onA), poseB.invXform(onB), normalOnB, -depth);
+    cp.m_positionWorldOnA = onA;
+    cp.m_positionWorldOnB = onB;
+    cp.m_combinedFriction = btManifoldResult::calculateCombinedFriction(&a, &b);
+    cp.m_combinedRestitution = btManifoldResult::calculateCombinedRestitution(&a, &b);
+    cp.m_appliedImpulse = normalImpulse;
+    const btScalar f = frictionImpulse.length();
+    if (f > btScalar(0)) {
+      // The impulse on body 0 along the first friction direction.
+      cp.m_lateralFrictionDir1 = (bodyFirst ? frictionImpulse : -frictionImpulse) / f;
+      cp.m_appliedImpulseLateral1 = f;
+    }
+    manifold.addManifoldPoint(cp);
+    return;
+  }
+}
 
 void CcdDynamicsWorld::addRigidBody(btRigidBody* body) {
   btDiscreteDynamicsWorld::addRigidBody(body);
@@ -137,8 +207,9 @@ void CcdDynamicsWorld::predictUnconstraintMotion(btScalar timeStep) {
       btScalar& d = startDepth_[b * planes + i];
       d = -BT_LARGE_FLOAT;  // no limit: not swept always, or a plane it does not touch
       const btCollisionObject* plane = planes_[i];
-      if (body.getUserIndex3() != kAlwaysSwept || !body.hasContactResponse() ||
-          !plane->hasContactResponse() || !getDispatcher()->needsCollision(&body, plane))
+      if ((body.getUserIndex3() != kAlwaysSwept && !bouncing(body, *plane)) ||
+          !body.hasContactResponse() || !plane->hasContactResponse() ||
+          !getDispatcher()->needsCollision(&body, plane))
         continue;
       btVector3 n, p;
       btScalar c;
@@ -234,6 +305,7 @@ btTransform CcdDynamicsWorld::moveAgainstPlanes(btRigidBody& body, int index,
     const btVector3 vp = v + w.cross(r);
     const btVector3 slide = vp - n * n.dot(vp);
     const btScalar speed = slide.length();
+    btVector3 friction(0, 0, 0);
     if (speed > btScalar(1e-6)) {
       const btVector3 t = slide / speed;
       const btScalar mu = btManifoldResult::calculateCombinedFriction(&body, &plane);
@@ -241,7 +313,10 @@ btTransform CcdDynamicsWorld::moveAgainstPlanes(btRigidBody& body, int index,
       const btScalar jt = std::min(speed / kt, mu * jn);
       v -= t * (jt * invMass);
       w -= invI * r.cross(t * jt);
+      friction = -t * jt;
     }
+    const btVector3 point = cur.getOrigin() + r;
+    recordImpact(body, cur, plane, point, n, c - n.dot(point), jn, friction);
     body.setLinearVelocity(v);
     body.setAngularVelocity(w);
     ++planeImpacts_;
@@ -249,7 +324,7 @@ btTransform CcdDynamicsWorld::moveAgainstPlanes(btRigidBody& body, int index,
   // A body swept always (BodyDef::ccd, fragments) that is still deeper than 2 mm (the solver's
   // position correction, a rolling point, the eighth impact) is moved out along the plane's
   // normal to 2 mm, without velocity, as Bullet's split impulse does over several steps.
-  for (int i = 0; i < planes_.size(); ++i) {
+  for (int i = 0; body.getUserIndex3() == kAlwaysSwept && i < planes_.size(); ++i) {
     if (allowed_[i] == BT_LARGE_FLOAT) continue;
     btVector3 n, p;
     btScalar c;
@@ -263,6 +338,45 @@ btTransform CcdDynamicsWorld::moveAgainstPlanes(btRigidBody& body, int index,
 void CcdDynamicsWorld::createPredictiveContacts(btScalar) {
   // Times of impact replace Bullet's predictive contacts (restitution 0): only the release.
   releasePredictiveContacts();
+}
+
+void CcdDynamicsWorld::solveConstraints(btContactSolverInfo& solverInfo) {
+  btDispatcher& dispatcher = *getDispatcher();
+  const btScalar dt = solverInfo.m_timeStep;
+  for (int m = 0; getDispatchInfo().m_useContinuous && m < dispatcher.getNumManifolds(); ++m) {
+    btPersistentManifold& manifold = *dispatcher.getManifoldByIndexInternal(m);
+    const btCollisionObject* a = manifold.getBody0();
+    const btCollisionObject* b = manifold.getBody1();
+    const bool planeA = a->getCollisionShape()->getShapeType() == STATIC_PLANE_PROXYTYPE;
+    const bool planeB = b->getCollisionShape()->getShapeType() == STATIC_PLANE_PROXYTYPE;
+    if (planeA == planeB) continue;
+    const btRigidBody* body = btRigidBody::upcast(planeA ? b : a);
+    if (!body || body->isStaticOrKinematicObject() || !bouncing(*body, planeA ? *a : *b)) continue;
+    // The velocity the solver starts from: this step's forces (gravity) included.
+    const btVector3 gravity = body->getTotalForce() * body->getInvMass();
+    const btVector3 v = body->getLinearVelocity() + gravity * dt;
+    const btVector3& w = body->getAngularVelocity();
+    const btScalar e = btManifoldResult::calculateCombinedRestitution(a, b);
+    const btScalar threshold = solverInfo.m_restitutionVelocityThreshold;
+    for (int j = manifold.getNumContacts() - 1; j >= 0; --j) {
+      btManifoldPoint& cp = manifold.getContactPoint(j);
+      // The plane's normal out of the plane (normalWorldOnB points from body 1 to body 0).
+      const btVector3 n = planeA ? -cp.m_normalWorldOnB : cp.m_normalWorldOnB;
+      const btVector3 point = planeA ? cp.getPositionWorldOnB() : cp.getPositionWorldOnA();
+      const btScalar vn = n.dot(v + w.cross(point - body->getCenterOfMassPosition()));
+      const btScalar d = cp.getDistance();
+      cp.m_combinedRestitution = e;
+      if (d > btScalar(0) && -vn > threshold) {
+        cp.m_combinedRestitution = speculativeRestitution(e, -vn, d, -gravity.dot(n), dt);
+      } else if (vn > threshold) {
+        // Leaving the plane (the rebound of an impact recorded last step): no warm start.
+        cp.m_appliedImpulse = 0;
+        cp.m_appliedImpulseLateral1 = 0;
+        cp.m_appliedImpulseLateral2 = 0;
+      }
+    }
+  }
+  btDiscreteDynamicsWorld::solveConstraints(solverInfo);
 }
 
 void CcdDynamicsWorld::integrateTransforms(btScalar timeStep) {
@@ -294,7 +408,12 @@ void CcdDynamicsWorld::integrateTransforms(btScalar timeStep) {
         btSphereShape sphere(body->getCcdSweptSphereRadius());
         convexSweepTest(&sphere, body->getWorldTransform(), to, hit, allowed);
       }
-      if (hit.hasHit() && hit.m_closestHitFraction < btScalar(1)) {
+      // A plane it bounces on is met below, at the time of impact.
+      const bool bounce =
+          hit.hasHit() &&
+          hit.m_hitCollisionObject->getCollisionShape()->getShapeType() == STATIC_PLANE_PROXYTYPE &&
+          bouncing(*body, *hit.m_hitCollisionObject);
+      if (hit.hasHit() && hit.m_closestHitFraction < btScalar(1) && !bounce) {
         const btScalar f = hit.m_closestHitFraction;
         body->setHitFraction(f);
         body->predictIntegratedTransform(timeStep * f, predicted);
@@ -312,7 +431,10 @@ void CcdDynamicsWorld::integrateTransforms(btScalar timeStep) {
     // impact resolved; gated like the sweep, on the motion of its fastest point (a tumbling
     // body's corners move more than its centre). A motion the sweep stopped ends at its time of
     // impact already: only what the solver pushed in is moved out.
-    if (getDispatchInfo().m_useContinuous && body->getUserIndex3() == kAlwaysSwept &&
+    bool bouncing = false;
+    for (int p = 0; p < planes_.size() && !bouncing; ++p)
+      bouncing = this->bouncing(*body, *planes_[p]);
+    if (getDispatchInfo().m_useContinuous && (body->getUserIndex3() == kAlwaysSwept || bouncing) &&
         planes_.size() > 0) {
       btVector3 centre;
       btScalar reach;
@@ -321,8 +443,8 @@ void CcdDynamicsWorld::integrateTransforms(btScalar timeStep) {
           (body->getLinearVelocity().length() +
            body->getAngularVelocity().length() * (reach + centre.length())) *
           timeStep;
-      const bool impacts =
-          body->getHitFraction() == btScalar(1) && threshold2 < pointMotion * pointMotion;
+      const bool impacts = body->getHitFraction() == btScalar(1) &&
+                           (bouncing || threshold2 < pointMotion * pointMotion);
       predicted = moveAgainstPlanes(*body, i, body->getWorldTransform(),
                                     timeStep * body->getHitFraction(), impacts);
     }

@@ -27,6 +27,9 @@ class CcdDynamicsWorld final : public btDiscreteDynamicsWorld {
   std::uint64_t clampedMotions() const { return clamped_; }
   // Impacts with static planes resolved within a step since construction.
   std::uint64_t planeImpacts() const { return planeImpacts_; }
+  // Whether bodies that bounce on a static plane (combined restitution > 0) have their impacts
+  // with it met at the time of impact (HybridSettings::autoCcd); off, only bodies swept always.
+  void setBounceAtImpact(bool on) { bounceAtImpact_ = on; }
 
   // Static planes are kept in a list of their own for the tumbling check.
   void addRigidBody(btRigidBody* body) override;
@@ -35,10 +38,13 @@ class CcdDynamicsWorld final : public btDiscreteDynamicsWorld {
 
  protected:
   void createPredictiveContacts(btScalar timeStep) override;
+  // Leaves the impacts of bodies that bounce on a static plane to integrateTransforms: drops
+  // the plane contacts they approach faster than the restitution threshold while still apart.
+  void solveConstraints(btContactSolverInfo& solverInfo) override;
   void integrateTransforms(btScalar timeStep) override;
 
  private:
-  // Records each swept body's depth in each plane before the solver moves it.
+  // Records each swept or bouncing body's depth in each plane before the solver moves it.
   void predictUnconstraintMotion(btScalar timeStep) override;
   // Moves `body` (m_nonStaticRigidBodies[index]) from `from` over `duration` s with its
   // velocities. With `impacts`, it stops at each time a point of it would go deeper into a
@@ -46,12 +52,23 @@ class CcdDynamicsWorld final : public btDiscreteDynamicsWorld {
   // impulse there (restitution and Coulomb friction, Bullet's combination rules), leaving the
   // velocities after the impacts on the body. A body swept always that is still deeper than 2
   // mm at the end (the solver's position correction, a rolling point) is moved out to 2 mm.
+  // Bodies that bounce on a plane (combined restitution > 0) have their impacts with it
+  // resolved here too, at their time of impact, and are not moved out.
   btTransform moveAgainstPlanes(btRigidBody& body, int index, const btTransform& from,
                                 btScalar duration, bool impacts);
 
   btAlignedObjectArray<btCollisionObject*> planes_;
   btAlignedObjectArray<btScalar> startDepth_;  // per body and plane, before the solver
   btAlignedObjectArray<btScalar> allowed_;     // per plane, scratch of moveAgainstPlanes
+  // Records an impact resolved within the step as a point of the body's manifold with the
+  // plane, with its impulses, so contact events and impact policies see it; `pose` is the
+  // body's at the impact.
+  void recordImpact(const btRigidBody& body, const btTransform& pose,
+                    const btCollisionObject& plane, const btVector3& point, const btVector3& n,
+                    btScalar depth, btScalar normalImpulse, const btVector3& frictionImpulse);
+  bool bouncing(const btRigidBody& body, const btCollisionObject& plane) const;
+
+  bool bounceAtImpact_ = true;
   std::uint64_t clamped_ = 0;
   std::uint64_t planeImpacts_ = 0;
 };

@@ -61,8 +61,10 @@ HybridWorld::Impl::Impl(const HybridSettings& s) : settings(s), particles(partic
   solver = std::make_unique<btSequentialImpulseConstraintSolver>();
   // Bullet's world with time-of-impact CCD (ccd_world.h): bodies without a ccd threshold
   // integrate exactly as in btDiscreteDynamicsWorld.
-  world = std::make_unique<detail::CcdDynamicsWorld>(dispatcher.get(), broadphase.get(),
-                                                     solver.get(), config.get());
+  auto ccdWorld = std::make_unique<detail::CcdDynamicsWorld>(dispatcher.get(), broadphase.get(),
+                                                             solver.get(), config.get());
+  ccdWorld->setBounceAtImpact(s.autoCcd);
+  world = std::move(ccdWorld);
   pairFilter.ignored = &ignoredPairs;
   world->getPairCache()->setOverlapFilterCallback(&pairFilter);
   world->setGravity(detail::bt(s.gravity));

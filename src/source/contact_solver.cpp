@@ -210,8 +210,15 @@ void ParticleWorld::Impl::solveContacts(float h) {
     const float pen = radius[i] - sp.distance;
     if (pen <= 0.0f) return;
     const Vec3& n = sp.normal;
-    const float old = std::clamp(
-        radius[i] - closestSurface(col, col.pose, xHome[i], radius[i]).distance, 0.0f, pen);
+    // Separating faster than a resting contact yet still overlapping (what a rigid cluster's
+    // impact left: the next sub-step's shape matching puts its contact particles back in): the
+    // whole correction is position only (src/README.md, "The velocity pass"). Static geometry
+    // only: between two bodies a move without velocity would change their angular momentum.
+    const float old =
+        n.dot(vSub[i]) > resting
+            ? pen
+            : std::clamp(radius[i] - closestSurface(col, col.pose, xHome[i], radius[i]).distance,
+                         0.0f, pen);
     separate(i, pen * n, old * n);
     const Material& m = groups[owner[i]].material;
     const Vec3 rel = x[i] - xPrev[i];
@@ -353,6 +360,17 @@ void ParticleWorld::Impl::velocityPass(float h) {
   if (!active.empty()) {
     islandsOfContacts();
     snapshotIslands(h);
+    bodyContacts.assign(shapes.size(), 0u);
+    for (const ActiveContact& ct : active) {
+      if (rigidOf[ct.a] != kNone) ++bodyContacts[rigidOf[ct.a]];
+      if (ct.b != kNone && rigidOf[ct.b] != kNone) ++bodyContacts[rigidOf[ct.b]];
+    }
+    auto split = [&](const ActiveContact& ct) {
+      std::uint32_t k = 1;
+      if (rigidOf[ct.a] != kNone) k = std::max(k, bodyContacts[rigidOf[ct.a]]);
+      if (ct.b != kNone && rigidOf[ct.b] != kNone) k = std::max(k, bodyContacts[rigidOf[ct.b]]);
+      return static_cast<float>(k);
+    };
     for (ActiveContact& ct : active) {
       if (warmStamp[ct.slot] + 1 != warmEpoch || std::fabs(ct.vnBefore) > threshold) continue;
       ct.normalImpulse = std::max(warmNormal[ct.slot], -ct.positionImpulse);
@@ -406,11 +424,16 @@ void ParticleWorld::Impl::velocityPass(float h) {
             const float target =
                 elastic && -ct.vnBefore > threshold ? -ct.restitution * ct.vnBefore : 0.0f;
             const float wn = inverseMass(ct.n);
+            const float share = target > 0.0f ? split(ct) : 1.0f;
             if (wn > 0.0f) {
               // Accumulated and clamped: the velocity pass may take back the push of the
-              // position correction but never pull (no adhesion).
-              const float total = std::max(ct.normalImpulse + (target - ct.n.dot(relative())) / wn,
-                                           -ct.positionImpulse);
+              // position correction but never pull (no adhesion). At a bounce a rigid
+              // cluster's contact takes 1/k of its correction, k the cluster's contacts (mass
+              // splitting, Tonge et al. 2012): full corrections made the sweeps overshoot each
+              // other and a flat landing on 16 contacts was 6 % short of e v after 32 sweeps.
+              const float total =
+                  std::max(ct.normalImpulse + (target - ct.n.dot(relative())) / (wn * share),
+                           -ct.positionImpulse);
               push((total - ct.normalImpulse) * ct.n);
               largestChange = std::max(largestChange, std::fabs(total - ct.normalImpulse) * wn);
               ct.normalImpulse = total;

@@ -394,6 +394,7 @@ struct ParticleWorld::Impl {
   // particles, rigid clusters, proxies), and the state each node entered the pass with.
   std::vector<Vec3> contactCorr;  // the sub-step's contact corrections per particle, m
   std::vector<std::uint32_t> islandParent, contactIsland, islandNodes;
+  std::vector<std::uint32_t> bodyContacts;  // velocity pass: active contacts per rigid cluster
   std::vector<std::uint8_t> islandFlag;  // per root node: 1 = re-solve, 2 = driven (kinematic)
   std::vector<double> islandRef, islandElastic, islandA, islandB;
   std::vector<Vec3> nodeV, nodeW, nodeVe, nodeWe;  // entry and elastic velocities per node

@@ -60,21 +60,24 @@ TEST(Ccd, SmallFastBallDoesNotPassThroughAThinWall) {
 }
 
 // The drop scene's box (0.5 m, tilted 25 degrees, 2 m up) lands on a corner at 5.6 m/s and tips
-// onto a face. Without CCD the face slaps down 35 mm into the ground (the swinging corner moves
-// faster than Bullet's 2 cm contact threshold per step; measured 35.2 mm); with BodyDef::ccd the
-// sweep (with the step's rotation) stops it at the time of impact, 2 mm deep: measured 1.5 mm,
-// bound 1 cm (issue 9). Restitution is kept: with e = 0.6 it rebounds at least as high as without
-// CCD (measured 0.408 vs 0.350 m above its resting height: the slap becomes a contact with the
-// box's restitution instead of the split impulse's push-out) and below e^2 h = 0.63 m (a flat
-// Newton impact's apex: no energy made). An untilted 0.4 m box dropped 1 m (SameMaterial's)
-// rebounds with CCD to its apex without within 5 % at e = 0.6 and 0.9 (measured 0.361 vs 0.349 and
-// 0.802 vs 0.802 m; e^2 h = 0.36 and 0.81): a swept landing keeps e, the lesson of the lost attempt
-// (predictive contacts took the rebound to 0.14 / 0.30 m).
+// onto a face. Without CCD (autoCcd off: Bullet's own contacts) the face slaps down 35 mm into
+// the ground (the swinging corner moves faster than Bullet's 2 cm contact threshold per step;
+// measured 35.2 mm); with BodyDef::ccd the plane impacts are met within the step: measured
+// 0.0 mm, bound 1 cm (issue 9). Restitution is kept: with e = 0.6 it rebounds at least as high as
+// without CCD (measured 0.430 vs 0.350 m above its resting height: the slap becomes an impact
+// with the box's restitution instead of the split impulse's push-out) and below e^2 h = 0.63 m
+// (a flat Newton impact's apex: no energy made). An untilted 0.4 m box dropped 1 m
+// (SameMaterial's) rebounds with CCD to its apex without within 5 % at e = 0.6 and 0.9 (measured
+// 0.351 vs 0.349 and 0.795 vs 0.802 m; e^2 h = 0.36 and 0.81): a swept landing keeps e, the lesson
+// of the lost attempt (predictive contacts took the rebound to 0.14 / 0.30 m).
 struct Drop {
   float worstDepth = 0, apex = 0;
 };
 Drop dropBox(bool ccd, float e, bool tilted = true) {
-  HybridWorld w;
+  // Without CCD: Bullet's own contacts (no plane impacts met at their time of impact either).
+  HybridSettings settings;
+  settings.autoCcd = ccd;
+  HybridWorld w(settings);
   w.addStaticPlane(Vec3::UnitY(), 0.0f, Material{1.0f, 1.0f});
   const Vec3 half = Vec3::Constant(tilted ? 0.25f : 0.2f);
   BodyDef d = boxDef(half, 2.0f, Vec3(0, tilted ? 2.0f : 1.2f, 0));
@@ -114,18 +117,20 @@ TEST(Ccd, CcdBoxLandsWithoutSinkingAndKeepsItsRestitution) {
 // A brick thrown spinning at the ground (2 m/s down, 6 m/s along it, 12 rad/s about a tilted
 // axis) lands on a corner, tumbles and slides on. It already touches the ground when its next
 // corner swings down, so the sweep (which ignores the contacts a motion starts in) cannot stop
-// it; the plane impact within the step does. Measured: 64 mm deep without BodyDef::ccd, 2.0 mm
-// with it (bound 2.5 mm: the 2 mm allowance and float rounding). The impacts add no energy:
-// their impulses (restitution <= 1, friction at most mu times the normal impulse) only take it
-// out. The largest rise of kinetic plus potential energy from one step to the next, which
-// Bullet's own contacts make: 19.4 mJ without CCD, 1.2 mJ with it; bound 10 mJ (0.1 % of the
-// brick's 9.8 J).
+// it; the plane impact within the step does. Measured: 72 mm deep with autoCcd off (Bullet's own
+// contacts), 2.0 mm with BodyDef::ccd (bound 2.5 mm: the 2 mm allowance and float rounding). The
+// impacts add no energy: their impulses (restitution <= 1, friction at most mu times the normal
+// impulse) only take it out. The largest rise of kinetic plus potential energy from one step to
+// the next, which Bullet's own contacts make: 13.6 mJ without CCD, 5.6 mJ with it (the push-out
+// of what the solver pushed below 2 mm); bound 10 mJ (0.1 % of the brick's 9.8 J).
 struct Tumble {
   float worstDepth = 0.0f;
   double worstRise = 0.0;
 };
 Tumble tumbleBrick(bool ccd) {
-  HybridWorld w;
+  HybridSettings settings;
+  settings.autoCcd = ccd;
+  HybridWorld w(settings);
   w.addStaticPlane(Vec3::UnitY(), 0.0f, Material{1.0f, 1.0f});
   const Vec3 half(0.2f, 0.1f, 0.1f);
   BodyDef d = boxDef(half, 2.0f, Vec3(0, 0.5f, 0));

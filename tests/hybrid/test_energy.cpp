@@ -3,6 +3,7 @@
 // still, and impacts across the coupling make no energy.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 
 #include <deque>
@@ -82,12 +83,13 @@ TEST(EnergyLedger, FreeFallLossIsBookedToTheRigidStep) {
 
 // ---- the same material behaves the same (Bullet's combination rules on both sides) ----
 
-// Apex of the first rebound above the resting height of a 0.4 m box dropped 1 m onto a ground
-// of restitution 1 and friction 1 (the products are the body's own values).
-float reboundApex(Representation rep, float e) {
+// Apex of the first rebound above the resting height of a 0.4 m box whose bottom is dropped
+// from `drop` m onto a ground of restitution 1 and friction 1 (the products are the body's own
+// values).
+float reboundApex(Representation rep, float e, float drop = 1.0f) {
   HybridWorld w;
   w.addStaticPlane(Vec3::UnitY(), 0.0f, Material{1.0f, 1.0f});
-  BodyDef d = boxDef(Vec3(0.2f, 0.2f, 0.2f), 2.0f, Vec3(0, 1.2f, 0), rep);
+  BodyDef d = boxDef(Vec3(0.2f, 0.2f, 0.2f), 2.0f, Vec3(0, 0.2f + drop, 0), rep);
   d.material = Material{0.5f, e};
   const BodyId id = w.createBody(d);
   bool bounced = false;
@@ -102,9 +104,11 @@ float reboundApex(Representation rep, float e) {
   return apex;
 }
 
-// As particles the box rebounds to e^2 h: measured 0.90, 0.94, 0.95 of it for e = 0.3, 0.6,
-// 0.9 (the impact sub-step's position-level contact takes part of the approach). Tolerance 12 %.
-// With e = 0 neither representation bounces (below 1 cm, 1 % of the drop).
+// As particles the box rebounds to e^2 h: measured 0.987, 0.991, 0.992 of it for e = 0.3, 0.6,
+// 0.9 from 1 m. Tolerance 3 %: the impact sub-step's phase (the box arrives anywhere in it, so
+// the rebound starts up to e v h later than it would have, h = dt / 10: 1.2 % of e^2 h at
+// e = 0.3) and the position-level share of the impact. With e = 0 neither representation
+// bounces (below 1 cm, 1 % of the drop).
 TEST(SameMaterial, ParticlesReboundToESquaredH) {
   for (float e : {0.0f, 0.3f, 0.6f, 0.9f}) {
     const float rigid = reboundApex(Representation::Rigid, e);
@@ -113,16 +117,17 @@ TEST(SameMaterial, ParticlesReboundToESquaredH) {
       EXPECT_LT(rigid, 0.01f);
       EXPECT_LT(particles, 0.01f);
     } else {
-      EXPECT_NEAR(particles / (e * e * 1.0f), 1.0f, 0.12f) << "e " << e;
+      EXPECT_NEAR(particles / (e * e * 1.0f), 1.0f, 0.03f) << "e " << e;
     }
   }
 }
 
-// The same height within 5 % rigid and as particles (the issue's bound). Bullet's velocity bias
-// for shallow overlaps made the rigid box overshoot e^2 h by 39 / 25 / 17 % (e = 0.3 / 0.6 /
-// 0.9); with HybridSettings::rigidSplitImpulse (the default) it reaches 0.83 / 0.97 / 0.99 of
-// it, particles 0.90 / 0.94 / 0.95. Measured particles / rigid: 1.08 / 0.97 / 0.96. e = 0 is
-// covered by ParticlesReboundToESquaredH (neither bounces above 1 cm).
+// The same height within 5 % rigid and as particles (the issue's bound), for a drop of 1 m.
+// Measured (rigid / particles of e^2 h, e = 0.3, 0.6, 0.9): 0.943 / 0.987, 0.974 / 0.991,
+// 0.981 / 0.992. A rigid body's impact with a static plane it bounces on is met at its time of
+// impact within the step (hybrid/README.md, "Continuous collision detection"); Bullet's own
+// discrete contact gave 0.82 at e = 0.3, 18 % short: it finds the box 3 cm deep a step late,
+// or asks for e v - d / dt at a gap d. e = 0 is covered by ParticlesReboundToESquaredH.
 void expectSameRebound(float e, float tolerance) {
   const float rigid = reboundApex(Representation::Rigid, e);
   const float particles = reboundApex(Representation::Particles, e);
@@ -132,16 +137,38 @@ void expectSameRebound(float e, float tolerance) {
 }
 
 TEST(SameMaterial, ReboundsToTheSameHeightRigidAndAsParticles) {
-  for (float e : {0.6f, 0.9f}) expectSameRebound(e, 0.05f);
+  for (float e : {0.3f, 0.6f, 0.9f}) expectSameRebound(e, 0.05f);
 }
 
-// OPEN (energy issue, point 6): at e = 0.3 the two differ by 8 %: Bullet's contact is found
-// before the box touches (a speculative contact, up to one step of motion above the ground),
-// and its solver then asks for the restitution velocity minus the gap over dt, so the rigid box
-// leaves slower (0.83 of e^2 h); the particles' position-level contact in the impact sub-step
-// takes 10 % (0.90 of it). Enable when the two agree.
-TEST(SameMaterial, DISABLED_ReboundsToTheSameHeightAtLowRestitution) {
-  expectSameRebound(0.3f, 0.05f);
+// Where in its 1/60 s step a rigid box arrives decides its rebound: Bullet's semi-implicit Euler
+// flight reaches y0 + u^2 / 2g - u dt / 2 from a launch at y0 with u, and the step's remainder
+// after the impact adds between 0 and u dt; the fall before it is short of its height by up to
+// v dt / 2 in the same way, e^2 of that in the rebound. So a single rigid rebound lies within
+// (u + e u) dt / 2 of e^2 h (+-16 % at e = 0.3 from 1 m; the particles' sub-steps and exact
+// free flight make it +-1.2 %). Over eight drops spread across one step of travel (the arrival
+// phase a user does not control) the mean rebounds agree within 5 % (measured rigid / particles
+// 0.967 / 0.967, 0.986 / 0.989, 0.991 / 0.993 of e^2 h at e = 0.3, 0.6, 0.9), every single rigid
+// rebound lies within the phase bound above (plus 1 cm: the apex sampled at step ends), every
+// particle one within 7 % of e^2 h (measured 0.953-0.993).
+TEST(SameMaterial, ReboundsAgreeOverTheArrivalPhase) {
+  const float g = 9.81f, dt = 1.0f / 60.0f;
+  for (float e : {0.3f, 0.6f, 0.9f}) {
+    double rigidSum = 0.0, particleSum = 0.0;
+    for (int k = 0; k < 8; ++k) {
+      const float drop = 1.0f + std::sqrt(2.0f * g) * dt * float(k) / 8.0f;
+      const float u = e * std::sqrt(2.0f * g * drop);
+      const float rigid = reboundApex(Representation::Rigid, e, drop);
+      const float particles = reboundApex(Representation::Particles, e, drop);
+      EXPECT_NEAR(rigid, e * e * drop, 0.5f * (u + e * u) * dt + 0.01f)
+          << "e " << e << " drop " << drop;
+      EXPECT_NEAR(particles / (e * e * drop), 1.0f, 0.07f) << "e " << e << " drop " << drop;
+      rigidSum += rigid / (e * e * drop);
+      particleSum += particles / (e * e * drop);
+    }
+    std::printf("[ rebound ] e %.1f  mean over the phase: rigid %.4f  particles %.4f of e^2 h\n",
+                e, rigidSum / 8.0, particleSum / 8.0);
+    EXPECT_NEAR(particleSum / rigidSum, 1.0, 0.05) << "e " << e;
+  }
 }
 
 // Distance a box launched at 3 m/s slides on a ground of friction 1 before it stops.

@@ -78,7 +78,10 @@ struct HybridSettings {
   float ccdMotion = 0.005f;
   /// The same for every rigid body that moves more than half its smallest extent in a step (a
   /// small fast body, which would otherwise sink that deep or pass through thin geometry).
-  /// Off: only ccd bodies and fragments are swept.
+  /// Also: impacts of a body with a static plane it bounces on (combined restitution > 0) are
+  /// met at their time of impact within the step, so its rebound does not depend on where in
+  /// the step it arrives (hybrid/README.md, "Continuous collision detection").
+  /// Off: only ccd bodies and fragments are swept, and bounces are Bullet's own.
   bool autoCcd = true;
   /// Report contact events (HybridStepReport::contacts): Bullet's manifolds and the particle
   /// world's contact summaries (pbd::WorldSettings::contactSummaries is set from this), merged
