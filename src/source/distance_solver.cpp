@@ -8,51 +8,6 @@
 
 namespace chimera::pbd {
 
-#if defined(__SSE2__)
-inline void ParticleWorld::Impl::projectFour(SweepParticle* ps, DistanceHot* hk) {
-  __m128 d[4];
-  for (int j = 0; j < 4; ++j)
-    d[j] = _mm_sub_ps(_mm_load_ps(ps[hk[j].a].x.data()), _mm_load_ps(ps[hk[j].b].x.data()));
-  __m128 dx = d[0], dy = d[1], dz = d[2], dw = d[3];
-  _MM_TRANSPOSE4_PS(dx, dy, dz, dw);  // now lanes are constraints
-  const __m128 len2 =
-      _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_mul_ps(dz, dz));
-  const __m128 len = _mm_sqrt_ps(len2);
-  const __m128 ok = _mm_cmpgt_ps(len, _mm_set1_ps(1e-12f));
-  const __m128 rest = _mm_setr_ps(hk[0].rest, hk[1].rest, hk[2].rest, hk[3].rest);
-  const __m128 c = _mm_sub_ps(len, rest);
-  const __m128 invDenom =
-      _mm_setr_ps(hk[0].invDenom, hk[1].invDenom, hk[2].invDenom, hk[3].invDenom);
-  // Lanes with coincident particles get no correction (and divide by 1, not by 0).
-  const __m128 safeLen = _mm_or_ps(_mm_and_ps(ok, len), _mm_andnot_ps(ok, _mm_set1_ps(1.0f)));
-  const __m128 s = _mm_and_ps(ok, _mm_div_ps(_mm_sub_ps(_mm_setzero_ps(), c), safeLen));
-  const __m128 lambda = _mm_and_ps(ok, _mm_mul_ps(_mm_sub_ps(_mm_setzero_ps(), c), invDenom));
-  alignas(16) float lv[4];
-  _mm_store_ps(lv, lambda);
-  // Corrections in constraint-per-lane form, transposed back to one vector per constraint.
-  const __m128 sa = _mm_mul_ps(s, _mm_setr_ps(hk[0].ka, hk[1].ka, hk[2].ka, hk[3].ka));
-  const __m128 sb = _mm_mul_ps(s, _mm_setr_ps(hk[0].kb, hk[1].kb, hk[2].kb, hk[3].kb));
-  __m128 ax = _mm_mul_ps(sa, dx), ay = _mm_mul_ps(sa, dy), az = _mm_mul_ps(sa, dz),
-         aw = _mm_setzero_ps();
-  __m128 bx = _mm_mul_ps(sb, dx), by = _mm_mul_ps(sb, dy), bz = _mm_mul_ps(sb, dz),
-         bw = _mm_setzero_ps();
-  _MM_TRANSPOSE4_PS(ax, ay, az, aw);
-  _MM_TRANSPOSE4_PS(bx, by, bz, bw);
-  const __m128 da[4] = {ax, ay, az, aw}, db[4] = {bx, by, bz, bw};
-  for (int j = 0; j < 4; ++j) {
-    hk[j].lambda = lv[j];
-    float* xa = ps[hk[j].a].x.data();
-    float* ca = ps[hk[j].a].corr.data();
-    float* xb = ps[hk[j].b].x.data();
-    float* cb = ps[hk[j].b].corr.data();
-    _mm_store_ps(xa, _mm_add_ps(_mm_load_ps(xa), da[j]));
-    _mm_store_ps(ca, _mm_add_ps(_mm_load_ps(ca), da[j]));
-    _mm_store_ps(xb, _mm_sub_ps(_mm_load_ps(xb), db[j]));
-    _mm_store_ps(cb, _mm_sub_ps(_mm_load_ps(cb), db[j]));
-  }
-}
-#endif
-
 namespace {
 
 // The sweep's schedule (src/README.md, "Threads"): a group with at least kBigGroup links has
@@ -67,28 +22,41 @@ constexpr std::uint32_t kCopyGrain = 4096;
 
 void ParticleWorld::Impl::rebuildDistanceHot(float h) {
   const float invH2 = 1.0f / (h * h);
-  distanceHot.resize(distances.size());
+  const std::size_t count = distances.size();
+  hotA.resize(count);
+  hotB.resize(count);
+  hotRest.resize(count);
+  hotKa.resize(count);
+  hotKb.resize(count);
+  hotInvDenom.resize(count);
+  hotLambda.resize(count);
   hotGeneral = false;
-  for (std::size_t k = 0; k < distances.size(); ++k) {
+  for (std::size_t k = 0; k < count; ++k) {
     const DistanceC& d = distances[k];
     const float denom = w[d.a] + w[d.b] + d.compliance * invH2;
     const float inv = denom > 0.0f ? 1.0f / denom : 0.0f;
-    const bool starts =
-        k == 0 || d.colour != distances[k - 1].colour || owner[d.a] != owner[distances[k - 1].a];
-    const bool fast = d.simple && !d.broken;
-    hotGeneral = hotGeneral || !fast;
-    distanceHot[k] = {d.a,          d.b, d.rest,   w[d.a] * inv,
-                      w[d.b] * inv, inv, d.lambda, (fast ? 1u : 0u) | (starts ? 2u : 0u)};
+    hotGeneral = hotGeneral || !(d.simple && !d.broken);
+    hotA[k] = d.a;
+    hotB[k] = d.b;
+    hotRest[k] = d.rest;
+    hotKa[k] = w[d.a] * inv;
+    hotKb[k] = w[d.b] * inv;
+    hotInvDenom[k] = inv;
+    hotLambda[k] = d.lambda;
   }
   hotH = h;
   hotDirty = false;
 
-  // The schedule. A range may only begin where the one-thread sweep over everything would
-  // stand: at a run start (four are never projected across one), or after a constraint or a
-  // four it would take.
+  // The jobs, as constraint spans first. A job may only begin where the one-thread sweep over
+  // everything would stand: at a run start (four are never projected across one), or after a
+  // constraint or a four it would take.
+  const auto fast = [this](std::uint32_t k) { return distances[k].simple && !distances[k].broken; };
+  const auto startsRun = [this](std::uint32_t k) {
+    return k == 0 || distances[k].colour != distances[k - 1].colour ||
+           owner[distances[k].a] != owner[distances[k - 1].a];
+  };
   sweepRanges.clear();
   sweepPhases.clear();
-  const DistanceHot* hot = distanceHot.data();
   auto openPhase = [&] {
     if (sweepPhases.empty() || sweepPhases.back() != sweepRanges.size())
       sweepPhases.push_back(static_cast<std::uint32_t>(sweepRanges.size()));
@@ -113,58 +81,125 @@ void ParticleWorld::Impl::rebuildDistanceHot(float h) {
       openPhase();  // one phase per colour run
       std::uint32_t chunk = k;
       std::uint32_t runEnd = k + 1;
-      while (runEnd < ge && !(hot[runEnd].fast & 2u)) ++runEnd;
+      while (runEnd < ge && !startsRun(runEnd)) ++runEnd;
       while (k < runEnd) {
         if (k - chunk >= kSweepChunk) {
           sweepRanges.push_back({chunk, k});
           chunk = k;
         }
-        const bool four = (hot[k].fast & 1u) && k + 3 < runEnd &&
-                          (hot[k + 1].fast & hot[k + 2].fast & hot[k + 3].fast & 1u);
+        const bool four = fast(k) && k + 3 < runEnd && fast(k + 1) && fast(k + 2) && fast(k + 3);
         k += four ? 4u : 1u;
       }
       sweepRanges.push_back({chunk, runEnd});
     }
   }
   openPhase();  // the end of the last phase
+
+  // Each job's constraint span as segments: the maximal spans of fast constraints within it
+  // that cross no run start. Projecting a segment four at a time from its start is what the
+  // one-thread sweep did constraint by constraint (it took a four wherever the next four were
+  // fast, in one run and in the job), so the bits are the same. Jobs become segment spans.
+  sweepSegments.clear();
+  for (SweepRange& job : sweepRanges) {
+    const auto first = static_cast<std::uint32_t>(sweepSegments.size());
+    std::uint32_t k = job.begin;
+    while (k < job.end) {
+      if (!fast(k)) {
+        ++k;
+        continue;
+      }
+      const std::uint32_t b = k++;
+      while (k < job.end && fast(k) && !startsRun(k)) ++k;
+      sweepSegments.push_back({b, k});
+    }
+    job = {first, static_cast<std::uint32_t>(sweepSegments.size())};
+  }
 }
 
-// The sweep over distanceHot[begin, end): what the one-thread sweep does there.
-void ParticleWorld::Impl::sweepRange(std::uint32_t begin, std::uint32_t end) {
+// The sweep over the segments [firstSegment, endSegment): what the one-thread sweep does there.
+// kLambda: store each constraint's lambda (the last sub-step of a step).
+template <bool kLambda>
+void ParticleWorld::Impl::sweepRange(std::uint32_t firstSegment, std::uint32_t endSegment) {
   SweepParticle* __restrict ps = sweep.data();
-  DistanceHot* __restrict hot = distanceHot.data();
-  for (std::uint32_t k = begin; k < end; ++k) {
-    DistanceHot& hk = hot[k];
-    if (!(hk.fast & 1u)) continue;
+  const std::uint32_t* __restrict ia = hotA.data();
+  const std::uint32_t* __restrict ib = hotB.data();
+  const float* __restrict rest = hotRest.data();
+  const float* __restrict ka = hotKa.data();
+  const float* __restrict kb = hotKb.data();
+  const float* __restrict invDenom = hotInvDenom.data();
+  float* __restrict lambda = hotLambda.data();
+  for (std::uint32_t sg = firstSegment; sg < endSegment; ++sg) {
+    const std::uint32_t end = sweepSegments[sg].end;
+    std::uint32_t k = sweepSegments[sg].begin;
 #if defined(__SSE2__)
     // Four constraints of one colour run share no particle: project them together, with one
     // square root and one division for all four (those bound the scalar loop's speed). Each
-    // lane computes exactly what the scalar code below would.
-    if (k + 3 < end && (hot[k + 1].fast & hot[k + 2].fast & hot[k + 3].fast & 1u) &&
-        !((hot[k + 1].fast | hot[k + 2].fast | hot[k + 3].fast) & 2u)) {
-      projectFour(ps, hot + k);
-      k += 3;
-      continue;
+    // lane does the scalar code's operations, except that it sums the squared length as
+    // (dx dx + dy dy) + dz dz where Eigen's dot below sums (dx dx + dz dz) + dy dy: which
+    // constraints go four at a time depends only on the sweep order, so the bits do not.
+    for (; k + 4 <= end; k += 4) {
+      float* xa[4];
+      float* xb[4];
+      __m128 d[4];
+      for (int j = 0; j < 4; ++j) {
+        xa[j] = ps[ia[k + j]].x.data();
+        xb[j] = ps[ib[k + j]].x.data();
+        d[j] = _mm_sub_ps(_mm_load_ps(xa[j]), _mm_load_ps(xb[j]));
+      }
+      __m128 dx = d[0], dy = d[1], dz = d[2], dw = d[3];
+      _MM_TRANSPOSE4_PS(dx, dy, dz, dw);  // now lanes are constraints
+      const __m128 len2 =
+          _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_mul_ps(dz, dz));
+      const __m128 len = _mm_sqrt_ps(len2);
+      const __m128 ok = _mm_cmpgt_ps(len, _mm_set1_ps(1e-12f));
+      const __m128 c = _mm_sub_ps(len, _mm_loadu_ps(rest + k));
+      const __m128 negC = _mm_sub_ps(_mm_setzero_ps(), c);
+      // Lanes with coincident particles get no correction (and divide by 1, not by 0).
+      const __m128 safeLen = _mm_or_ps(_mm_and_ps(ok, len), _mm_andnot_ps(ok, _mm_set1_ps(1.0f)));
+      const __m128 s = _mm_and_ps(ok, _mm_div_ps(negC, safeLen));
+      if constexpr (kLambda)
+        _mm_storeu_ps(lambda + k, _mm_and_ps(ok, _mm_mul_ps(negC, _mm_loadu_ps(invDenom + k))));
+      const __m128 sa = _mm_mul_ps(s, _mm_loadu_ps(ka + k));
+      const __m128 sb = _mm_mul_ps(s, _mm_loadu_ps(kb + k));
+      // Each constraint's correction (sa d, with d's fourth lane 0) from its own difference
+      // vector and its factor broadcast: the products the scalar code forms, without
+      // transposing back.
+      const __m128 sa4[4] = {_mm_shuffle_ps(sa, sa, 0x00), _mm_shuffle_ps(sa, sa, 0x55),
+                             _mm_shuffle_ps(sa, sa, 0xaa), _mm_shuffle_ps(sa, sa, 0xff)};
+      const __m128 sb4[4] = {_mm_shuffle_ps(sb, sb, 0x00), _mm_shuffle_ps(sb, sb, 0x55),
+                             _mm_shuffle_ps(sb, sb, 0xaa), _mm_shuffle_ps(sb, sb, 0xff)};
+      for (int j = 0; j < 4; ++j) {
+        const __m128 da = _mm_mul_ps(sa4[j], d[j]);
+        const __m128 db = _mm_mul_ps(sb4[j], d[j]);
+        float* ca = xa[j] + 4;  // SweepParticle::corr follows x
+        float* cb = xb[j] + 4;
+        _mm_store_ps(xa[j], _mm_add_ps(_mm_load_ps(xa[j]), da));
+        _mm_store_ps(ca, _mm_add_ps(_mm_load_ps(ca), da));
+        _mm_store_ps(xb[j], _mm_sub_ps(_mm_load_ps(xb[j]), db));
+        _mm_store_ps(cb, _mm_sub_ps(_mm_load_ps(cb), db));
+      }
     }
 #endif
     // The common case inline: with one iteration per sub-step lambda starts at 0, so
     // dlambda = -C / (w_a + w_b + alpha~); the corrections are w dlambda n.
-    SweepParticle& pa = ps[hk.a];
-    SweepParticle& pb = ps[hk.b];
-    const Eigen::Vector4f d = pa.x - pb.x;
-    const float len = std::sqrt(d.dot(d));
-    if (!(len > 1e-12f)) {
-      hk.lambda = 0.0f;
-      continue;
+    for (; k < end; ++k) {
+      SweepParticle& pa = ps[ia[k]];
+      SweepParticle& pb = ps[ib[k]];
+      const Eigen::Vector4f d = pa.x - pb.x;
+      const float len = std::sqrt(d.dot(d));
+      if (!(len > 1e-12f)) {
+        if constexpr (kLambda) lambda[k] = 0.0f;
+        continue;
+      }
+      const float c = len - rest[k];
+      if constexpr (kLambda) lambda[k] = -c * invDenom[k];
+      const float sc = -c / len;
+      const Eigen::Vector4f da = (ka[k] * sc) * d, db = (kb[k] * sc) * d;
+      pa.x += da;
+      pa.corr += da;
+      pb.x -= db;
+      pb.corr -= db;
     }
-    const float c = len - hk.rest;
-    hk.lambda = -c * hk.invDenom;
-    const float s = -c / len;
-    const Eigen::Vector4f da = (hk.ka * s) * d, db = (hk.kb * s) * d;
-    pa.x += da;
-    pa.corr += da;
-    pb.x -= db;
-    pb.corr -= db;
   }
 }
 
@@ -191,11 +226,19 @@ void ParticleWorld::Impl::solveDistances(float h) {
   for (std::size_t p = 0; p + 1 < sweepPhases.size(); ++p) {
     const std::uint32_t r0 = sweepPhases[p], r1 = sweepPhases[p + 1];
     if (r1 - r0 == 1) {
-      sweepRange(sweepRanges[r0].begin, sweepRanges[r0].end);
+      if (lastSubstep)
+        sweepRange<true>(sweepRanges[r0].begin, sweepRanges[r0].end);
+      else
+        sweepRange<false>(sweepRanges[r0].begin, sweepRanges[r0].end);
       continue;
     }
     parallelFor(r0, r1, 1, [this](std::uint32_t b, std::uint32_t e) {
-      for (std::uint32_t r = b; r < e; ++r) sweepRange(sweepRanges[r].begin, sweepRanges[r].end);
+      for (std::uint32_t r = b; r < e; ++r) {
+        if (lastSubstep)
+          sweepRange<true>(sweepRanges[r].begin, sweepRanges[r].end);
+        else
+          sweepRange<false>(sweepRanges[r].begin, sweepRanges[r].end);
+      }
     });
   }
   parallelFor(0, n, kCopyGrain, [this](std::uint32_t b, std::uint32_t e) {
@@ -209,26 +252,24 @@ void ParticleWorld::Impl::solveDistances(float h) {
       }
     }
   });
-  DistanceHot* __restrict hot = distanceHot.data();
-  const std::size_t count = distanceHot.size();
+  const std::size_t count = distances.size();
   if (!hotGeneral) return;
   // The rest (inequalities, breakable links) by the general projection, after the fast sweep.
   for (std::size_t k = 0; k < count; ++k) {
     DistanceC& d = distances[k];
-    if ((hot[k].fast & 1u) || d.broken) continue;
+    if (d.simple || d.broken) continue;  // the fast sweep's, or broken
     const std::uint32_t a = d.a, b = d.b;
     d.lambda = 0.0f;
     Vec3 da, db;
     const float c = solveDistance(x[a], w[a], x[b], w[b], d.rest, d.kind, d.compliance * invH2,
                                   d.lambda, da, db);
-    hot[k].lambda = d.lambda;
+    hotLambda[k] = d.lambda;
     move(a, da);
     move(b, db);
     const float force = std::fabs(d.lambda) * invH2;
     const float strain = d.rest > 0.0f ? std::fabs(c) / d.rest : 0.0f;
     if (force > d.breakForce || strain > d.breakStrain) {
       d.broken = true;
-      hot[k].fast &= ~1u;
       const std::uint32_t dense = owner[a];
       const GroupRec& g = groups[dense];
       broken.push_back({handleOf(dense), d.defIndex, a - g.particles.first, b - g.particles.first,

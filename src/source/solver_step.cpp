@@ -30,11 +30,10 @@ const StepReport& ParticleWorld::step(float dt) {
   const bool summaries = m.settings.contactSummaries;
   if (summaries) m.beginSummaries();
   for (int s = 0; s < m.settings.substeps; ++s) {
-    m.substep(h);
+    m.substep(h, s + 1 == m.settings.substeps);
     if (summaries) m.summarizeSubstep();
   }
-  for (std::size_t k = 0; k < m.distanceHot.size(); ++k)
-    m.distances[k].lambda = m.distanceHot[k].lambda;
+  for (std::size_t k = 0; k < m.hotLambda.size(); ++k) m.distances[k].lambda = m.hotLambda[k];
   m.quarantineNonFinite();
   if (summaries) {
     m.summarizeSensors();
@@ -52,7 +51,8 @@ const StepReport& ParticleWorld::step(float dt) {
   return m.report;
 }
 
-void ParticleWorld::Impl::substep(float h) {
+void ParticleWorld::Impl::substep(float h, bool last) {
+  lastSubstep = last;
   predict(h);
   solveDistances(h);
   solveVolumes(h);

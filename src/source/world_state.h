@@ -267,41 +267,42 @@ struct ParticleWorld::Impl {
   // Constraints by type.
   std::vector<DistanceC> distances;         // each group's in its colour order
   std::vector<std::uint32_t> distanceSlot;  // group's first + definition index -> position
-  // The fast path's per-constraint factors for the current sub-step length and inverse masses:
-  // corrections w_a / (w_a + w_b + alpha~) and the same for b, and 1 / (w_a + w_b + alpha~).
-  // Rebuilt when h or any inverse mass changes (hotDirty), not per sub-step.
-  // One cache-friendly 32-byte record per constraint, all the sweep reads. `lambda` is copied
-  // back to the constraint at the end of the step.
-  struct DistanceHot {
-    std::uint32_t a, b;
-    float rest, ka, kb, invDenom, lambda;
-    std::uint32_t fast;  // bit 0: simple and not broken; bit 1: first of its colour run
-  };
-  static_assert(sizeof(DistanceHot) == 32);
-  std::vector<DistanceHot> distanceHot;
+  // The fast sweep's constraint data, structure of arrays in sweep order (distance_solver.cpp):
+  // the particle indices, the rest length and the correction factors w_a / (w_a + w_b + alpha~)
+  // and w_b / (w_a + w_b + alpha~) for the current sub-step length and inverse masses, and
+  // 1 / (w_a + w_b + alpha~), which gives lambda. Four consecutive constraints are one aligned
+  // 16-byte load from each array: the sweep streams them. Rebuilt when h or any inverse mass
+  // changes (hotDirty), not per sub-step. The sweep only reads them; `hotLambda` is written on
+  // the last sub-step of a step only (the one lambda the step reports) and copied back to the
+  // constraints at the end of the step.
+  std::vector<std::uint32_t> hotA, hotB;
+  std::vector<float, Eigen::aligned_allocator<float>> hotRest, hotKa, hotKb, hotInvDenom;
+  std::vector<float, Eigen::aligned_allocator<float>> hotLambda;
   struct SweepParticle {
     Eigen::Vector4f x, corr;
   };
   std::vector<SweepParticle, Eigen::aligned_allocator<SweepParticle>> sweep;
-#if defined(__SSE2__)
-  [[gnu::always_inline]] static inline void projectFour(SweepParticle* ps, DistanceHot* hk);
-#endif
   float hotH = -1.0f;
   bool hotDirty = true;
   bool hotGeneral = false;  // some constraint is not on the fast path (general, or broken)
   void rebuildDistanceHot(float h);
-  // The sweep's schedule, rebuilt with distanceHot (distance_solver.cpp): phases run one after
-  // the other; the ranges [begin, end) of distanceHot in one phase share no particle, so they
-  // may run in parallel. A large group's colour run is cut into ranges of about
-  // kSweepChunk constraints; small groups go whole, many to a phase. Each range starts where
-  // the one-thread sweep would be (a run start, or after a whole group of four), so every range
-  // does exactly what that sweep does on it.
+  // The sweep's schedule, rebuilt with the arrays above (distance_solver.cpp). A segment
+  // [begin, end) is a span of consecutive fast-path constraints of one colour run: no two share
+  // a particle, so it is projected four at a time from its start, the last < 4 one by one, with
+  // no per-constraint test. A job is a span of segments; phases run one after the other, and
+  // the jobs of one phase share no particle, so they may run in parallel. A large group's colour
+  // run is cut into jobs of about kSweepChunk constraints; small groups go whole, many to a
+  // phase. Each job starts where the one-thread sweep would be (a run start, or after a whole
+  // four), so every job does exactly what that sweep does on it.
   struct SweepRange {
     std::uint32_t begin, end;
   };
-  std::vector<SweepRange> sweepRanges;
-  std::vector<std::uint32_t> sweepPhases;  // first range of each phase, and the end
-  void sweepRange(std::uint32_t begin, std::uint32_t end);
+  std::vector<SweepRange> sweepSegments;   // constraint spans
+  std::vector<SweepRange> sweepRanges;     // jobs: spans of sweepSegments
+  std::vector<std::uint32_t> sweepPhases;  // first job of each phase, and the end
+  template <bool kLambda>
+  void sweepRange(std::uint32_t firstSegment, std::uint32_t endSegment);
+  bool lastSubstep = true;  // solveDistances stores lambda only on a step's last sub-step
   std::vector<VolumeC> volumes;
   std::vector<AttachC> attachments;
   std::vector<ShapeC> shapes;
@@ -434,18 +435,12 @@ struct ParticleWorld::Impl {
   float lastH = 1.0f / 600.0f;  // sub-step length of the last step (force estimates)
 
   // ---- helpers ----
-  GroupRec& group(GroupHandle g) {
-    return groups[denseOf(g)];
-  }
-  const GroupRec& group(GroupHandle g) const {
-    return groups[denseOf(g)];
-  }
+  GroupRec& group(GroupHandle g) { return groups[denseOf(g)]; }
+  const GroupRec& group(GroupHandle g) const { return groups[denseOf(g)]; }
   std::uint32_t denseOf(GroupHandle g) const {
     return slotDense[groupSlots.require(g, "group handle")];
   }
-  GroupHandle handleOf(std::uint32_t dense) const {
-    return groupSlots.idOf(groups[dense].slot);
-  }
+  GroupHandle handleOf(std::uint32_t dense) const { return groupSlots.idOf(groups[dense].slot); }
   ProxyRec& proxyRec(ProxyHandle p) {
     return const_cast<ProxyRec&>(std::as_const(*this).proxyRec(p));
   }
@@ -510,7 +505,7 @@ struct ParticleWorld::Impl {
   void preStabilize();
   void preStabilizeRigidly(std::uint32_t i);
   void fitGroupToStart(std::uint32_t g);
-  void substep(float h);
+  void substep(float h, bool last);
   void predict(float h);
   void predictBody(std::uint32_t k, float h, const Vec3& dg);
   void solveDistances(float h);
