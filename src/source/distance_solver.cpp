@@ -21,6 +21,7 @@ constexpr std::uint32_t kCopyGrain = 4096;
 }  // namespace
 
 void ParticleWorld::Impl::rebuildDistanceHot(float h) {
+  syncLambdas();  // hotLambda is refilled from `distances` below
   const float invH2 = 1.0f / (h * h);
   const std::size_t count = distances.size();
   hotA.resize(count);

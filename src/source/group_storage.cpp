@@ -8,6 +8,7 @@
 namespace chimera::pbd {
 
 GroupHandle ParticleWorld::Impl::add(const GroupDef& def) {
+  syncLambdas();       // before `distances` grows
   validateGroup(def);  // throws before anything changes
   clearActive();       // the last sub-step's contacts refer to the old layout
 
@@ -196,6 +197,7 @@ void truncate(std::vector<T>& v, std::uint32_t n) {
 // after the first dead group), once for all the removals since the last step, in place.
 void ParticleWorld::Impl::compact() {
   if (deadGroups == 0) return;
+  syncLambdas();  // before `distances` moves
   std::uint32_t first = 0;
   while (!groups[first].dead) ++first;
   const GroupRec& f = groups[first];

@@ -304,7 +304,7 @@ float ParticleWorld::distanceForce(GroupHandle g, std::uint32_t constraint) cons
   if (constraint >= rec.distances.count)
     fail("distanceForce: constraint ", constraint, " is out of range (the group has ",
          rec.distances.count, ")");
-  return std::fabs(impl_->distances[impl_->distanceSlot[rec.distances.first + constraint]].lambda) /
+  return std::fabs(impl_->lambdaOf(impl_->distanceSlot[rec.distances.first + constraint])) /
          (impl_->lastH * impl_->lastH);
 }
 

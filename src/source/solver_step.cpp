@@ -1,5 +1,6 @@
 // The step: candidate search, pre-stabilisation, sub-steps (predict ... velocity pass), quarantine.
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <limits>
 
@@ -33,7 +34,7 @@ const StepReport& ParticleWorld::step(float dt) {
     m.substep(h, s + 1 == m.settings.substeps);
     if (summaries) m.summarizeSubstep();
   }
-  for (std::size_t k = 0; k < m.hotLambda.size(); ++k) m.distances[k].lambda = m.hotLambda[k];
+  m.lambdasInHot = m.hotLambda.size() == m.distances.size();
   m.quarantineNonFinite();
   if (summaries) {
     m.summarizeSensors();
@@ -160,13 +161,28 @@ void ParticleWorld::Impl::updateVelocities(float h) {
   });
 }
 
+namespace {
+
+// Whether every coordinate of `a` in range `r` is finite: no exponent field all ones. A
+// branch-free pass over the floats' bits (the compiler vectorises it), where a loop of
+// allFinite() calls stopping at the first failure costs a branch per coordinate.
+bool allFinite(const std::vector<Vec3>& a, Range r) {
+  const float* f = a.data()->data() + 3 * std::size_t(r.first);
+  const std::size_t n = 3 * std::size_t(r.count);
+  std::uint32_t bad = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto bits = std::bit_cast<std::uint32_t>(f[i]);
+    bad |= (bits & 0x7f800000u) == 0x7f800000u ? 1u : 0u;
+  }
+  return bad == 0;
+}
+
+}  // namespace
+
 void ParticleWorld::Impl::quarantineNonFinite() {
   for (std::uint32_t gi = 0; gi < groups.size(); ++gi) {
     GroupRec& g = groups[gi];
-    bool ok = true;
-    for (std::uint32_t i = g.particles.first; i < g.particles.end() && ok; ++i)
-      ok = x[i].allFinite() && v[i].allFinite();
-    if (ok) continue;
+    if (allFinite(x, g.particles) && allFinite(v, g.particles)) continue;
     for (std::uint32_t i = g.particles.first; i < g.particles.end(); ++i) {
       x[i] = xStart[i];
       xPrev[i] = xStart[i];
@@ -178,9 +194,8 @@ void ParticleWorld::Impl::quarantineNonFinite() {
     untrack(g);
     report.quarantined.push_back(handleOf(gi));
   }
-  // A quarantined group is frozen: make sure its lambdas are finite too.
-  for (DistanceC& d : distances)
-    if (!std::isfinite(d.lambda)) d.lambda = 0.0f;
+  // A quarantined group is frozen; its lambdas read as 0 where they are not finite
+  // (syncLambdas, lambdaOf).
 }
 
 }  // namespace chimera::pbd

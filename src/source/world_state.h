@@ -8,6 +8,7 @@
 #include <chimera/pbd/particle_world.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <functional>
 #include <utility>
@@ -303,6 +304,20 @@ struct ParticleWorld::Impl {
   template <bool kLambda>
   void sweepRange(std::uint32_t firstSegment, std::uint32_t endSegment);
   bool lastSubstep = true;  // solveDistances stores lambda only on a step's last sub-step
+  // From a step's end the distance constraints' lambdas are hotLambda's: copied back to
+  // `distances` (non-finite ones as 0, for a quarantined group's) only before the constraint
+  // arrays change or are rebuilt, not at every step (a strided pass over every constraint).
+  bool lambdasInHot = false;
+  void syncLambdas() {
+    if (!lambdasInHot) return;
+    for (std::size_t k = 0; k < hotLambda.size(); ++k)
+      distances[k].lambda = std::isfinite(hotLambda[k]) ? hotLambda[k] : 0.0f;
+    lambdasInHot = false;
+  }
+  float lambdaOf(std::uint32_t k) const {
+    if (!lambdasInHot) return distances[k].lambda;
+    return std::isfinite(hotLambda[k]) ? hotLambda[k] : 0.0f;
+  }
   std::vector<VolumeC> volumes;
   std::vector<AttachC> attachments;
   std::vector<ShapeC> shapes;
