@@ -2,6 +2,10 @@
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#include <immintrin.h>
+#define CHIMERA_SWEEP_AVX 1
+#endif
 #include <cmath>
 
 #include "world_state.h"
@@ -24,8 +28,8 @@ void ParticleWorld::Impl::rebuildDistanceHot(float h) {
   syncLambdas();  // hotLambda is refilled from `distances` below
   const float invH2 = 1.0f / (h * h);
   const std::size_t count = distances.size();
-  hotA.resize(count);
-  hotB.resize(count);
+  hotOffA.resize(count);
+  hotOffB.resize(count);
   hotRest.resize(count);
   hotKa.resize(count);
   hotKb.resize(count);
@@ -37,8 +41,8 @@ void ParticleWorld::Impl::rebuildDistanceHot(float h) {
     const float denom = w[d.a] + w[d.b] + d.compliance * invH2;
     const float inv = denom > 0.0f ? 1.0f / denom : 0.0f;
     hotGeneral = hotGeneral || !(d.simple && !d.broken);
-    hotA[k] = d.a;
-    hotB[k] = d.b;
+    hotOffA[k] = d.a * std::uint32_t{sizeof(SweepParticle)};
+    hotOffB[k] = d.b * std::uint32_t{sizeof(SweepParticle)};
     hotRest[k] = d.rest;
     hotKa[k] = w[d.a] * inv;
     hotKb[k] = w[d.b] * inv;
@@ -121,9 +125,9 @@ void ParticleWorld::Impl::rebuildDistanceHot(float h) {
 // kLambda: store each constraint's lambda (the last sub-step of a step).
 template <bool kLambda>
 void ParticleWorld::Impl::sweepRange(std::uint32_t firstSegment, std::uint32_t endSegment) {
-  SweepParticle* __restrict ps = sweep.data();
-  const std::uint32_t* __restrict ia = hotA.data();
-  const std::uint32_t* __restrict ib = hotB.data();
+  char* __restrict ps = reinterpret_cast<char*>(sweep.data());
+  const std::uint32_t* __restrict ia = hotOffA.data();
+  const std::uint32_t* __restrict ib = hotOffB.data();
   const float* __restrict rest = hotRest.data();
   const float* __restrict ka = hotKa.data();
   const float* __restrict kb = hotKb.data();
@@ -143,8 +147,8 @@ void ParticleWorld::Impl::sweepRange(std::uint32_t firstSegment, std::uint32_t e
       float* xb[4];
       __m128 d[4];
       for (int j = 0; j < 4; ++j) {
-        xa[j] = ps[ia[k + j]].x.data();
-        xb[j] = ps[ib[k + j]].x.data();
+        xa[j] = reinterpret_cast<float*>(ps + ia[k + j]);  // SweepParticle::x
+        xb[j] = reinterpret_cast<float*>(ps + ib[k + j]);
         d[j] = _mm_sub_ps(_mm_load_ps(xa[j]), _mm_load_ps(xb[j]));
       }
       __m128 dx = d[0], dy = d[1], dz = d[2], dw = d[3];
@@ -184,8 +188,8 @@ void ParticleWorld::Impl::sweepRange(std::uint32_t firstSegment, std::uint32_t e
     // The common case inline: with one iteration per sub-step lambda starts at 0, so
     // dlambda = -C / (w_a + w_b + alpha~); the corrections are w dlambda n.
     for (; k < end; ++k) {
-      SweepParticle& pa = ps[ia[k]];
-      SweepParticle& pb = ps[ib[k]];
+      SweepParticle& pa = *reinterpret_cast<SweepParticle*>(ps + ia[k]);
+      SweepParticle& pb = *reinterpret_cast<SweepParticle*>(ps + ib[k]);
       const Eigen::Vector4f d = pa.x - pb.x;
       const float len = std::sqrt(d.dot(d));
       if (!(len > 1e-12f)) {
@@ -201,6 +205,105 @@ void ParticleWorld::Impl::sweepRange(std::uint32_t firstSegment, std::uint32_t e
       pb.x -= db;
       pb.corr -= db;
     }
+  }
+}
+
+#if defined(CHIMERA_SWEEP_AVX)
+// sweepRange in AVX: per four constraints the same loads, differences, transpose, square
+// root, division and products as the SSE loop above, lane for lane; what differs is the
+// encoding (three operands: no register copies) and the update of each particle, whose x and
+// corr (one 32-byte SweepParticle) take the same correction in one 256-bit add: the two halves
+// of (d, d) * (s k) are the SSE loop's two products. Tail and scalar lanes as above.
+template <bool kLambda>
+__attribute__((target("avx"))) void ParticleWorld::Impl::sweepRangeAvx(std::uint32_t firstSegment,
+                                                                       std::uint32_t endSegment) {
+  char* __restrict ps = reinterpret_cast<char*>(sweep.data());
+  const std::uint32_t* __restrict ia = hotOffA.data();
+  const std::uint32_t* __restrict ib = hotOffB.data();
+  const float* __restrict rest = hotRest.data();
+  const float* __restrict ka = hotKa.data();
+  const float* __restrict kb = hotKb.data();
+  const float* __restrict invDenom = hotInvDenom.data();
+  float* __restrict lambda = hotLambda.data();
+  for (std::uint32_t sg = firstSegment; sg < endSegment; ++sg) {
+    const std::uint32_t end = sweepSegments[sg].end;
+    std::uint32_t k = sweepSegments[sg].begin;
+    for (; k + 4 <= end; k += 4) {
+      float* pa[4];
+      float* pb[4];
+      __m256 dd[4];
+      for (int j = 0; j < 4; ++j) {
+        pa[j] = reinterpret_cast<float*>(ps + ia[k + j]);
+        pb[j] = reinterpret_cast<float*>(ps + ib[k + j]);
+        // (xa - xb, xa - xb): the x halves of both records, broadcast.
+        dd[j] = _mm256_sub_ps(_mm256_broadcast_ps(reinterpret_cast<const __m128*>(pa[j])),
+                              _mm256_broadcast_ps(reinterpret_cast<const __m128*>(pb[j])));
+      }
+      __m128 dx = _mm256_castps256_ps128(dd[0]), dy = _mm256_castps256_ps128(dd[1]),
+             dz = _mm256_castps256_ps128(dd[2]), dw = _mm256_castps256_ps128(dd[3]);
+      _MM_TRANSPOSE4_PS(dx, dy, dz, dw);
+      const __m128 len2 =
+          _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_mul_ps(dz, dz));
+      const __m128 len = _mm_sqrt_ps(len2);
+      const __m128 ok = _mm_cmpgt_ps(len, _mm_set1_ps(1e-12f));
+      const __m128 c = _mm_sub_ps(len, _mm_loadu_ps(rest + k));
+      const __m128 negC = _mm_sub_ps(_mm_setzero_ps(), c);
+      const __m128 safeLen = _mm_or_ps(_mm_and_ps(ok, len), _mm_andnot_ps(ok, _mm_set1_ps(1.0f)));
+      const __m128 s = _mm_and_ps(ok, _mm_div_ps(negC, safeLen));
+      if constexpr (kLambda)
+        _mm_storeu_ps(lambda + k, _mm_and_ps(ok, _mm_mul_ps(negC, _mm_loadu_ps(invDenom + k))));
+      const __m128 sa = _mm_mul_ps(s, _mm_loadu_ps(ka + k));
+      const __m128 sb = _mm_mul_ps(s, _mm_loadu_ps(kb + k));
+      const __m256 sa2 = _mm256_insertf128_ps(_mm256_castps128_ps256(sa), sa, 1);
+      const __m256 sb2 = _mm256_insertf128_ps(_mm256_castps128_ps256(sb), sb, 1);
+      const __m256 sa8[4] = {_mm256_permute_ps(sa2, 0x00), _mm256_permute_ps(sa2, 0x55),
+                             _mm256_permute_ps(sa2, 0xaa), _mm256_permute_ps(sa2, 0xff)};
+      const __m256 sb8[4] = {_mm256_permute_ps(sb2, 0x00), _mm256_permute_ps(sb2, 0x55),
+                             _mm256_permute_ps(sb2, 0xaa), _mm256_permute_ps(sb2, 0xff)};
+      for (int j = 0; j < 4; ++j) {
+        _mm256_store_ps(pa[j], _mm256_add_ps(_mm256_load_ps(pa[j]), _mm256_mul_ps(sa8[j], dd[j])));
+        _mm256_store_ps(pb[j], _mm256_sub_ps(_mm256_load_ps(pb[j]), _mm256_mul_ps(sb8[j], dd[j])));
+      }
+    }
+    for (; k < end; ++k) {
+      SweepParticle& pa = *reinterpret_cast<SweepParticle*>(ps + ia[k]);
+      SweepParticle& pb = *reinterpret_cast<SweepParticle*>(ps + ib[k]);
+      const Eigen::Vector4f d = pa.x - pb.x;
+      const float len = std::sqrt(d.dot(d));
+      if (!(len > 1e-12f)) {
+        if constexpr (kLambda) lambda[k] = 0.0f;
+        continue;
+      }
+      const float c = len - rest[k];
+      if constexpr (kLambda) lambda[k] = -c * invDenom[k];
+      const float sc = -c / len;
+      const Eigen::Vector4f da = (ka[k] * sc) * d, db = (kb[k] * sc) * d;
+      pa.x += da;
+      pa.corr += da;
+      pb.x -= db;
+      pb.corr -= db;
+    }
+  }
+}
+#endif
+
+// The jobs [firstJob, endJob) in order, in the encoding the CPU allows.
+void ParticleWorld::Impl::sweepJobs(std::uint32_t firstJob, std::uint32_t endJob) {
+  for (std::uint32_t r = firstJob; r < endJob; ++r) {
+    const std::uint32_t b = sweepRanges[r].begin, e = sweepRanges[r].end;
+#if defined(CHIMERA_SWEEP_AVX)
+    if (sweepAvx) {
+      if (lastSubstep)
+        sweepRangeAvx<true>(b, e);
+      else
+        sweepRangeAvx<false>(b, e);
+      continue;
+    }
+#endif
+    if (lastSubstep)
+      sweepRange<true>(b, e);
+    else
+      sweepRange<false>(b, e);
   }
 }
 
@@ -227,20 +330,10 @@ void ParticleWorld::Impl::solveDistances(float h) {
   for (std::size_t p = 0; p + 1 < sweepPhases.size(); ++p) {
     const std::uint32_t r0 = sweepPhases[p], r1 = sweepPhases[p + 1];
     if (r1 - r0 == 1) {
-      if (lastSubstep)
-        sweepRange<true>(sweepRanges[r0].begin, sweepRanges[r0].end);
-      else
-        sweepRange<false>(sweepRanges[r0].begin, sweepRanges[r0].end);
+      sweepJobs(r0, r1);
       continue;
     }
-    parallelFor(r0, r1, 1, [this](std::uint32_t b, std::uint32_t e) {
-      for (std::uint32_t r = b; r < e; ++r) {
-        if (lastSubstep)
-          sweepRange<true>(sweepRanges[r].begin, sweepRanges[r].end);
-        else
-          sweepRange<false>(sweepRanges[r].begin, sweepRanges[r].end);
-      }
-    });
+    parallelFor(r0, r1, 1, [this](std::uint32_t b, std::uint32_t e) { sweepJobs(b, e); });
   }
   parallelFor(0, n, kCopyGrain, [this](std::uint32_t b, std::uint32_t e) {
     float* __restrict xo = x.data()->data();

@@ -35,6 +35,10 @@ ParticleWorld::ParticleWorld(const WorldSettings& s) : impl_(std::make_unique<Im
   if (s.threads < 1 || s.threads > 256)
     fail("WorldSettings.threads must be in [1, 256], got ", s.threads);
   impl_->settings = s;
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+  // The distance sweep's AVX encoding where the CPU has it (same bits as SSE2's).
+  impl_->sweepAvx = __builtin_cpu_supports("avx") != 0;
+#endif
   if (s.threads > 1) impl_->pool = std::make_unique<ThreadPool>(s.threads);
 }
 

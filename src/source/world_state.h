@@ -269,20 +269,24 @@ struct ParticleWorld::Impl {
   std::vector<DistanceC> distances;         // each group's in its colour order
   std::vector<std::uint32_t> distanceSlot;  // group's first + definition index -> position
   // The fast sweep's constraint data, structure of arrays in sweep order (distance_solver.cpp):
-  // the particle indices, the rest length and the correction factors w_a / (w_a + w_b + alpha~)
+  // the byte offsets of the two particles' records in `sweep` (an address without a multiply),
+  // the rest length and the correction factors w_a / (w_a + w_b + alpha~)
   // and w_b / (w_a + w_b + alpha~) for the current sub-step length and inverse masses, and
   // 1 / (w_a + w_b + alpha~), which gives lambda. Four consecutive constraints are one aligned
   // 16-byte load from each array: the sweep streams them. Rebuilt when h or any inverse mass
   // changes (hotDirty), not per sub-step. The sweep only reads them; `hotLambda` is written on
   // the last sub-step of a step only (the one lambda the step reports) and copied back to the
   // constraints at the end of the step.
-  std::vector<std::uint32_t> hotA, hotB;
+  std::vector<std::uint32_t> hotOffA, hotOffB;
   std::vector<float, Eigen::aligned_allocator<float>> hotRest, hotKa, hotKb, hotInvDenom;
   std::vector<float, Eigen::aligned_allocator<float>> hotLambda;
-  struct SweepParticle {
+  // 32-byte aligned (std::allocator's aligned new): a record never straddles a cache line, and
+  // the AVX sweep loads and stores it as one aligned vector.
+  struct alignas(32) SweepParticle {
     Eigen::Vector4f x, corr;
   };
-  std::vector<SweepParticle, Eigen::aligned_allocator<SweepParticle>> sweep;
+  static_assert(sizeof(SweepParticle) == 32);
+  std::vector<SweepParticle> sweep;
   float hotH = -1.0f;
   bool hotDirty = true;
   bool hotGeneral = false;  // some constraint is not on the fast path (general, or broken)
@@ -303,6 +307,13 @@ struct ParticleWorld::Impl {
   std::vector<std::uint32_t> sweepPhases;  // first job of each phase, and the end
   template <bool kLambda>
   void sweepRange(std::uint32_t firstSegment, std::uint32_t endSegment);
+  // The same sweep in AVX encoding (three-operand, and a particle's position and correction
+  // updated as one 32-byte vector), chosen at construction where the CPU has AVX (sweepAvx):
+  // the same operations on the same values, so the same bits.
+  template <bool kLambda>
+  void sweepRangeAvx(std::uint32_t firstSegment, std::uint32_t endSegment);
+  void sweepJobs(std::uint32_t firstJob, std::uint32_t endJob);
+  bool sweepAvx = false;
   bool lastSubstep = true;  // solveDistances stores lambda only on a step's last sub-step
   // From a step's end the distance constraints' lambdas are hotLambda's: copied back to
   // `distances` (non-finite ones as 0, for a quarantined group's) only before the constraint
