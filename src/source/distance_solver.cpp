@@ -228,6 +228,60 @@ __attribute__((target("avx"))) void ParticleWorld::Impl::sweepRangeAvx(std::uint
   for (std::uint32_t sg = firstSegment; sg < endSegment; ++sg) {
     const std::uint32_t end = sweepSegments[sg].end;
     std::uint32_t k = sweepSegments[sg].begin;
+    // Eight at a time while eight remain, then a four: the lanes compute what they computed
+    // four at a time (the same operations lane by lane), and the constraints left to the
+    // scalar tail are the same. Eight lanes halve the square roots and divisions in flight
+    // per constraint, which is what the four-wide loop waited on.
+    for (; k + 8 <= end; k += 8) {
+      float* pa[8];
+      float* pb[8];
+      __m256 dd[8];
+      for (int j = 0; j < 8; ++j) {
+        pa[j] = reinterpret_cast<float*>(ps + ia[k + j]);
+        pb[j] = reinterpret_cast<float*>(ps + ib[k + j]);
+        dd[j] = _mm256_sub_ps(_mm256_broadcast_ps(reinterpret_cast<const __m128*>(pa[j])),
+                              _mm256_broadcast_ps(reinterpret_cast<const __m128*>(pb[j])));
+      }
+      // Rows (d_j, d_{j+4}) in the two halves; one in-lane transpose gives dx, dy, dz with
+      // constraint j in lane j.
+      __m256 r0 = _mm256_blend_ps(dd[0], dd[4], 0xf0), r1 = _mm256_blend_ps(dd[1], dd[5], 0xf0),
+             r2 = _mm256_blend_ps(dd[2], dd[6], 0xf0), r3 = _mm256_blend_ps(dd[3], dd[7], 0xf0);
+      const __m256 t0 = _mm256_unpacklo_ps(r0, r1), t1 = _mm256_unpackhi_ps(r0, r1);
+      const __m256 t2 = _mm256_unpacklo_ps(r2, r3), t3 = _mm256_unpackhi_ps(r2, r3);
+      const __m256 dx = _mm256_shuffle_ps(t0, t2, 0x44), dy = _mm256_shuffle_ps(t0, t2, 0xee),
+                   dz = _mm256_shuffle_ps(t1, t3, 0x44);
+      const __m256 len2 = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)),
+                                        _mm256_mul_ps(dz, dz));
+      const __m256 len = _mm256_sqrt_ps(len2);
+      const __m256 ok = _mm256_cmp_ps(len, _mm256_set1_ps(1e-12f), _CMP_GT_OQ);
+      const __m256 c = _mm256_sub_ps(len, _mm256_loadu_ps(rest + k));
+      const __m256 negC = _mm256_sub_ps(_mm256_setzero_ps(), c);
+      const __m256 safeLen =
+          _mm256_or_ps(_mm256_and_ps(ok, len), _mm256_andnot_ps(ok, _mm256_set1_ps(1.0f)));
+      const __m256 sv = _mm256_and_ps(ok, _mm256_div_ps(negC, safeLen));
+      if constexpr (kLambda)
+        _mm256_storeu_ps(lambda + k,
+                         _mm256_and_ps(ok, _mm256_mul_ps(negC, _mm256_loadu_ps(invDenom + k))));
+      const __m256 sa = _mm256_mul_ps(sv, _mm256_loadu_ps(ka + k));
+      const __m256 sb = _mm256_mul_ps(sv, _mm256_loadu_ps(kb + k));
+      // Each half duplicated: lanes 0-3 (constraints 0-3) and lanes 4-7 (constraints 4-7).
+      const __m256 saLo = _mm256_permute2f128_ps(sa, sa, 0x00);
+      const __m256 saHi = _mm256_permute2f128_ps(sa, sa, 0x11);
+      const __m256 sbLo = _mm256_permute2f128_ps(sb, sb, 0x00);
+      const __m256 sbHi = _mm256_permute2f128_ps(sb, sb, 0x11);
+      const __m256 sa8[8] = {_mm256_permute_ps(saLo, 0x00), _mm256_permute_ps(saLo, 0x55),
+                             _mm256_permute_ps(saLo, 0xaa), _mm256_permute_ps(saLo, 0xff),
+                             _mm256_permute_ps(saHi, 0x00), _mm256_permute_ps(saHi, 0x55),
+                             _mm256_permute_ps(saHi, 0xaa), _mm256_permute_ps(saHi, 0xff)};
+      const __m256 sb8[8] = {_mm256_permute_ps(sbLo, 0x00), _mm256_permute_ps(sbLo, 0x55),
+                             _mm256_permute_ps(sbLo, 0xaa), _mm256_permute_ps(sbLo, 0xff),
+                             _mm256_permute_ps(sbHi, 0x00), _mm256_permute_ps(sbHi, 0x55),
+                             _mm256_permute_ps(sbHi, 0xaa), _mm256_permute_ps(sbHi, 0xff)};
+      for (int j = 0; j < 8; ++j) {
+        _mm256_store_ps(pa[j], _mm256_add_ps(_mm256_load_ps(pa[j]), _mm256_mul_ps(sa8[j], dd[j])));
+        _mm256_store_ps(pb[j], _mm256_sub_ps(_mm256_load_ps(pb[j]), _mm256_mul_ps(sb8[j], dd[j])));
+      }
+    }
     for (; k + 4 <= end; k += 4) {
       float* pa[4];
       float* pb[4];
