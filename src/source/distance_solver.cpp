@@ -371,35 +371,58 @@ void ParticleWorld::Impl::solveDistances(float h) {
   const std::uint32_t n = static_cast<std::uint32_t>(x.size());
   sweep.resize(n);
   // Distances are the first corrections of a sub-step: corr is still zero here.
-  parallelFor(0, n, kCopyGrain, [this](std::uint32_t b, std::uint32_t e) {
-    const float* __restrict src = x.data()->data();
-    SweepParticle* __restrict dst = sweep.data();
-    for (std::uint32_t i = b; i < e; ++i) {
-      const std::size_t k = 3 * std::size_t(i);
-      dst[i].x = Eigen::Vector4f(src[k], src[k + 1], src[k + 2], 0.0f);
-      dst[i].corr.setZero();
-    }
-  });
-  // Phase by phase; the ranges of a phase touch disjoint particles.
-  for (std::size_t p = 0; p + 1 < sweepPhases.size(); ++p) {
-    const std::uint32_t r0 = sweepPhases[p], r1 = sweepPhases[p + 1];
-    if (r1 - r0 == 1) {
-      sweepJobs(r0, r1);
-      continue;
-    }
-    parallelFor(r0, r1, 1, [this](std::uint32_t b, std::uint32_t e) { sweepJobs(b, e); });
-  }
-  parallelFor(0, n, kCopyGrain, [this](std::uint32_t b, std::uint32_t e) {
-    float* __restrict xo = x.data()->data();
-    float* __restrict co = corr.data()->data();
-    const SweepParticle* __restrict src = sweep.data();
-    for (std::uint32_t i = b; i < e; ++i) {
-      for (int c = 0; c < 3; ++c) {
-        xo[3 * i + c] = src[i].x[c];
-        co[3 * i + c] = src[i].corr[c];
+  // Without fast constraints the sweep does nothing and the copies would give x and the zero
+  // corr back unchanged: skipped (a world of grains pays nothing here).
+  if (!sweepSegments.empty()) {
+    // In and out with one 16-byte access per record where the next particle's coordinates
+    // follow (the four floats from x[i] read x[i + 1].x, masked to 0; the four written to
+    // x[i] put a lane into x[i + 1].x, which the next iteration writes): the last particle of
+    // a chunk goes by scalars, so a chunk reads and writes only its own particles.
+    parallelFor(0, n, kCopyGrain, [this](std::uint32_t b, std::uint32_t e) {
+      const float* __restrict src = x.data()->data();
+      SweepParticle* __restrict dst = sweep.data();
+      std::uint32_t i = b;
+#if defined(__SSE2__)
+      const __m128 mask = _mm_castsi128_ps(_mm_setr_epi32(-1, -1, -1, 0));
+      for (; i + 1 < e; ++i) {
+        _mm_store_ps(dst[i].x.data(), _mm_and_ps(mask, _mm_loadu_ps(src + 3 * std::size_t(i))));
+        _mm_store_ps(dst[i].corr.data(), _mm_setzero_ps());
       }
+#endif
+      for (; i < e; ++i) {
+        const std::size_t k = 3 * std::size_t(i);
+        dst[i].x = Eigen::Vector4f(src[k], src[k + 1], src[k + 2], 0.0f);
+        dst[i].corr.setZero();
+      }
+    });
+    // Phase by phase; the ranges of a phase touch disjoint particles.
+    for (std::size_t p = 0; p + 1 < sweepPhases.size(); ++p) {
+      const std::uint32_t r0 = sweepPhases[p], r1 = sweepPhases[p + 1];
+      if (r1 - r0 == 1) {
+        sweepJobs(r0, r1);
+        continue;
+      }
+      parallelFor(r0, r1, 1, [this](std::uint32_t b, std::uint32_t e) { sweepJobs(b, e); });
     }
-  });
+    parallelFor(0, n, kCopyGrain, [this](std::uint32_t b, std::uint32_t e) {
+      float* __restrict xo = x.data()->data();
+      float* __restrict co = corr.data()->data();
+      const SweepParticle* __restrict src = sweep.data();
+      std::uint32_t i = b;
+#if defined(__SSE2__)
+      for (; i + 1 < e; ++i) {
+        _mm_storeu_ps(xo + 3 * std::size_t(i), _mm_load_ps(src[i].x.data()));
+        _mm_storeu_ps(co + 3 * std::size_t(i), _mm_load_ps(src[i].corr.data()));
+      }
+#endif
+      for (; i < e; ++i) {
+        for (int c = 0; c < 3; ++c) {
+          xo[3 * std::size_t(i) + c] = src[i].x[c];
+          co[3 * std::size_t(i) + c] = src[i].corr[c];
+        }
+      }
+    });
+  }
   const std::size_t count = distances.size();
   if (!hotGeneral) return;
   // The rest (inequalities, breakable links) by the general projection, after the fast sweep.
