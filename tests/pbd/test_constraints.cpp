@@ -256,6 +256,59 @@ TEST(Fracture, LinkHoldsBelowItsThresholdAndReportsItsForce) {
   EXPECT_NEAR(world.distanceForce(g, 0), 98.1f, 1.0f);
 }
 
+// The fast sweep's lambdas stay in the sweep's own array after a step and are copied back to
+// the constraints only before the constraint arrays change (src/README.md, "Data layout"): a
+// group added or removed, and the compaction, must leave every other link's force with its link.
+GroupDef hangingWeight(float mass, float x) {
+  GroupDef def;
+  ParticleDef top;
+  top.pinned = true;
+  top.position = Vec3(x, 0, 0);
+  ParticleDef weight;
+  weight.mass = mass;
+  weight.position = Vec3(x, -1, 0);
+  def.particles = {top, weight};
+  def.distances.push_back(DistanceDef{0, 1, 1.0f});  // hard and unbreakable: the fast sweep
+  def.collideWithGroups = false;
+  return def;
+}
+
+TEST(Fracture, LinkForcesStayWithTheirLinksWhenGroupsComeAndGo) {
+  ParticleWorld world;
+  const GroupHandle a = world.addGroup(hangingWeight(1.0f, 0.0f));
+  const GroupHandle b = world.addGroup(hangingWeight(2.0f, 1.0f));
+  const GroupHandle c = world.addGroup(hangingWeight(3.0f, 2.0f));
+  for (int s = 0; s < 60; ++s) world.step(1.0f / 60.0f);
+  // Each weight hangs at rest from its rod: the force is m g within 1 % (as for the breakable
+  // link above), so a force read from another group's link (1, 2, 3 kg) is off by >= 33 %.
+  const float g = 9.81f;
+  EXPECT_NEAR(world.distanceForce(a, 0), 1.0f * g, 0.01f * 1.0f * g);
+  EXPECT_NEAR(world.distanceForce(b, 0), 2.0f * g, 0.01f * 2.0f * g);
+  EXPECT_NEAR(world.distanceForce(c, 0), 3.0f * g, 0.01f * 3.0f * g);
+  const float fb = world.distanceForce(b, 0), fc = world.distanceForce(c, 0);
+  // Nothing has stepped since: the same bits after each change.
+  world.removeGroup(a);
+  EXPECT_EQ(world.distanceForce(b, 0), fb);
+  world.compact();  // b and c move down over a
+  EXPECT_EQ(world.distanceForce(b, 0), fb);
+  EXPECT_EQ(world.distanceForce(c, 0), fc);
+  const GroupHandle d = world.addGroup(hangingWeight(4.0f, 3.0f));
+  EXPECT_EQ(world.distanceForce(b, 0), fb);
+  EXPECT_EQ(world.distanceForce(c, 0), fc);
+  EXPECT_EQ(world.distanceForce(d, 0), 0.0f);  // never solved
+  for (int s = 0; s < 60; ++s) world.step(1.0f / 60.0f);
+  // And after steps with the new layout (a rebuild of the sweep's arrays).
+  world.removeGroup(b);
+  const GroupHandle e = world.addGroup(hangingWeight(5.0f, 4.0f));
+  EXPECT_NEAR(world.distanceForce(c, 0), 3.0f * g, 0.01f * 3.0f * g);
+  EXPECT_NEAR(world.distanceForce(d, 0), 4.0f * g, 0.01f * 4.0f * g);
+  EXPECT_EQ(world.distanceForce(e, 0), 0.0f);
+  for (int s = 0; s < 60; ++s) world.step(1.0f / 60.0f);
+  EXPECT_NEAR(world.distanceForce(c, 0), 3.0f * g, 0.01f * 3.0f * g);
+  EXPECT_NEAR(world.distanceForce(d, 0), 4.0f * g, 0.01f * 4.0f * g);
+  EXPECT_NEAR(world.distanceForce(e, 0), 5.0f * g, 0.01f * 5.0f * g);
+}
+
 TEST(Fracture, LinkBreaksOnStrain) {
   GroupDef def;
   ParticleDef a, b;
