@@ -1,4 +1,7 @@
 // The step: candidate search, pre-stabilisation, sub-steps (predict ... velocity pass), quarantine.
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 #include <algorithm>
 #include <bit>
 #include <cmath>
@@ -7,6 +10,28 @@
 #include "world_state.h"
 
 namespace chimera::pbd {
+
+namespace {
+
+#if defined(__SSE2__)
+// Four consecutive particles' Vec3s are twelve floats, three SSE vectors: (0x 0y 0z 1x),
+// (1y 1z 2x 2y), (2z 3x 3y 3z). `pattern` is a per-coordinate constant laid out the same way,
+// `masks` each float's "w > 0" of its particle: a per-particle loop as three vertical ones.
+struct FourParticles {
+  explicit FourParticles(const Vec3& c)
+      : pattern{_mm_setr_ps(c.x(), c.y(), c.z(), c.x()), _mm_setr_ps(c.y(), c.z(), c.x(), c.y()),
+                _mm_setr_ps(c.z(), c.x(), c.y(), c.z())} {}
+  static void masks(const float* w, __m128 m[3]) {
+    const __m128 pos = _mm_cmpgt_ps(_mm_loadu_ps(w), _mm_setzero_ps());
+    m[0] = _mm_shuffle_ps(pos, pos, _MM_SHUFFLE(1, 0, 0, 0));
+    m[1] = _mm_shuffle_ps(pos, pos, _MM_SHUFFLE(2, 2, 1, 1));
+    m[2] = _mm_shuffle_ps(pos, pos, _MM_SHUFFLE(3, 3, 3, 2));
+  }
+  __m128 pattern[3];
+};
+#endif
+
+}  // namespace
 
 // The stages in order; src/README.md "The step" describes each.
 const StepReport& ParticleWorld::step(float dt) {
@@ -103,7 +128,28 @@ void ParticleWorld::Impl::predict(float h) {
     Vec3* __restrict px = x.data();
     const Vec3* __restrict pv = v.data();
     const float* __restrict pw = w.data();
-    for (std::uint32_t i = b; i < e; ++i)
+    std::uint32_t i = b;
+#if defined(__SSE2__)
+    // Four particles at a time, each coordinate as below: x + (h v + dg) where w > 0.
+    {
+      float* __restrict fx = px->data();
+      const float* __restrict fv = pv->data();
+      const FourParticles four(dg);
+      const __m128 sh = _mm_set1_ps(h);
+      for (; i + 4 <= e; i += 4) {
+        __m128 m[3];
+        four.masks(pw + i, m);
+        for (int q = 0; q < 3; ++q) {
+          const std::size_t f = 3 * std::size_t(i) + 4 * std::size_t(q);
+          const __m128 x0 = _mm_loadu_ps(fx + f);
+          const __m128 x1 =
+              _mm_add_ps(x0, _mm_add_ps(_mm_mul_ps(sh, _mm_loadu_ps(fv + f)), four.pattern[q]));
+          _mm_storeu_ps(fx + f, _mm_or_ps(_mm_and_ps(m[q], x1), _mm_andnot_ps(m[q], x0)));
+        }
+      }
+    }
+#endif
+    for (; i < e; ++i)
       if (pw[i] > 0.0f) px[i] += h * pv[i] + dg;
     std::fill(corr.begin() + b, corr.begin() + e, Vec3::Zero());
   });
@@ -152,7 +198,27 @@ void ParticleWorld::Impl::updateVelocities(float h) {
   const Vec3 dv = h * settings.gravity;
   const float keep = std::max(0.0f, 1.0f - settings.linearDamping * h);
   parallelFor(0, static_cast<std::uint32_t>(x.size()), 4096, [&](std::uint32_t b, std::uint32_t e) {
-    for (std::uint32_t i = b; i < e; ++i) {
+    std::uint32_t i = b;
+#if defined(__SSE2__)
+    // Four particles (twelve floats, three vectors) at a time, each coordinate by the scalar
+    // expression below in its order, ((v + dv) + corr / h) keep, masked to 0 where w = 0.
+    const float* __restrict pc = corr.data()->data();
+    float* __restrict pv = v.data()->data();
+    const FourParticles four(dv);
+    const __m128 sInvH = _mm_set1_ps(invH), sKeep = _mm_set1_ps(keep);
+    for (; i + 4 <= e; i += 4) {
+      __m128 m[3];
+      four.masks(w.data() + i, m);
+      for (int q = 0; q < 3; ++q) {
+        const std::size_t f = 3 * std::size_t(i) + 4 * std::size_t(q);
+        const __m128 vn = _mm_mul_ps(_mm_add_ps(_mm_add_ps(_mm_loadu_ps(pv + f), four.pattern[q]),
+                                                _mm_mul_ps(_mm_loadu_ps(pc + f), sInvH)),
+                                     sKeep);
+        _mm_storeu_ps(pv + f, _mm_and_ps(m[q], vn));
+      }
+    }
+#endif
+    for (; i < e; ++i) {
       if (w[i] > 0.0f)
         v[i] = (v[i] + dv + corr[i] * invH) * keep;
       else
