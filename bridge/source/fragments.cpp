@@ -185,8 +185,13 @@ std::vector<Fragment> splitFragments(const ClusterTemplate& t, std::span<const V
   }
   std::vector<Fragment> out;
   out.reserve(comps.size());
+  // Merge: a piece still under the minimum had no neighbour left to join (it flew apart; a
+  // hull across the gap would cover whatever lies between): debris, like Debris mode, as long
+  // as some piece reaches the minimum (a body is not turned to debris whole).
+  bool anyLarge = false;
+  for (const auto& c : comps) anyLarge = anyLarge || c.size() >= minSize;
   for (auto& c : comps) {
-    const bool small = debris && c.size() < minSize;
+    const bool small = c.size() < minSize && (debris || (minSize > 1 && anyLarge));
     out.push_back(makeFragment(t, std::move(c), x, v, broken));
     out.back().debris = small;
   }

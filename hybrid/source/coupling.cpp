@@ -169,6 +169,28 @@ void HybridWorld::Impl::parkProxy(Body& b) {
   b.proxy.used = false;
 }
 
+// How deep (m) the deepest particle of another body lies in `shape` placed at `pose` (0 when
+// none touches it): the particles of every particle body but `self`'s group, rope and debris
+// group whose bounds meet `box`. Used by fracture().
+float HybridWorld::Impl::deepestCoveredParticle(const bridge::ShapeDesc& shape, const Pose& pose,
+                                                const Aabb& box, pbd::GroupHandle self) const {
+  std::vector<pbd::Collider> colliders;
+  appendColliders(shape, pose, pbd::Material{}, colliders);
+  float deepest = 0.0f;
+  auto visit = [&](pbd::GroupHandle g) {
+    if (!g.isSet() || g == self || !detail::overlap(box, particles.bounds(g))) return;
+    const auto x = particles.positions(g);
+    const auto r = particles.radii(g);
+    for (std::size_t i = 0; i < x.size(); ++i)
+      for (const pbd::Collider& c : colliders)
+        deepest = std::max(deepest, r[i] - pbd::closestSurface(c, x[i]).distance);
+  };
+  for (std::uint32_t k : particleBodies) visit(bodies[k].particle.group);
+  for (const detail::Rope& rope : ropes) visit(rope.group);
+  for (const pbd::GroupHandle g : debrisGroups) visit(g);
+  return deepest;
+}
+
 pbd::ProxyHandle HybridWorld::Impl::ensureProxy(Body& b) {
   if (b.proxy.handle.isSet()) return b.proxy.handle;
   if (!b.proxy.shapesBuilt) {

@@ -14,6 +14,9 @@ using detail::overlap;
 
 namespace {
 
+// Overlap, in particle radii, above which a hull fragment collides as its spheres (fracture()).
+constexpr float kCoverTolerance = 0.25f;
+
 // Any contact point of the probed body nearer than the slop.
 struct TouchProbe : btCollisionWorld::ContactResultCallback {
   const btCollisionObject* self = nullptr;
@@ -354,6 +357,30 @@ void HybridWorld::Impl::fracture(std::uint32_t index) {
   }
   const BodyDef parentDef = parent.def;
   const pbd::GroupHandle parentGroup = parent.particle.group;
+  // A hull fragment must not cover particles of another body (one that sank into the dent the
+  // impact made, a neighbour in a concave corner): the particle step would push them out of the
+  // hull at once and that overlap would become energy (the showcase: a column 18 cm deep in the
+  // base's hull left at 2.5 m/s, +15 J in a step). Such a fragment collides as the union of its
+  // particle spheres, exactly the space its particles held (hybrid/README.md, "Fracture").
+  {
+    const auto x = particles.positions(parentGroup);
+    const float radius = t.settings.particleRadius;
+    for (bridge::Fragment& f : fragments) {
+      if (f.debris || f.shape.type != bridge::ShapeType::ConvexHull) continue;
+      Aabb box;
+      for (std::uint32_t i : f.particles) {
+        box.min = box.min.cwiseMin(x[i]);
+        box.max = box.max.cwiseMax(x[i]);
+      }
+      const float depth =
+          deepestCoveredParticle(f.shape, f.state.pose(), inflate(box, 2.0f * radius), parentGroup);
+      if (!(depth > kCoverTolerance * radius)) continue;
+      std::vector<bridge::ShapeChild> balls;
+      for (const Vec3& q : f.cluster->restOffsets)
+        balls.push_back({Pose{q, Quat::Identity()}, bridge::ShapeDesc::sphere(radius)});
+      f.shape = bridge::ShapeDesc::compound(std::move(balls));
+    }
+  }
   // Debris pieces become particle groups of their own: their particles' state, read before
   // the parent's group goes.
   std::vector<pbd::GroupDef> debris;

@@ -337,6 +337,8 @@ struct HybridWorld::Impl {
   bool rigidTouching(btRigidBody& body, std::uint32_t self) const;
   void closeGap(btRigidBody& body, std::uint32_t self) const;
   bool boundsTouchParticles(const Aabb& box, std::uint32_t self) const;
+  float deepestCoveredParticle(const bridge::ShapeDesc& shape, const Pose& pose, const Aabb& box,
+                               pbd::GroupHandle self) const;
   bool toParticles(std::uint32_t index, SwitchCause cause);
   bool toRigid(std::uint32_t index, SwitchCause cause);
   void fracture(std::uint32_t index);

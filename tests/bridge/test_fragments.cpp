@@ -153,7 +153,9 @@ TEST(Fragments, PiecesBelowTheMinimumSizeJoinTheirLargestNeighbour) {
   std::iota(all.begin(), all.end(), 0u);
   // Pieces that flew apart stay apart: the three powder particles moved together 0.3 m off the
   // bar (more than a particle diameter beyond their links' rest lengths) join each other (still
-  // side by side) but not the bar: 3 fragments, the third exactly the three.
+  // side by side) but not the bar: 3 fragments, one exactly the three. Being under the minimum
+  // with no neighbour to join while larger pieces exist, it is flagged debris (HybridWorld keeps
+  // it as short-lived particles, never a rigid body); the halves are not.
   std::vector<Vec3> flown = bar.x;
   for (std::uint32_t p : powder) flown[p] += Vec3(0.3f, 0.0f, 0.0f);
   const auto apart = splitFragments(*t4, flown, bar.v, broken);
@@ -162,6 +164,17 @@ TEST(Fragments, PiecesBelowTheMinimumSizeJoinTheirLargestNeighbour) {
   std::sort(three.begin(), three.end());
   EXPECT_TRUE(apart[0].particles == three || apart[1].particles == three ||
               apart[2].particles == three);
+  for (const Fragment& f : apart) EXPECT_EQ(f.debris, f.particles == three);
+  // Every piece under the minimum and apart (nothing large to keep): none is debris, the body is
+  // not turned to debris whole. The bar cut into halves with a minimum above both halves.
+  auto big = std::make_shared<ClusterTemplate>(*bar.t);
+  big->settings.minFragmentParticles = std::uint32_t(bar.t->size());
+  std::vector<Vec3> split = bar.x;
+  for (std::size_t i = 0; i < split.size(); ++i)
+    if (!(bar.t->restOffsets[i].x() < 0.1f)) split[i] += Vec3(0.3f, 0.0f, 0.0f);
+  const auto halvesApart = splitFragments(*big, split, bar.v, halves);
+  ASSERT_EQ(halvesApart.size(), 2u);
+  for (const Fragment& f : halvesApart) EXPECT_FALSE(f.debris);
 
   const auto chunks = splitFragments(*t4, bar.x, bar.v, all);
   ASSERT_EQ(chunks.size(), 1u);

@@ -6,7 +6,7 @@
 //
 // Measured (mm, rigid / particles / hybrid; every scene body has "ccd": true):
 //   drop 2.0 / 0 / 0.20   lod 2.0 / 0 / 0.08   pile 2.0 / 0 / 2.0   rope 1.1 / 0 / 2.0
-//   showcase 2.0 / 0 / 2.2   wall 2.0 / 0 / 2.0
+//   showcase 2.0 / 0 / 6.1   wall 2.0 / 0 / 2.0
 // (before the plane impacts: drop 13.4 / 0 / 0.2, lod 16.7 / 0 / 0.1, pile 63.7 / 0 / 63.7,
 // rope 1.3 / 0 / 8.7, showcase 43.9 / 0 / 27.6, wall 97.4 / 0 / 125; before any sweep up to
 // 112 mm). The time-of-impact sweep (hybrid/README.md, "Continuous collision detection") stops
@@ -56,7 +56,11 @@ INSTANTIATE_TEST_SUITE_P(BundledScenes, Penetration, ::testing::ValuesIn(bundled
                          [](const ::testing::TestParamInfo<std::string>& p) { return p.param; });
 
 // 1 cm in the rigid and hybrid runs of every scene too (particles: above), the issue's bound;
-// they measure at most 2.2 mm (the CCD's 2 mm allowance plus what a particle sub-step leaves).
+// they measure at most 2.0 mm (the CCD's 2 mm allowance) but for the showcase's hybrid run,
+// 6.1 mm: a column that came to rest tilted as particles turns rigid with its rim 6 mm in the
+// ground (its particles lie inside its surface, the rim does not), and is moved out over the
+// next 30 steps (3.4 mm by then). Before issue 9's fragment rule (hybrid/README.md, "Fracture")
+// the same run measured 2.2 mm: which bodies come to rest, and how, changed.
 TEST_P(Penetration, EveryModeStaysUnderOneCentimetre) {
   for (Mode mode : {Mode::Rigid, Mode::Hybrid})
     EXPECT_LT(worstPenetration(GetParam(), mode), 0.01) << toString(mode);
@@ -105,16 +109,17 @@ FragmentCount wallFragments(std::uint32_t minFragment,
   return c;
 }
 
-// Merge mode alone (the other choice of ClusterSettings::smallFragments) merges a small piece only
-// into a piece it still lies against: in the wall 6 of 10 fragments are pieces under 8 particles
-// that had already flown apart (no merge across a gap, which would move mass through the air).
-// Disabled: the bound below (at most one in 10) holds with Debris, the bundled wall's choice
-// (next test), not with Merge.
-TEST(FragmentSize, DISABLED_WallFragmentsHaveAtLeastTheMinimumSize) {
+// Merge mode (the default choice of ClusterSettings::smallFragments) with the wall's minimum of 8:
+// a small piece joins a piece it still lies against, and one that has already flown apart (the
+// ball chips single particles off the bricks) becomes debris particles, so no rigid fragment has
+// fewer than 8 particles (measured: 4 fragments, none small, 9 debris particles; before the
+// rule 6 of 10 fragments were pieces under 8 particles flying as rigid bodies).
+TEST(FragmentSize, WallFragmentsHaveAtLeastTheMinimumSize) {
   const FragmentCount plain = wallFragments(1), merged = wallFragments(8);
   EXPECT_GT(plain.small, 0) << "without the minimum, small pieces fly";
   EXPECT_GT(merged.fragments, 0);
-  EXPECT_LE(10 * merged.small, merged.fragments);
+  EXPECT_EQ(merged.small, 0);
+  EXPECT_GT(merged.debrisParticles, 0u) << "the pieces that flew apart are debris";
 }
 
 // The wall with small pieces as debris (ClusterSettings::smallFragments = Debris, minFragment 8):

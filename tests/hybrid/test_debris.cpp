@@ -2,6 +2,8 @@
 // switches (HybridSettings::maxFracturesPerStep, maxSwitchesPerStep).
 #include "hybrid_fixtures.h"
 
+#include <btBulletDynamicsCommon.h>
+
 namespace chimera::test {
 namespace {
 
@@ -157,6 +159,130 @@ TEST(Debris, MergeModeKeepsTheCornerOnTheBrick) {
   EXPECT_TRUE(r.fractures.empty());
   EXPECT_TRUE(r.w.debrisGroups().empty());
   EXPECT_TRUE(r.w.contains(r.brick));
+}
+
+// Merge mode, a piece that has already flown apart (issue 9, point 2): the same brick spinning at
+// 150 rad/s instead of 15. The corner's weak links break in the first sub-steps and by the end of
+// that step every one of them is longer than its rest length plus a particle diameter (the
+// longest by 0.54 m; at 80 rad/s some are still within a diameter and the corner merges back),
+// so it has no neighbour to merge into. It becomes
+// debris, not a rigid body: one rigid fragment, no body under minFragment (12), one debris piece
+// of the corner's particles and mass (1e-6 relative: float sums). Linear and angular momentum
+// across the fracture, debris included, to 1e-5 relative (as the Debris-mode test above). After
+// its lifetime the removal reports the debris' mass and the ledger's stage-1 entry is exactly
+// minus its energy (1e-9 J); the fragment's mass plus the removed mass is the brick's (1e-6).
+TEST(Debris, MergeModeTurnsAPieceThatFlewApartIntoDebris) {
+  DebrisRun r;
+  BodyDef d = spinningBrick(Vec3(0, 10, 0), bridge::SmallFragments::Merge);
+  d.angularVelocity = Vec3(0, 0, 150.0f);
+  r.brick = r.w.createBody(d);
+  const std::size_t corner = cornerPieceSize(r.w, r.brick);
+  ASSERT_LT(corner, 12u);
+  double cornerMass = 0.0;
+  {
+    const auto t = r.w.clusterTemplate(r.brick);
+    for (std::size_t i = 0; i < t->size(); ++i)
+      if (t->pieces[i] == 0) cornerMass += t->masses[i];
+  }
+  runToFracture(r);
+  ASSERT_EQ(r.fractures.size(), 1u) << "the corner never tore off";
+  const FractureEvent& e = r.fractures[0];
+  std::printf(
+      "[ debris  ] merge mode, 150 rad/s: %zu fragment(s), %u debris piece(s) of %u particles\n",
+      e.fragments.size(), e.debrisPieces, e.debrisParticles);
+  ASSERT_EQ(e.fragments.size(), 1u);
+  EXPECT_EQ(e.debrisPieces, 1u);
+  EXPECT_EQ(e.debrisParticles, corner);
+  EXPECT_NEAR(e.debrisMass, cornerMass, 1e-6 * cornerMass);
+  EXPECT_LE((e.linearMomentumAfter - e.linearMomentumBefore).norm(),
+            1e-5 * e.linearMomentumBefore.norm());
+  EXPECT_LE((e.angularMomentumAfter - e.angularMomentumBefore).norm(),
+            1e-5 * e.angularMomentumBefore.norm());
+  ASSERT_EQ(r.w.bodies().size(), 1u);
+  for (BodyId f : r.w.bodies()) {
+    ASSERT_NE(r.w.clusterTemplate(f), nullptr);
+    EXPECT_GE(r.w.clusterTemplate(f)->size(), 12u) << "a rigid fragment under the minimum";
+  }
+  ASSERT_EQ(r.w.debrisGroups().size(), 1u);
+  const double fragmentMass = r.w.mass(e.fragments[0]);
+  DebrisReport removed;
+  double ledgerCommands = 0.0;
+  for (int k = 0; k < 40 && removed.removedPieces == 0; ++k) {
+    const HybridStepReport& rep = r.w.step();
+    removed = rep.debris;
+    ledgerCommands = rep.energy.commands;
+  }
+  ASSERT_EQ(removed.removedPieces, 1u);
+  EXPECT_EQ(removed.removedParticles, corner);
+  EXPECT_NEAR(removed.removedMass, cornerMass, 1e-6 * cornerMass);
+  EXPECT_NEAR(ledgerCommands, -removed.removedEnergy, 1e-9);
+  EXPECT_NEAR(fragmentMass + removed.removedMass, 3.0, 1e-6 * 3.0);
+  EXPECT_TRUE(r.w.debrisGroups().empty());
+}
+
+// A fragment's hull may not cover another body's particles. An L-shaped breakable body in
+// particles (zero g) with a small particle box in its inner corner, 10 cm from both arms: the
+// L's hull covers the box. A ball hits the tip of the horizontal arm; the links between the
+// three pre-fracture pieces (tip, corner, upright) are weak, and the L comes apart into three
+// fragments. Without the rule they are two hulls and a compound (a flat piece's spheres), and a
+// hull that reaches over the box pushed it out at once: its velocity changed by 6.2 cm/s within
+// 30 steps (the showcase's column, 18 cm deep in the base's hull, left at 2.5 m/s). With it, that
+// fragment collides as the union of its particle spheres (a compound in Bullet): two compounds
+// and one hull, and the box is not touched: its velocity changes by less than 1 mm/s (measured
+// 6e-9 m/s, float noise; the bound is far below the 6 cm/s of the hull).
+TEST(Fracture, AFragmentWhoseHullWouldCoverAnotherBodyCollidesAsItsSpheres) {
+  HybridSettings settings;
+  settings.gravity = Vec3::Zero();
+  HybridWorld w(settings);
+  BodyDef l;
+  l.shape = bridge::ShapeDesc::compound(
+      {{Pose{Vec3(0, 0, 0), Quat::Identity()}, bridge::ShapeDesc::box(Vec3(0.4f, 0.1f, 0.1f))},
+       {Pose{Vec3(-0.3f, 0.4f, 0), Quat::Identity()},
+        bridge::ShapeDesc::box(Vec3(0.1f, 0.3f, 0.1f))}});
+  l.mass = 4.0f;
+  l.representation = Representation::Particles;
+  l.cluster.model = bridge::ClusterModel::DistanceNetwork;
+  l.cluster.breakable = true;
+  l.cluster.breakForce = 1e5f;
+  l.cluster.preFracture.seeds = {Vec3(0.35f, 0, 0), Vec3(-0.3f, 0, 0), Vec3(-0.3f, 0.6f, 0)};
+  l.cluster.preFracture.weakening = 1e-4f;
+  l.policies.fracture.enabled = true;
+  const BodyId body = w.createBody(l);
+  const BodyId box = w.createBody(
+      boxDef(Vec3::Constant(0.05f), 0.5f, Vec3(-0.05f, 0.25f, 0), Representation::Particles));
+  BodyDef ball = boxDef(Vec3::Constant(0.1f), 2.0f, Vec3(0.3f, 0, -0.6f));
+  ball.shape = bridge::ShapeDesc::sphere(0.1f);
+  ball.linearVelocity = Vec3(0, 0, 10.0f);
+  w.createBody(ball);
+  std::vector<FractureEvent> fractures;
+  Vec3 previous = Vec3::Zero();
+  for (int i = 0; i < 60 && fractures.empty(); ++i) {
+    previous = w.linearMomentum(box) / w.mass(box);
+    for (const FractureEvent& e : w.step().fractures) fractures.push_back(e);
+  }
+  ASSERT_EQ(fractures.size(), 1u) << "the tip never tore off";
+  ASSERT_FALSE(w.contains(body));
+  int compounds = 0, hulls = 0;
+  for (BodyId f : fractures[0].fragments) {
+    const btCollisionShape* s = w.bulletBody(f)->getCollisionShape();
+    compounds += s->isCompound();
+    hulls += s->getShapeType() == CONVEX_HULL_SHAPE_PROXYTYPE;
+  }
+  std::printf("[ cover   ] %zu fragments: %d compound, %d hull\n", fractures[0].fragments.size(),
+              compounds, hulls);
+  EXPECT_EQ(compounds, 2);
+  EXPECT_EQ(hulls, 1);
+  // The box's velocity just before the fracture's step (it already drifts at ~1 cm/s then; not
+  // asserted) against each of the next 30 steps.
+  const Vec3 before = previous;
+  float change = 0.0f;
+  for (int k = 0; k < 30; ++k) {
+    w.step();
+    change = std::max(change, (w.linearMomentum(box) / w.mass(box) - before).norm());
+  }
+  std::printf("[ cover   ] box's velocity change over 30 steps after the fracture %.2e m/s\n",
+              change);
+  EXPECT_LT(change, 1e-3f);
 }
 
 // ---- budgets ----

@@ -44,7 +44,9 @@ struct PreFracture {
 
 /// What splitFragments does with a piece of fewer than ClusterSettings::minFragmentParticles.
 enum class SmallFragments : std::uint8_t {
-  Merge,  ///< It joins its largest neighbour (bridge/README.md, "Minimum fragment size").
+  /// It joins its largest neighbour; with none (it flew apart) it is debris, as below, when
+  /// another piece reaches the minimum (bridge/README.md, "Minimum fragment size").
+  Merge,
   /// It stays as debris: free particles (no links, never a rigid body) that HybridWorld removes
   /// after ClusterSettings::debrisLifetime (hybrid/README.md, "Debris").
   Debris
@@ -67,8 +69,9 @@ struct ClusterSettings {
   float breakStrain = std::numeric_limits<float>::infinity();  ///< Dimensionless, > 0.
   std::uint32_t maxParticles = 200000;  ///< Sampling beyond this throws (radius too small).
   /// Fracture (splitFragments): a piece of fewer particles than this is merged into the largest
-  /// piece it had links to (bridge/README.md, "Fragments"), so no single-particle fragments
-  /// fly off. 0 and 1: every piece is kept.
+  /// piece it is still next to (bridge/README.md, "Fragments"); one that has already flown apart
+  /// from every piece becomes debris (as with SmallFragments::Debris) when some piece reaches the
+  /// minimum, so no single-particle fragments fly off. 0 and 1: every piece is kept.
   std::uint32_t minFragmentParticles = 1;
   /// What happens to pieces under minFragmentParticles: merged (default) or debris.
   SmallFragments smallFragments = SmallFragments::Merge;

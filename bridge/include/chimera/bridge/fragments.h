@@ -23,8 +23,9 @@ struct Fragment {
   /// sphere inertia 2/5 m r^2 so the rigid body is well posed.
   std::shared_ptr<const ClusterTemplate> cluster;
   ConversionReport report;  ///< Per fragment: momenta before (particles) and after (rigid).
-  /// A piece under minFragmentParticles with ClusterSettings::smallFragments = Debris: to be
-  /// kept as free debris particles, never a rigid body (its state and shape are still filled).
+  /// A piece under minFragmentParticles with ClusterSettings::smallFragments = Debris, or one
+  /// with Merge that had no neighbour left to join: to be kept as free debris particles, never
+  /// a rigid body (its state and shape are still filled).
   bool debris = false;
 };
 
@@ -35,8 +36,10 @@ struct Fragment {
 /// it is still next to, through a broken link at most 1.5x its rest length now (ties: smallest
 /// first particle; pieces that flew apart stay apart), the broken links between the two count as
 /// unbroken again (the fragment's template keeps them, rest length = length at the split), and
-/// so on until every piece is large enough or has no linked neighbour. With
-/// t.settings.smallFragments = Debris nothing merges and such pieces come back with
+/// so on until every piece is large enough or has no linked neighbour; a piece still under the
+/// minimum then (it flew apart) comes back with Fragment::debris set when at least one piece
+/// reaches the minimum (otherwise it is kept: a body is not turned to debris whole). With
+/// t.settings.smallFragments = Debris nothing merges and every such piece comes back with
 /// Fragment::debris set. Per fragment linear and
 /// angular momentum are exact (so the total linear momentum is too, and the total angular momentum
 /// about any point). Throws chimera::Error on size mismatch, non-finite input or a link index out

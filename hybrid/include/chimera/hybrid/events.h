@@ -43,7 +43,8 @@ struct FractureEvent {
   /// Sum over fragments and debris, kg m/s.
   bridge::Vec3d linearMomentumAfter = bridge::Vec3d::Zero();
   bridge::Vec3d angularMomentumAfter = bridge::Vec3d::Zero();  ///< Sum, about the origin.
-  /// Pieces kept as debris particles (ClusterSettings::smallFragments = Debris), not bodies.
+  /// Pieces kept as debris particles, not bodies (Fragment::debris: SmallFragments::Debris, or
+  /// Merge with no neighbour left to join).
   std::uint32_t debrisPieces = 0;
   std::uint32_t debrisParticles = 0;  ///< Their particles.
   float debrisMass = 0.0f;            ///< Their mass, kg.
