@@ -361,7 +361,7 @@ void HybridWorld::Impl::fracture(std::uint32_t index) {
   // impact made, a neighbour in a concave corner): the particle step would push them out of the
   // hull at once and that overlap would become energy (the showcase: a column 18 cm deep in the
   // base's hull left at 2.5 m/s, +15 J in a step). Such a fragment collides as the union of its
-  // particle spheres, exactly the space its particles held (hybrid/README.md, "Fracture").
+  // particle spheres, exactly the space its particles held (hybrid/README.md, "Switching").
   {
     const auto x = particles.positions(parentGroup);
     const float radius = t.settings.particleRadius;
