@@ -33,6 +33,29 @@ std::size_t cornerPieceSize(const HybridWorld& w, BodyId id) {
   return std::size_t(std::count(t->pieces.begin(), t->pieces.end(), 0u));
 }
 
+double cornerPieceMass(const HybridWorld& w, BodyId id) {
+  const auto t = w.clusterTemplate(id);
+  double m = 0.0;
+  for (std::size_t i = 0; i < t->size(); ++i)
+    if (t->pieces[i] == 0) m += t->masses[i];
+  return m;
+}
+
+// The fracture tore the corner off as one debris piece beside one rigid fragment: the corner's
+// particles and mass (1e-6 relative: float sums), momenta across it, debris included, to 1e-5
+// relative (float state; the existing fracture tests hold 1e-4 and 1e-3 with a contact in the
+// same step).
+void expectCornerAsDebris(const FractureEvent& e, std::size_t corner, double cornerMass) {
+  ASSERT_EQ(e.fragments.size(), 1u);
+  EXPECT_EQ(e.debrisPieces, 1u);
+  EXPECT_EQ(e.debrisParticles, corner);
+  EXPECT_NEAR(e.debrisMass, cornerMass, 1e-6 * cornerMass);
+  EXPECT_LE((e.linearMomentumAfter - e.linearMomentumBefore).norm(),
+            1e-5 * e.linearMomentumBefore.norm());
+  EXPECT_LE((e.angularMomentumAfter - e.angularMomentumBefore).norm(),
+            1e-5 * e.angularMomentumBefore.norm());
+}
+
 struct DebrisRun {
   HybridWorld w;
   BodyId brick;
@@ -70,12 +93,7 @@ TEST(Debris, SmallPiecesFlyBallisticallyAndAreRemovedAfterTheirLifetime) {
               r.w.clusterTemplate(r.brick)->size());
   ASSERT_GT(corner, 0u);
   ASSERT_LT(corner, 12u) << "the corner piece must be under minFragment";
-  double cornerMass = 0.0;
-  {
-    const auto t = r.w.clusterTemplate(r.brick);
-    for (std::size_t i = 0; i < t->size(); ++i)
-      if (t->pieces[i] == 0) cornerMass += t->masses[i];
-  }
+  const double cornerMass = cornerPieceMass(r.w, r.brick);
   runToFracture(r);
   ASSERT_EQ(r.fractures.size(), 1u) << "the corner never tore off";
   const FractureEvent& e = r.fractures[0];
@@ -83,14 +101,8 @@ TEST(Debris, SmallPiecesFlyBallisticallyAndAreRemovedAfterTheirLifetime) {
       "[ debris  ] fracture at step %d: %zu fragment(s), %u debris piece(s) of %u "
       "particles, %.4f kg\n",
       r.fractureStep, e.fragments.size(), e.debrisPieces, e.debrisParticles, e.debrisMass);
+  expectCornerAsDebris(e, corner, cornerMass);
   ASSERT_EQ(e.fragments.size(), 1u);
-  EXPECT_EQ(e.debrisPieces, 1u);
-  EXPECT_EQ(e.debrisParticles, corner);
-  EXPECT_NEAR(e.debrisMass, cornerMass, 1e-6 * cornerMass);
-  EXPECT_LE((e.linearMomentumAfter - e.linearMomentumBefore).norm(),
-            1e-5 * e.linearMomentumBefore.norm());
-  EXPECT_LE((e.angularMomentumAfter - e.angularMomentumBefore).norm(),
-            1e-5 * e.angularMomentumBefore.norm());
   EXPECT_EQ(r.w.bodies().size(), 1u);
   EXPECT_EQ(r.w.representation(e.fragments[0]), Representation::Rigid);
   ASSERT_EQ(r.w.debrisGroups().size(), 1u);
@@ -178,26 +190,15 @@ TEST(Debris, MergeModeTurnsAPieceThatFlewApartIntoDebris) {
   r.brick = r.w.createBody(d);
   const std::size_t corner = cornerPieceSize(r.w, r.brick);
   ASSERT_LT(corner, 12u);
-  double cornerMass = 0.0;
-  {
-    const auto t = r.w.clusterTemplate(r.brick);
-    for (std::size_t i = 0; i < t->size(); ++i)
-      if (t->pieces[i] == 0) cornerMass += t->masses[i];
-  }
+  const double cornerMass = cornerPieceMass(r.w, r.brick);
   runToFracture(r);
   ASSERT_EQ(r.fractures.size(), 1u) << "the corner never tore off";
   const FractureEvent& e = r.fractures[0];
   std::printf(
       "[ debris  ] merge mode, 150 rad/s: %zu fragment(s), %u debris piece(s) of %u particles\n",
       e.fragments.size(), e.debrisPieces, e.debrisParticles);
+  expectCornerAsDebris(e, corner, cornerMass);
   ASSERT_EQ(e.fragments.size(), 1u);
-  EXPECT_EQ(e.debrisPieces, 1u);
-  EXPECT_EQ(e.debrisParticles, corner);
-  EXPECT_NEAR(e.debrisMass, cornerMass, 1e-6 * cornerMass);
-  EXPECT_LE((e.linearMomentumAfter - e.linearMomentumBefore).norm(),
-            1e-5 * e.linearMomentumBefore.norm());
-  EXPECT_LE((e.angularMomentumAfter - e.angularMomentumBefore).norm(),
-            1e-5 * e.angularMomentumBefore.norm());
   ASSERT_EQ(r.w.bodies().size(), 1u);
   for (BodyId f : r.w.bodies()) {
     ASSERT_NE(r.w.clusterTemplate(f), nullptr);
