@@ -13,7 +13,8 @@ add_executable(chimera_pbd_tests
   pbd/test_triangle_mesh.cpp
   pbd/test_energy.cpp
   pbd/test_body_joints.cpp
-  pbd/test_threads.cpp)
+  pbd/test_threads.cpp
+  pbd/test_memory.cpp)
 target_link_libraries(chimera_pbd_tests PRIVATE chimera::pbd GTest::gtest_main)
 chimera_target_options(chimera_pbd_tests)
 gtest_discover_tests(chimera_pbd_tests DISCOVERY_TIMEOUT 60)

@@ -41,12 +41,20 @@ void HybridWorld::Impl::gatherContacts() {
   }
   // Bullet: a manifold point touches when it is penetrating or carried an impulse this step.
   const int n = dispatcher->getNumManifolds();
+  // The walk is memory-bound (each manifold and body is an allocation of its own): a manifold
+  // is read first from its own lines (the point count, the points), prefetched kPrefetchAhead
+  // ahead (world_impl.h), and its two bodies only when a point touches; a pile has many
+  // manifolds of pairs whose bounds overlap but that hold no touching point.
+  constexpr int kAhead = detail::kPrefetchAhead;
   for (int m = 0; m < n; ++m) {
+    if (m + kAhead < n) {
+      const char* p =
+          reinterpret_cast<const char*>(dispatcher->getManifoldByIndexInternal(m + kAhead));
+      __builtin_prefetch(p);
+      __builtin_prefetch(p + sizeof(btPersistentManifold) - 1);
+    }
     const btPersistentManifold* mf = dispatcher->getManifoldByIndexInternal(m);
-    const btCollisionObject* o0 = mf->getBody0();
-    const btCollisionObject* o1 = mf->getBody1();
-    const int i0 = o0->getUserIndex(), i1 = o1->getUserIndex();
-    if (i0 < 0 && i1 < 0) continue;
+    if (mf->getNumContacts() == 0) continue;
     PairContact c{0, 0.0f, -1e30f, Vec3::Zero(), Vec3::Zero(), Vec3::UnitY(), 0u, false};
     for (int k = 0; k < mf->getNumContacts(); ++k) {
       const btManifoldPoint& cp = mf->getContactPoint(k);
@@ -64,6 +72,10 @@ void HybridWorld::Impl::gatherContacts() {
       }
     }
     if (c.contacts == 0) continue;
+    const btCollisionObject* o0 = mf->getBody0();
+    const btCollisionObject* o1 = mf->getBody1();
+    const int i0 = o0->getUserIndex(), i1 = o1->getUserIndex();
+    if (i0 < 0 && i1 < 0) continue;
     c.depth = std::max(c.depth, 0.0f);
     c.sensor = !o0->hasContactResponse() || !o1->hasContactResponse();
     // Each side as a body slot or a static slot (user index 2).

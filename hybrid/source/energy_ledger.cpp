@@ -44,6 +44,11 @@ double HybridWorld::Impl::ledgerSample(const char* stage) {
   double total = 0.0;
   EnergyLedger& l = report.energy;
   for (std::size_t k = 0; k < n; ++k) {
+    if (k + detail::kPrefetchAhead < nb) {
+      const Body& ahead = bodies[k + detail::kPrefetchAhead];
+      if (ahead.alive && ahead.rep == Representation::Rigid)
+        detail::prefetchRigidBody(ahead.rigid.body.get());
+    }
     const double e = k < nb ? bodyEnergy(std::uint32_t(k)) : ropeEnergy(std::uint32_t(k - nb));
     if (stage != nullptr && k < nb && bodies[k].alive && e - ledgerBody[k] > l.largestRise) {
       l.largestRise = e - ledgerBody[k];

@@ -15,6 +15,11 @@ using detail::fromBt;
 // (HybridWorld::setVelocity). Its proxy is parked.
 void HybridWorld::Impl::quarantineRigid() {
   for (std::uint32_t i = 0; i < bodies.size(); ++i) {
+    if (i + detail::kPrefetchAhead < bodies.size()) {
+      const Body& ahead = bodies[i + detail::kPrefetchAhead];
+      if (ahead.alive && ahead.rep == Representation::Rigid)
+        detail::prefetchRigidBody(ahead.rigid.body.get());
+    }
     Body& b = bodies[i];
     if (!b.alive || b.rep != Representation::Rigid || b.rigid.quarantined) continue;
     const btTransform& t = b.rigid.body->getWorldTransform();

@@ -54,6 +54,23 @@ inline void validatePose(const Pose& p, const char* what) {
     fail(what, ".orientation has norm ", n, "; it must be a unit quaternion (within 1e-3)");
 }
 
+// Cache prefetches for the passes over every Bullet body or manifold of a step (the energy
+// ledger, the quarantine check, the contact events). Bullet allocates each body and manifold on
+// its own, so such a pass takes a cache miss per object; asking for the lines a few objects
+// ahead hides most of them (a 10,000-body pile: these passes were ~7 % of a step, mostly misses).
+// Only timing changes: a prefetch reads nothing into the program.
+inline constexpr int kPrefetchAhead = 8;
+inline void prefetchLines(const void* object, std::size_t bytes) {
+  const char* p = static_cast<const char*>(object);
+  for (std::size_t o = 0; o < bytes; o += 64) __builtin_prefetch(p + o);
+}
+// What the per-body passes read of a btRigidBody: its world transform (in btCollisionObject)
+// and its velocities, inverse mass and inertia (the first members of btRigidBody).
+inline void prefetchRigidBody(const btRigidBody* b) {
+  const char* p = reinterpret_cast<const char*>(b);
+  prefetchLines(p, 128);
+  prefetchLines(p + sizeof(btCollisionObject), 128);
+}
 /// True when two boxes touch or overlap.
 inline bool overlap(const Aabb& a, const Aabb& b) {
   return (a.min.array() <= b.max.array()).all() && (b.min.array() <= a.max.array()).all();

@@ -170,6 +170,9 @@ void ParticleWorld::Impl::sweepRange(std::uint32_t begin, std::uint32_t end) {
 
 void ParticleWorld::Impl::solveDistances(float h) {
   if (hotDirty || h != hotH) rebuildDistanceHot(h);
+  // No distance constraints (grains, rigid clusters): the copies below would move nothing, and
+  // the sweep's 32 bytes per particle are never allocated.
+  if (distanceHot.empty()) return;
   const float invH2 = 1.0f / (h * h);
   // The sweep works on a padded copy holding each particle's position and correction in one
   // 32-byte record: one cache line per particle touched instead of two, and aligned 4-wide

@@ -22,7 +22,7 @@ void ParticleWorld::Impl::islandsOfContacts() {
   const std::uint32_t nodes = nodeCount();
   islandParent.resize(nodes);
   std::iota(islandParent.begin(), islandParent.end(), 0u);
-  islandFlag.assign(nodes, 0);
+  nodeSlot.assign(nodes, kNone);
   contactIsland.resize(active.size());
   for (const ActiveContact& ct : active) {
     const std::uint32_t a = islandRoot(nodeOfParticle(ct.a));
@@ -31,30 +31,36 @@ void ParticleWorld::Impl::islandsOfContacts() {
     if (ct.proxy != kNone) b = islandRoot(nodeOfProxy(ct.proxy));
     if (b != kNone && a != b) islandParent[std::max(a, b)] = std::min(a, b);
   }
-  // Every scratch array at its full size here, so that the rare steps in which the guard acts
-  // allocate nothing either (sizes only grow with the world).
+  // The nodes the contacts touch, in contact order, each at a slot: the per-node and per-island
+  // arrays below are indexed by slot (an island by its root's), sized by the nodes in contact
+  // instead of every node of the world (a rigid cluster is one node, whatever its particles).
   islandNodes.clear();
-  islandNodes.reserve(nodes);
-  for (auto* arr : {&nodeV, &nodeW, &nodeVe, &nodeWe}) arr->resize(nodes);
-  for (auto* arr : {&islandRef, &islandElastic, &islandA, &islandB}) arr->resize(nodes);
+  auto touch = [&](std::uint32_t node) {
+    if (nodeSlot[node] != kNone) return;
+    nodeSlot[node] = static_cast<std::uint32_t>(islandNodes.size());
+    islandNodes.push_back(node);
+  };
+  for (const ActiveContact& ct : active) {
+    touch(nodeOfParticle(ct.a));
+    if (ct.b != kNone && w[ct.b] > 0.0f) touch(nodeOfParticle(ct.b));
+    if (ct.proxy != kNone) touch(nodeOfProxy(ct.proxy));
+  }
+  // Every scratch array at its full size here, so that the rare steps in which the guard acts
+  // allocate nothing either.
+  const std::size_t slots = islandNodes.size();
+  islandFlag.assign(slots, 0);
+  for (auto* arr : {&nodeV, &nodeW, &nodeVe, &nodeWe}) arr->resize(slots);
+  for (auto* arr : {&islandRef, &islandElastic, &islandA, &islandB}) arr->resize(slots);
   proxyImpulseEntry.resize(proxies.size());
   proxyImpulseElastic.resize(proxies.size());
   contactNormalElastic.resize(active.size());
   contactFrictionElastic.resize(active.size());
-  auto touch = [&](std::uint32_t node) {
-    if (islandFlag[node] & 4) return;
-    islandFlag[node] |= 4;  // listed
-    islandNodes.push_back(node);
-  };
+  // Every island's root is a node some contact touches (the lowest node of the island).
   for (std::size_t q = 0; q < active.size(); ++q) {
     const ActiveContact& ct = active[q];
-    contactIsland[q] = islandRoot(nodeOfParticle(ct.a));
-    touch(nodeOfParticle(ct.a));
-    if (ct.b != kNone && w[ct.b] > 0.0f) touch(nodeOfParticle(ct.b));
-    if (ct.proxy != kNone) {
-      touch(nodeOfProxy(ct.proxy));
-      if (proxies[ct.proxy].invMass <= 0.0f) islandFlag[contactIsland[q]] |= 2;  // driven
-    }
+    contactIsland[q] = nodeSlot[islandRoot(nodeOfParticle(ct.a))];
+    if (ct.proxy != kNone && proxies[ct.proxy].invMass <= 0.0f)
+      islandFlag[contactIsland[q]] |= 2;  // driven
   }
 }
 
@@ -96,23 +102,24 @@ void ParticleWorld::Impl::restoreNode(std::uint32_t node, const Vec3& lin, const
 void ParticleWorld::Impl::snapshotIslands(float h) {
   const std::uint32_t n = static_cast<std::uint32_t>(x.size());
   const std::uint32_t nb = n + static_cast<std::uint32_t>(shapes.size());
-  const std::uint32_t nodes = nodeCount();
-  nodeV.resize(nodes);
-  nodeW.resize(nodes);
-  islandRef.assign(nodes, 0.0);
+  const std::uint32_t slots = static_cast<std::uint32_t>(islandNodes.size());
+  nodeV.resize(slots);
+  nodeW.resize(slots);
+  islandRef.assign(slots, 0.0);
   proxyImpulseEntry.resize(proxies.size());
   const float invH = 1.0f / h;
-  for (std::uint32_t node : islandNodes) {
-    const std::uint32_t root = islandRoot(node);
+  for (std::uint32_t slot = 0; slot < slots; ++slot) {
+    const std::uint32_t node = islandNodes[slot];
+    const std::uint32_t root = nodeSlot[islandRoot(node)];
     double ref = 0.0;
     if (node < n) {
-      nodeV[node] = v[node];
+      nodeV[slot] = v[node];
       ref = 0.5 * double(mass[node]) * (v[node] - invH * contactCorr[node]).squaredNorm();
     } else if (node < nb) {
       const std::uint32_t k = node - n;
       const RigidBodyState& b = bodies[k];
-      nodeV[node] = b.v;
-      nodeW[node] = b.omega;
+      nodeV[slot] = b.v;
+      nodeW[slot] = b.omega;
       Vec3 p = b.momentum, l = b.angularMomentum;
       const ShapeC& sc = shapes[k];
       for (std::uint32_t j = sc.members.first; j < sc.members.end(); ++j) {
@@ -126,8 +133,8 @@ void ParticleWorld::Impl::snapshotIslands(float h) {
     } else {
       const std::uint32_t q = node - nb;
       const ProxyRec& pr = proxies[q];
-      nodeV[node] = pr.v;
-      nodeW[node] = pr.omega;
+      nodeV[slot] = pr.v;
+      nodeW[slot] = pr.omega;
       proxyImpulseEntry[q] = pr.impulse;
       if (pr.invMass > 0.0f) {
         const Vec3 local = pr.posePrev.orientation.conjugate() * pr.omegaStart;

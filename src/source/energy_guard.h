@@ -9,13 +9,17 @@ namespace chimera::pbd {
 
 template <class Solve>
 void ParticleWorld::Impl::guardIslandEnergy(Solve& solve) {
-  const std::uint32_t nodes = nodeCount();
-  islandElastic.assign(nodes, 0.0);
-  for (std::uint32_t node : islandNodes) islandElastic[islandRoot(node)] += nodeEnergy(node);
+  // Every per-node value lives at the node's slot k (its place in islandNodes); an island's at
+  // its root's slot (islandsOfContacts).
+  const std::uint32_t slots = static_cast<std::uint32_t>(islandNodes.size());
+  auto rootSlot = [this](std::uint32_t k) { return nodeSlot[islandRoot(islandNodes[k])]; };
+  islandElastic.assign(slots, 0.0);
+  for (std::uint32_t k = 0; k < slots; ++k)
+    islandElastic[rootSlot(k)] += nodeEnergy(islandNodes[k]);
   bool any = false;
-  for (std::uint32_t node : islandNodes) {
-    const std::uint32_t root = islandRoot(node);
-    if (root != node || (islandFlag[root] & 2)) continue;
+  for (std::uint32_t k = 0; k < slots; ++k) {
+    const std::uint32_t root = rootSlot(k);
+    if (root != k || (islandFlag[root] & 2)) continue;
     // Tolerance: the rounding of float velocities in double sums, ~1e-6 relative.
     if (islandElastic[root] > islandRef[root] * (1.0 + 1e-6) + 1e-12) {
       islandFlag[root] |= 1;
@@ -24,26 +28,27 @@ void ParticleWorld::Impl::guardIslandEnergy(Solve& solve) {
   }
   if (!any) return;
   // Keep the elastic solution, restore the entry state, solve inelastically.
-  nodeVe.resize(nodes);
-  nodeWe.resize(nodes);
+  nodeVe.resize(slots);
+  nodeWe.resize(slots);
   proxyImpulseElastic.resize(proxies.size());
   const std::uint32_t n = static_cast<std::uint32_t>(x.size());
   const std::uint32_t nb = n + static_cast<std::uint32_t>(shapes.size());
   std::vector<std::uint8_t>& redo = islandFlag;
-  for (std::uint32_t node : islandNodes) {
-    if (!(redo[islandRoot(node)] & 1)) continue;
+  for (std::uint32_t k = 0; k < slots; ++k) {
+    if (!(redo[rootSlot(k)] & 1)) continue;
+    const std::uint32_t node = islandNodes[k];
     if (node < n) {
-      nodeVe[node] = v[node];
+      nodeVe[k] = v[node];
     } else if (node < nb) {
-      nodeVe[node] = bodies[node - n].v;
-      nodeWe[node] = bodies[node - n].omega;
+      nodeVe[k] = bodies[node - n].v;
+      nodeWe[k] = bodies[node - n].omega;
     } else {
-      nodeVe[node] = proxies[node - nb].v;
-      nodeWe[node] = proxies[node - nb].omega;
+      nodeVe[k] = proxies[node - nb].v;
+      nodeWe[k] = proxies[node - nb].omega;
       proxyImpulseElastic[node - nb] = proxies[node - nb].impulse;
       proxies[node - nb].impulse = proxyImpulseEntry[node - nb];
     }
-    restoreNode(node, nodeV[node], nodeW[node]);
+    restoreNode(node, nodeV[k], nodeW[k]);
   }
   contactNormalElastic.resize(active.size());
   contactFrictionElastic.resize(active.size());
@@ -56,46 +61,47 @@ void ParticleWorld::Impl::guardIslandEnergy(Solve& solve) {
   }
   // Only flagged islands (bit 0): the solve's filter reads the flag as a boolean, so clear the
   // other bits of islands that are not re-solved.
-  for (std::uint32_t node : islandNodes) {
-    const std::uint32_t root = islandRoot(node);
+  for (std::uint32_t k = 0; k < slots; ++k) {
+    const std::uint32_t root = rootSlot(k);
     if (!(islandFlag[root] & 1)) islandFlag[root] = 0;
   }
   solve(&islandFlag, false);
   // E(s) = E0 + s B + s^2 A over the island, with dv = v_e - v_0 per node.
-  islandA.assign(nodes, 0.0);
-  islandB.assign(nodes, 0.0);
-  islandRef.resize(nodes);
+  islandA.assign(slots, 0.0);
+  islandB.assign(slots, 0.0);
+  islandRef.resize(slots);
   std::vector<double>& e0 = islandElastic;  // reused: inelastic energies
-  for (std::uint32_t node : islandNodes) {
-    const std::uint32_t root = islandRoot(node);
+  for (std::uint32_t k = 0; k < slots; ++k) {
+    const std::uint32_t root = rootSlot(k);
     if (islandFlag[root] & 1) e0[root] = 0.0;
   }
-  for (std::uint32_t node : islandNodes) {
-    const std::uint32_t root = islandRoot(node);
+  for (std::uint32_t k = 0; k < slots; ++k) {
+    const std::uint32_t root = rootSlot(k);
     if (!(islandFlag[root] & 1)) continue;
+    const std::uint32_t node = islandNodes[k];
     e0[root] += nodeEnergy(node);
     double a = 0.0, b = 0.0;
     if (node < n) {
-      const Vec3 dv = nodeVe[node] - v[node];
+      const Vec3 dv = nodeVe[k] - v[node];
       a = 0.5 * double(mass[node]) * dv.squaredNorm();
       b = double(mass[node]) * double(v[node].dot(dv));
     } else if (node < nb) {
       const RigidBodyState& body = bodies[node - n];
-      const Vec3 dv = nodeVe[node] - body.v, dw = nodeWe[node] - body.omega;
+      const Vec3 dv = nodeVe[k] - body.v, dw = nodeWe[k] - body.omega;
       a = 0.5 * double(body.mass) * dv.squaredNorm() + 0.5 * double(dw.dot(body.inertia * dw));
       b = double(body.mass) * double(body.v.dot(dv)) + double(body.omega.dot(body.inertia * dw));
     } else {
       const ProxyRec& pr = proxies[node - nb];
       if (pr.invMass > 0.0f) {
-        const Vec3 dv = nodeVe[node] - pr.v;
+        const Vec3 dv = nodeVe[k] - pr.v;
         const Vec3 lw = pr.pose.orientation.conjugate() * pr.omega;
-        const Vec3 ldw = pr.pose.orientation.conjugate() * (nodeWe[node] - pr.omega);
+        const Vec3 ldw = pr.pose.orientation.conjugate() * (nodeWe[k] - pr.omega);
         a = 0.5 * double(dv.squaredNorm()) / pr.invMass;
         b = double(pr.v.dot(dv)) / pr.invMass;
-        for (int k = 0; k < 3; ++k) {
-          if (pr.invInertiaLocal[k] <= 0.0f) continue;
-          a += 0.5 * double(ldw[k] * ldw[k]) / pr.invInertiaLocal[k];
-          b += double(lw[k] * ldw[k]) / pr.invInertiaLocal[k];
+        for (int c = 0; c < 3; ++c) {
+          if (pr.invInertiaLocal[c] <= 0.0f) continue;
+          a += 0.5 * double(ldw[c] * ldw[c]) / pr.invInertiaLocal[c];
+          b += double(lw[c] * ldw[c]) / pr.invInertiaLocal[c];
         }
       }
     }
@@ -103,9 +109,9 @@ void ParticleWorld::Impl::guardIslandEnergy(Solve& solve) {
     islandB[root] += b;
   }
   // The blend factor per island, kept in islandA (no longer needed after this).
-  for (std::uint32_t node : islandNodes) {
-    const std::uint32_t root = islandRoot(node);
-    if (root != node || !(islandFlag[root] & 1)) continue;
+  for (std::uint32_t k = 0; k < slots; ++k) {
+    const std::uint32_t root = rootSlot(k);
+    if (root != k || !(islandFlag[root] & 1)) continue;
     const double a = islandA[root], b = islandB[root], slack = islandRef[root] - e0[root];
     double sBlend = 0.0;
     if (slack > 0.0) {
@@ -116,20 +122,21 @@ void ParticleWorld::Impl::guardIslandEnergy(Solve& solve) {
     }
     islandA[root] = sBlend;
   }
-  for (std::uint32_t node : islandNodes) {
-    const std::uint32_t root = islandRoot(node);
+  for (std::uint32_t k = 0; k < slots; ++k) {
+    const std::uint32_t root = rootSlot(k);
     if (!(islandFlag[root] & 1)) continue;
+    const std::uint32_t node = islandNodes[k];
     const float sb = static_cast<float>(islandA[root]);
     if (node < n) {
-      v[node] += sb * (nodeVe[node] - v[node]);
+      v[node] += sb * (nodeVe[k] - v[node]);
     } else if (node < nb) {
       RigidBodyState& body = bodies[node - n];
-      body.v += sb * (nodeVe[node] - body.v);
-      body.omega += sb * (nodeWe[node] - body.omega);
+      body.v += sb * (nodeVe[k] - body.v);
+      body.omega += sb * (nodeWe[k] - body.omega);
     } else {
       ProxyRec& pr = proxies[node - nb];
-      pr.v += sb * (nodeVe[node] - pr.v);
-      pr.omega += sb * (nodeWe[node] - pr.omega);
+      pr.v += sb * (nodeVe[k] - pr.v);
+      pr.omega += sb * (nodeWe[k] - pr.omega);
       ProxyImpulse& im = pr.impulse;
       const ProxyImpulse& ie = proxyImpulseElastic[node - nb];
       im.linear += sb * (ie.linear - im.linear);

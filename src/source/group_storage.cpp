@@ -38,7 +38,6 @@ GroupHandle ParticleWorld::Impl::add(const GroupDef& def) {
     vSub.push_back(Vec3::Zero());
     contactCorr.push_back(Vec3::Zero());
     xStart.push_back(p.position);
-    vStart.push_back(Vec3::Zero());
     mass.push_back(p.mass);
     invMassBase.push_back(p.pinned ? 0.0f : 1.0f / p.mass);
     w.push_back(invMassBase.back());
@@ -222,7 +221,7 @@ void ParticleWorld::Impl::compact() {
     compactDense[k] = dense;
 
     const Range p = r.particles;
-    for (auto* arr : {&x, &xPrev, &xHome, &corr, &v, &vSub, &contactCorr, &xStart, &vStart})
+    for (auto* arr : {&x, &xPrev, &xHome, &corr, &v, &vSub, &contactCorr, &xStart})
       moveDown(*arr, p.first, p.count, pW);
     for (auto* arr : {&mass, &invMassBase, &w, &radius}) moveDown(*arr, p.first, p.count, pW);
     moveDown(owner, p.first, p.count, pW);
@@ -287,7 +286,7 @@ void ParticleWorld::Impl::compact() {
     ++dense;
   }
 
-  for (auto* arr : {&x, &xPrev, &xHome, &corr, &v, &vSub, &contactCorr, &xStart, &vStart})
+  for (auto* arr : {&x, &xPrev, &xHome, &corr, &v, &vSub, &contactCorr, &xStart})
     truncate(*arr, pW);
   for (auto* arr : {&mass, &invMassBase, &w, &radius}) truncate(*arr, pW);
   truncate(owner, pW);

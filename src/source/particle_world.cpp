@@ -142,6 +142,55 @@ std::uint32_t ParticleWorld::particleCount() const {
   return static_cast<std::uint32_t>(impl_->x.size()) - impl_->deadParticles;
 }
 
+namespace {
+template <class T, class A>
+std::size_t heapBytes(const std::vector<T, A>& v) {
+  return v.capacity() * sizeof(T);
+}
+template <class... V>
+std::size_t heapBytes(const V&... v) {
+  return (heapBytes(v) + ...);
+}
+std::size_t colliderBytes(const Collider& c) {
+  return heapBytes(c.planes);  // a mesh is shared with the caller: not the world's
+}
+}  // namespace
+
+MemoryUsage ParticleWorld::memoryUsage() const {
+  const Impl& m = *impl_;
+  MemoryUsage u;
+  u.particles = heapBytes(m.x, m.xPrev, m.xHome, m.corr, m.v, m.vSub, m.xStart) +
+                heapBytes(m.mass, m.invMassBase, m.w, m.radius, m.owner, m.rigidOf, m.hashActive,
+                          m.mayFit, m.contactCorr);
+  u.constraints =
+      heapBytes(m.distances, m.distanceSlot, m.distanceHot, m.volumes, m.attachments, m.shapes,
+                m.shapeIdx, m.shapeRest, m.generals, m.generalIdx) +
+      heapBytes(m.groups, m.ignoredPairs, m.slotDense, m.colliders, m.proxies, m.proxyAttachments,
+                m.joints, m.bodies, m.broken, m.genX, m.genGrad, m.genW) +
+      m.groupSlots.memoryBytes() + m.colliderSlots.memoryBytes() + m.proxySlots.memoryBytes() +
+      m.jointSlots.memoryBytes();
+  for (const ColliderRec& c : m.colliders) u.constraints += colliderBytes(c.collider);
+  for (const ProxyRec& p : m.proxies) {
+    u.constraints += heapBytes(p.shapes);
+    for (const Collider& c : p.shapes) u.constraints += colliderBytes(c);
+  }
+  for (const BodyJointC& j : m.joints) u.constraints += heapBytes(j.a.rest, j.b.rest);
+  u.contacts =
+      m.hash.memoryBytes() +
+      heapBytes(m.pairs, m.pairChunks, m.statics, m.active, m.sensorPairs, m.sensorStatics,
+                m.sensorProxyCands, m.proxyCands, m.groupCentre, m.groupRadius) +
+      heapBytes(m.summaryAcc, m.summaryHead, m.summaries, m.contactsOfGroup, m.warmNormal,
+                m.warmFriction, m.warmStamp) +
+      heapBytes(m.islandParent, m.nodeSlot, m.contactIsland, m.islandNodes, m.islandFlag,
+                m.islandRef, m.islandElastic, m.islandA, m.islandB) +
+      heapBytes(m.nodeV, m.nodeW, m.nodeVe, m.nodeWe, m.proxyImpulseEntry, m.proxyImpulseElastic,
+                m.preMoved, m.preMovedGroups, m.contactNormalElastic, m.contactFrictionElastic);
+  for (const auto& chunk : m.pairChunks) u.contacts += heapBytes(chunk);
+  u.other = heapBytes(m.sweep, m.sweepRanges, m.sweepPhases, m.boundsOfGroup, m.boundsStamp,
+                      m.compactShift, m.compactDense, m.report.quarantined);
+  return u;
+}
+
 std::span<const Vec3> ParticleWorld::positions(GroupHandle g) const {
   return ofGroup(impl_->x, impl_->group(g));
 }

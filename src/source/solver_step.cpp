@@ -22,7 +22,6 @@ const StepReport& ParticleWorld::step(float dt) {
     m.updateProxyInertia(pr);
   }
   std::copy(m.x.begin(), m.x.end(), m.xStart.begin());
-  std::copy(m.v.begin(), m.v.end(), m.vStart.begin());
   const float h = dt / static_cast<float>(m.settings.substeps);
   m.lastH = h;
   m.findCandidates(dt);

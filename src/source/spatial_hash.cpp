@@ -39,16 +39,24 @@ void SpatialHash::build(std::span<const Vec3> x, std::span<const std::uint8_t> a
     const Vec3 s = x[i] * invCell_;
     cell_[i] = Eigen::Vector3i(cellIndex(s.x()), cellIndex(s.y()), cellIndex(s.z()));
     bucket_[i] = bucketOf(cell_[i].x(), cell_[i].y(), cell_[i].z());
-    ++bucketStart_[bucket_[i] + 1];
+    ++bucketStart_[bucket_[i]];
   }
-  for (std::uint32_t b = 0; b < table; ++b) bucketStart_[b + 1] += bucketStart_[b];
-  // Stable counting sort: a moving cursor per bucket, particles in index order.
-  std::vector<std::uint32_t>& cursor = scratch_;
-  cursor.assign(bucketStart_.begin(), bucketStart_.end() - 1);
-  for (std::size_t i = 0; i < n; ++i) {
+  // Inclusive prefix sums: bucketStart_[b] is where bucket b ends (and [table], the total, where
+  // the last one does).
+  for (std::uint32_t b = 1; b <= table; ++b) bucketStart_[b] += bucketStart_[b - 1];
+  // Stable counting sort without a cursor array: particles in descending index order, each put
+  // just below its bucket's end, which walks each bucket's end down to its start. Every bucket
+  // ends up holding its particles in ascending index order, [bucketStart_[b], bucketStart_[b+1]).
+  for (std::size_t i = n; i-- > 0;) {
     if (bucket_[i] == ~0u) continue;
-    sorted_[cursor[bucket_[i]]++] = static_cast<std::uint32_t>(i);
+    sorted_[--bucketStart_[bucket_[i]]] = static_cast<std::uint32_t>(i);
   }
+}
+
+std::size_t SpatialHash::memoryBytes() const {
+  return (bucketStart_.capacity() + sorted_.capacity() + bucket_.capacity()) *
+             sizeof(std::uint32_t) +
+         cell_.capacity() * sizeof(Eigen::Vector3i);
 }
 
 }  // namespace chimera::pbd::detail

@@ -33,6 +33,9 @@ class SpatialHash {
                  std::uint32_t aBegin, std::uint32_t aEnd, Accept&& accept,
                  std::vector<CandidatePair>& out) const;
 
+  /// Heap bytes of the hash's arrays (capacities).
+  std::size_t memoryBytes() const;
+
  private:
   std::uint32_t bucketOf(int ix, int iy, int iz) const {
     const std::uint32_t h = static_cast<std::uint32_t>(ix) * 73856093u ^
@@ -47,7 +50,6 @@ class SpatialHash {
   std::vector<std::uint32_t> sorted_;       // particle indices by bucket
   std::vector<Eigen::Vector3i> cell_;       // cell coordinates per particle
   std::vector<std::uint32_t> bucket_;       // bucket per particle (~0u when inactive)
-  std::vector<std::uint32_t> scratch_;      // counting-sort cursors
 };
 
 template <class Accept>

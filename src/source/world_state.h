@@ -251,7 +251,7 @@ struct ParticleWorld::Impl {
   // come from it, so rounding of the positions never turns into momentum.
   // xHome: where the particle would be without this sub-step's motion (x*, moved by the
   // velocity-free parts of contact corrections); overlaps there are old overlaps.
-  std::vector<Vec3> x, xPrev, xHome, corr, v, vSub, xStart, vStart;
+  std::vector<Vec3> x, xPrev, xHome, corr, v, vSub, xStart;
   // invMassBase: the inverse mass as defined (0 when pinned). w: the one the solver uses, equal
   // to invMassBase except 0 while the group is quarantined (setPositions / setVelocities
   // restore it).
@@ -393,10 +393,14 @@ struct ParticleWorld::Impl {
   // The velocity pass's energy guard (energy_guard.cpp): contact islands over nodes (free
   // particles, rigid clusters, proxies), and the state each node entered the pass with.
   std::vector<Vec3> contactCorr;  // the sub-step's contact corrections per particle, m
-  std::vector<std::uint32_t> islandParent, contactIsland, islandNodes;
-  std::vector<std::uint8_t> islandFlag;  // per root node: 1 = re-solve, 2 = driven (kinematic)
+  // Per node: the union-find parent, and the node's slot (kNone: no contact touches it). The
+  // nodes in contact, in the order the contacts touch them, are islandNodes; the arrays after
+  // it are per slot (an island's values at its root's slot), so they are as long as the nodes
+  // in contact, not as the world. contactIsland: per contact, its island's root slot.
+  std::vector<std::uint32_t> islandParent, nodeSlot, contactIsland, islandNodes;
+  std::vector<std::uint8_t> islandFlag;  // per root slot: 1 = re-solve, 2 = driven (kinematic)
   std::vector<double> islandRef, islandElastic, islandA, islandB;
-  std::vector<Vec3> nodeV, nodeW, nodeVe, nodeWe;  // entry and elastic velocities per node
+  std::vector<Vec3> nodeV, nodeW, nodeVe, nodeWe;  // entry and elastic velocities per slot
   std::vector<ProxyImpulse> proxyImpulseEntry, proxyImpulseElastic;
   // Pre-stabilisation: deformable groups an iteration moved (flag per dense group, and a list).
   std::vector<std::uint8_t> preMoved;

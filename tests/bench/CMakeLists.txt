@@ -23,8 +23,8 @@ chimera_target_options(chimera_bench)
 target_compile_options(chimera_bench PRIVATE -O3)
 
 # Keeps the benchmarks from rotting: every benchmark once, briefly, without the large sizes
-# (the switch storm at 100 bodies, not 1000).
+# (the switch storm at 100 bodies, not 1000; not the 10,000-body piles, minutes of settling).
 add_test(NAME chimera_bench_smoke
          COMMAND chimera_bench --benchmark_min_time=0.001
-                 "--benchmark_filter=-(/(32|100000)(/|$)|BM_SwitchStorm/1000/)")
+                 "--benchmark_filter=-(/(32|100000)(/|$)|BM_SwitchStorm/1000/|BM_(BulletPlain|HybridAllRigid|HybridMixed|HybridAllRigidPaired)/10000/)")
 set_tests_properties(chimera_bench_smoke PROPERTIES TIMEOUT 120 LABELS bench)

@@ -83,6 +83,9 @@ void BM_ClusterStep(benchmark::State& state) {
   world.addGroup(bridge::rigidToCluster(*b.cluster, resting));
   for (auto _ : state) world.step(1.0f / 60.0f);
   state.counters["particles"] = double(b.cluster->size());
+  // The particle world's heap bytes (every array's capacity) per particle.
+  state.counters["bytes_per_particle"] =
+      double(world.memoryUsage().total()) / double(world.particleCount());
 }
 BENCHMARK(BM_ClusterStep)->Arg(1000)->Unit(benchmark::kMicrosecond);
 

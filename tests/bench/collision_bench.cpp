@@ -123,6 +123,8 @@ void runCollisions(benchmark::State& state, std::int64_t count, int threads) {
   state.counters["wall_ns_per_particle_step"] = wallNs / (n * steps);
   state.counters["pairs_per_particle"] = pairs / (n * steps);
   state.counters["collider_contacts"] = colliderContacts / steps;
+  // The particle world's heap bytes (every array's capacity) per particle.
+  state.counters["bytes_per_particle"] = double(scene.world.memoryUsage().total()) / n;
 }
 
 void BM_PbdParticleCollisions(benchmark::State& state) {

@@ -80,6 +80,9 @@ void runLattice(benchmark::State& state, int r, int threads) {
   // Projections per second of wall time, measured here (whatever clock the rate above uses).
   state.counters["wall_proj_per_s"] =
       constraints * kSubsteps * static_cast<double>(state.iterations()) / wallSeconds;
+  // The particle world's heap bytes (every array's capacity) per particle.
+  state.counters["bytes_per_particle"] =
+      static_cast<double>(world.memoryUsage().total()) / static_cast<double>(world.particleCount());
 }
 
 void BM_PbdDistanceLattice(benchmark::State& state) {

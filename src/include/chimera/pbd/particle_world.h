@@ -288,6 +288,19 @@ struct StepReport {
   std::span<const ContactSummary> contacts;
 };
 
+/// Heap bytes a ParticleWorld holds, by kind of storage: the capacity (not the size) of every
+/// array times its element size, so reserved room counts. Triangle meshes of colliders (shared
+/// with the caller) and the thread pool's workers are not counted.
+struct MemoryUsage {
+  std::size_t particles = 0;    ///< Per-particle attributes (positions, velocities, masses, ...).
+  std::size_t constraints = 0;  ///< Constraints, shape members, groups, colliders, proxies, joints.
+  /// Contact storage: candidates, active contacts, warm starts, the spatial hash, the energy
+  /// guard's islands and node velocities, pre-stabilisation and contact summaries.
+  std::size_t contacts = 0;
+  std::size_t other = 0;  ///< The rest of the step scratch: the sweep copy, caches, the report.
+  std::size_t total() const { return particles + constraints + contacts + other; }
+};
+
 /// What a group carries from one step to the next besides its positions and velocities
 /// (HybridWorld's snapshots read and restore it): the state a rebuilt group would otherwise
 /// start without.
@@ -416,6 +429,9 @@ class ParticleWorld {
   std::uint32_t particleCount(GroupHandle g) const;
   /// Total live particles.
   std::uint32_t particleCount() const;
+  /// Heap bytes held by the world's arrays (MemoryUsage); divided by particleCount() it is the
+  /// bytes per particle of tests/bench. O(arrays), allocates nothing.
+  MemoryUsage memoryUsage() const;
   /// Current positions of the group's particles (m). Invalidated by addGroup/removeGroup.
   std::span<const Vec3> positions(GroupHandle g) const;
   std::span<const Vec3> velocities(GroupHandle g) const;

@@ -54,6 +54,10 @@ class SlotPool {
   std::uint32_t generation(std::uint32_t index) const { return slots_[index].generation; }
   // Slots ever acquired (alive or free).
   std::uint32_t size() const { return std::uint32_t(slots_.size()); }
+  // Heap bytes of the pool's arrays (capacities; ParticleWorld::memoryUsage).
+  std::size_t memoryBytes() const {
+    return slots_.capacity() * sizeof(Slot) + free_.capacity() * sizeof(std::uint32_t);
+  }
 
   // The whole state (snapshots): per slot its generation and liveness, and the free list in
   // the order acquire() pops it (from the back).
