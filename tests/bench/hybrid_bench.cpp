@@ -28,8 +28,8 @@ constexpr int kMixedSteps = 30;  // the particle step dominates: a shorter run o
 // /10000: the top layer (2.3 m) lands after ~0.6 s and the pile rests by ~1.5 s; 120 steps
 // (2 s) settle it (its largest speed then is the counter settled_max_speed), before Bullet's
 // deactivation (2 s below its sleeping thresholds) puts islands to sleep. Then 30 steps (0.5 s)
-// are timed: a Bullet step of this pile is ~0.2 s of CPU, so one repetition of the three
-// benchmarks settles and times in about a minute and a half, and three stay within minutes.
+// are timed: a Bullet step of this pile is 0.11-0.16 s of CPU, so a repetition of the plain or
+// all-rigid pile settles and times in about half a minute, and three stay within minutes.
 // The mixed pile settles all rigid, then every tenth box turns into particles and it settles
 // kScaleSwitchSettle steps more: a resting pile with 10 % clusters.
 constexpr int kScaleBodies = 10000;
