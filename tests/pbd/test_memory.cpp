@@ -4,6 +4,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <cstdio>
 #include <memory>
 
 #include "pbd_fixtures.h"
@@ -74,6 +75,8 @@ TEST(Memory, UsageIsTheHeapTheWorldHolds) {
     held = liveHeapBytes() - before;
     u = world->memoryUsage();
   }
+  std::printf("[ memory ] held %zu bytes, counted %zu (%.2f %%)\n", held, u.total(),
+              100.0 * double(u.total()) / double(held));
   ASSERT_GT(u.particles, 0u);
   ASSERT_GT(u.constraints, 0u);
   ASSERT_GT(u.contacts, 0u);
@@ -83,7 +86,8 @@ TEST(Memory, UsageIsTheHeapTheWorldHolds) {
   EXPECT_LE(u.total(), held);
   // And misses little: what it leaves out is the world's own records (ParticleWorld::Impl, a
   // few kB), malloc's 8-16 bytes of header per allocation (~100 arrays) and the page rounding of
-  // the mmapped ones (< 4 kB each, a few of them): 5 % of the ~2.5 MB held here plus 64 kB.
+  // the mmapped ones (< 4 kB each, a few of them): 5 % of the ~5.5 MB held here plus 64 kB
+  // (measured: 99.0 % counted).
   EXPECT_GE(double(u.total()), 0.95 * double(held) - 65536.0)
       << "held " << held << " bytes, counted " << u.total();
 }
