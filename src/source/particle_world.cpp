@@ -35,6 +35,10 @@ ParticleWorld::ParticleWorld(const WorldSettings& s) : impl_(std::make_unique<Im
   if (s.threads < 1 || s.threads > 256)
     fail("WorldSettings.threads must be in [1, 256], got ", s.threads);
   impl_->settings = s;
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+  // The distance sweep's AVX encoding where the CPU has it (same bits as SSE2's).
+  impl_->sweepAvx = __builtin_cpu_supports("avx") != 0;
+#endif
   if (s.threads > 1) impl_->pool = std::make_unique<ThreadPool>(s.threads);
 }
 
@@ -163,7 +167,8 @@ MemoryUsage ParticleWorld::memoryUsage() const {
                 heapBytes(m.mass, m.invMassBase, m.w, m.radius, m.owner, m.rigidOf, m.hashActive,
                           m.mayFit, m.contactCorr);
   u.constraints =
-      heapBytes(m.distances, m.distanceSlot, m.distanceHot, m.volumes, m.attachments, m.shapes,
+      heapBytes(m.distances, m.distanceSlot, m.hotOffA, m.hotOffB, m.hotRest, m.hotKa, m.hotKb,
+                m.hotInvDenom, m.hotLambda, m.sweepSegments, m.volumes, m.attachments, m.shapes,
                 m.shapeIdx, m.shapeRest, m.generals, m.generalIdx) +
       heapBytes(m.groups, m.ignoredPairs, m.slotDense, m.colliders, m.proxies, m.proxyAttachments,
                 m.joints, m.bodies, m.broken, m.genX, m.genGrad, m.genW) +
@@ -353,7 +358,7 @@ float ParticleWorld::distanceForce(GroupHandle g, std::uint32_t constraint) cons
   if (constraint >= rec.distances.count)
     fail("distanceForce: constraint ", constraint, " is out of range (the group has ",
          rec.distances.count, ")");
-  return std::fabs(impl_->distances[impl_->distanceSlot[rec.distances.first + constraint]].lambda) /
+  return std::fabs(impl_->lambdaOf(impl_->distanceSlot[rec.distances.first + constraint])) /
          (impl_->lastH * impl_->lastH);
 }
 
