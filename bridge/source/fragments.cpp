@@ -23,8 +23,7 @@ std::uint32_t findRoot(std::vector<std::uint32_t>& parent, std::uint32_t i) {
 }
 
 Fragment makeFragment(const ClusterTemplate& t, std::vector<std::uint32_t> ids,
-                      std::span<const Vec3> x, std::span<const Vec3> v,
-                      const std::vector<bool>& broken) {
+                      std::span<const Vec3> x, std::span<const Vec3> v) {
   const float radius = t.settings.particleRadius;
   std::vector<Vec3> fx, fv;
   std::vector<float> fm;
@@ -82,11 +81,14 @@ Fragment makeFragment(const ClusterTemplate& t, std::vector<std::uint32_t> ids,
       for (std::uint32_t i : f.particles) ct->pieces.push_back(t.pieces[i]);
     ct->restOffsets = local;
     ct->masses = fm;
-    // Links inside the fragment, renumbered, rest lengths = their lengths at the split.
+    // Every link inside the fragment, renumbered, rest lengths = their lengths at the split:
+    // also the broken ones whose ends it still holds together (a crack that did not separate
+    // it). The fragment is a solid (a rigid body): turned to particles again it must hold its
+    // shape, not fold along cracks that no longer exist for it (bridge/README.md, "Fragments
+    // are solid").
     std::vector<std::int64_t> newIndex(t.size(), -1);
     for (std::size_t k = 0; k < f.particles.size(); ++k) newIndex[f.particles[k]] = std::int64_t(k);
     for (std::size_t l = 0; l < t.links.size(); ++l) {
-      if (broken[l]) continue;
       const std::int64_t a = newIndex[t.links[l].a], b = newIndex[t.links[l].b];
       if (a < 0 || b < 0) continue;
       ct->links.push_back({std::uint32_t(a), std::uint32_t(b), (local[a] - local[b]).norm(),
@@ -192,7 +194,7 @@ std::vector<Fragment> splitFragments(const ClusterTemplate& t, std::span<const V
   for (const auto& c : comps) anyLarge = anyLarge || c.size() >= minSize;
   for (auto& c : comps) {
     const bool small = c.size() < minSize && (debris || (minSize > 1 && anyLarge));
-    out.push_back(makeFragment(t, std::move(c), x, v, broken));
+    out.push_back(makeFragment(t, std::move(c), x, v));
     out.back().debris = small;
   }
   return out;

@@ -277,6 +277,15 @@ bool HybridWorld::Impl::toParticles(std::uint32_t index, SwitchCause cause) {
 bool HybridWorld::Impl::toRigid(std::uint32_t index, SwitchCause cause) {
   Body& b = bodies[index];
   SwitchEvent e = switchEvent(idOf(index), Representation::Particles, Representation::Rigid, cause);
+  // A cracked body keeps the shape its cracks left; one whose pieces have come apart since its
+  // links broke (a piece merged back at the fracture, then drifted off) fractures now, when its
+  // fracture policy is on (hybrid/README.md, "Cracked bodies").
+  if (b.joints == 0 && cracked(b) && reshapeCracked(index) == Reshape::Apart &&
+      b.def.policies.fracture.enabled) {
+    const std::size_t before = fractureEvents.size();
+    fracture(index);
+    return fractureEvents.size() > before;
+  }
   try {
     bridge::FitOptions fit;
     fit.warmStart = b.particle.pose.orientation;
@@ -328,6 +337,67 @@ bool HybridWorld::Impl::toRigid(std::uint32_t index, SwitchCause cause) {
   return true;
 }
 
+void HybridWorld::Impl::keepHullClear(bridge::Fragment& f, std::span<const Vec3> x, float radius,
+                                      pbd::GroupHandle self) const {
+  if (f.shape.type != bridge::ShapeType::ConvexHull || !f.cluster) return;
+  Aabb box;
+  for (std::uint32_t i : f.particles) {
+    box.min = box.min.cwiseMin(x[i]);
+    box.max = box.max.cwiseMax(x[i]);
+  }
+  const float depth =
+      deepestCoveredParticle(f.shape, f.state.pose(), inflate(box, 2.0f * radius), self);
+  if (!(depth > kCoverTolerance * radius)) return;
+  std::vector<bridge::ShapeChild> balls;
+  for (const Vec3& q : f.cluster->restOffsets)
+    balls.push_back({Pose{q, Quat::Identity()}, bridge::ShapeDesc::sphere(radius)});
+  f.shape = bridge::ShapeDesc::compound(std::move(balls));
+}
+
+bool HybridWorld::Impl::cracked(const Body& b) const {
+  if (!b.cluster || !b.cluster->settings.breakable) return false;
+  for (std::uint32_t l = 0; l < b.cluster->links.size(); ++l)
+    if (particles.isBroken(b.particle.group, l)) return true;
+  return false;
+}
+
+HybridWorld::Impl::Reshape HybridWorld::Impl::reshapeCracked(std::uint32_t index) {
+  Body& b = bodies[index];
+  const pbd::GroupHandle g = b.particle.group;
+  scratch.clear();
+  for (std::uint32_t l = 0; l < b.cluster->links.size(); ++l)
+    if (particles.isBroken(g, l)) scratch.push_back(l);
+  if (scratch.empty()) return Reshape::Unchanged;
+  std::vector<bridge::Fragment> pieces;
+  bridge::BulletShape shape;
+  try {
+    pieces = bridge::splitFragments(*b.cluster, particles.positions(g), particles.velocities(g),
+                                    scratch);
+    if (pieces.size() > 1) return Reshape::Apart;
+    if (pieces.size() != 1 || pieces[0].debris || !pieces[0].cluster) return Reshape::Unchanged;
+    keepHullClear(pieces[0], particles.positions(g), b.cluster->settings.particleRadius, g);
+    shape = bridge::makeBulletShape(pieces[0].shape);
+  } catch (const Error&) {
+    return Reshape::Unchanged;
+  }
+  // The body becomes the solid its particles form now (as a fragment would): that shape, its
+  // cracks closed where they are, the particle-exact inertia in its principal frame, so the
+  // rigid fit that follows moves no particle (the undamaged shape would pull them back, and the
+  // body into its neighbours or the ground).
+  const bridge::Fragment& f = pieces[0];
+  b.rigid.body->setCollisionShape(shape.get());
+  b.rigid.shape = std::move(shape);
+  b.rigid.localInertia = f.state.inertia;
+  b.rigid.body->setMassProps(b.def.mass, detail::bt(f.state.inertia));
+  b.rigid.body->updateInertiaTensor();
+  detail::configureCcd(*b.rigid.body, b.def.ccd, settings.autoCcd, settings.ccdMotion);
+  b.def.shape = f.shape;
+  b.def.clusterTemplate = f.cluster;
+  b.cluster = f.cluster;
+  b.particle.pose = f.state.pose();
+  return Reshape::Reshaped;
+}
+
 void HybridWorld::Impl::fracture(std::uint32_t index) {
   Body& parent = bodies[index];
   // Held here: the parent's slot is released below, and fragments' templates are not cached.
@@ -362,23 +432,16 @@ void HybridWorld::Impl::fracture(std::uint32_t index) {
   // hull at once and that overlap would become energy (the showcase: a column 18 cm deep in the
   // base's hull left at 2.5 m/s, +15 J in a step). Such a fragment collides as the union of its
   // particle spheres, exactly the space its particles held (hybrid/README.md, "Switching").
-  {
-    const auto x = particles.positions(parentGroup);
-    const float radius = t.settings.particleRadius;
-    for (bridge::Fragment& f : fragments) {
-      if (f.debris || f.shape.type != bridge::ShapeType::ConvexHull) continue;
-      Aabb box;
-      for (std::uint32_t i : f.particles) {
-        box.min = box.min.cwiseMin(x[i]);
-        box.max = box.max.cwiseMax(x[i]);
-      }
-      const float depth =
-          deepestCoveredParticle(f.shape, f.state.pose(), inflate(box, 2.0f * radius), parentGroup);
-      if (!(depth > kCoverTolerance * radius)) continue;
-      std::vector<bridge::ShapeChild> balls;
-      for (const Vec3& q : f.cluster->restOffsets)
-        balls.push_back({Pose{q, Quat::Identity()}, bridge::ShapeDesc::sphere(radius)});
-      f.shape = bridge::ShapeDesc::compound(std::move(balls));
+  for (bridge::Fragment& f : fragments) {
+    if (f.debris) continue;
+    keepHullClear(f, particles.positions(parentGroup), t.settings.particleRadius, parentGroup);
+    // Fragments do not fracture again (their fracture policy is off): links that could still
+    // break would let a fragment turned to particles fold along them, never to come back to
+    // rest as the solid it was (the showcase's fragments ended as puddles of particles).
+    if (f.cluster && f.cluster->settings.breakable) {
+      auto solid = std::make_shared<bridge::ClusterTemplate>(*f.cluster);
+      solid->settings.breakable = false;
+      f.cluster = std::move(solid);
     }
   }
   // Debris pieces become particle groups of their own: their particles' state, read before

@@ -359,6 +359,16 @@ struct HybridWorld::Impl {
   bool toParticles(std::uint32_t index, SwitchCause cause);
   bool toRigid(std::uint32_t index, SwitchCause cause);
   void fracture(std::uint32_t index);
+  // A hull fragment that would cover another body's particles collides as its particles'
+  // spheres instead (switching.cpp).
+  void keepHullClear(bridge::Fragment& f, std::span<const Vec3> x, float radius,
+                     pbd::GroupHandle self) const;
+  // A particle body with a broken link (switching.cpp).
+  bool cracked(const detail::Body& b) const;
+  // Before a cracked body turns rigid: its template and rigid shape become the solid its
+  // particles form now, when they still hold together (switching.cpp).
+  enum class Reshape : std::uint8_t { Reshaped, Apart, Unchanged };
+  Reshape reshapeCracked(std::uint32_t index);
 
   // ---- coupling, stages 3 and 5 (coupling.cpp) ----
   void stageGather();

@@ -8,7 +8,8 @@ add_executable(chimera_demos_tests
   test_comparison.cpp
   test_frames.cpp
   test_viewer_interaction.cpp
-  test_penetration.cpp)
+  test_penetration.cpp
+  test_showcase.cpp)
 target_link_libraries(chimera_demos_tests PRIVATE chimera_compare chimera_interaction
                       nlohmann_json::nlohmann_json
                       GTest::gtest_main)

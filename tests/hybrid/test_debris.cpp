@@ -173,6 +173,104 @@ TEST(Debris, MergeModeKeepsTheCornerOnTheBrick) {
   EXPECT_TRUE(r.w.contains(r.brick));
 }
 
+// A cracked body whose piece has come apart since the fracture fractures when it turns rigid
+// (hybrid/README.md, "Cracked bodies"). The brick of the test above: its corner's weak links
+// broke, the corner merged back at the fracture (it was still next to the brick), then the spin
+// carried it off on its broken links. Asked to turn rigid after those 60 steps, the brick
+// fractures instead: the brick as one rigid fragment and the corner as debris, momenta across
+// it to 1e-5 relative (as expectCornerAsDebris), rather than a rigid body whose undamaged shape
+// would pull the corner back from where it flew.
+TEST(Fracture, ACrackedBodyWhosePieceFlewOffFracturesWhenItTurnsRigid) {
+  DebrisRun r;
+  r.brick = r.w.createBody(spinningBrick(Vec3(0, 10, 0), bridge::SmallFragments::Merge));
+  const std::size_t corner = cornerPieceSize(r.w, r.brick);
+  const double cornerMass = cornerPieceMass(r.w, r.brick);
+  runToFracture(r);
+  ASSERT_TRUE(r.fractures.empty());
+  r.w.requestSwitch(r.brick, Representation::Rigid);
+  const HybridStepReport& rep = r.w.step();
+  EXPECT_TRUE(rep.switches.empty());
+  ASSERT_EQ(rep.fractures.size(), 1u);
+  expectCornerAsDebris(rep.fractures[0], corner, cornerMass);
+  EXPECT_FALSE(r.w.contains(r.brick));
+  EXPECT_EQ(r.w.representation(rep.fractures[0].fragments[0]), Representation::Rigid);
+}
+
+// A cracked body that holds together turns rigid in the shape its cracks left
+// (hybrid/README.md, "Cracked bodies"): a breakable box (0.4 m, 2 kg, distance network, links
+// break at 2 % strain) dropped in particles from 0.2 m onto the ground. The landing breaks 152
+// links without splitting it (from 0.5 m it splits); it comes to rest dented (1.4 mm RMS from
+// its undamaged shape) and the rest policy turns it rigid at step 45. Its template and rigid
+// shape become the hull of its particles as they are (every original link kept, none broken),
+// so the rigid fit moves no particle (measured 1.4e-8 m RMS; bound 1e-5 m, against 5e-4 m for
+// the undamaged template), momenta carry over (the bridge's report, 1e-5 relative) without an
+// energy gain, and the rigid box stays where it rested: over the next second its centre moves
+// less than 2 mm (the contact allowance; measured 0.18 mm) and it does not start moving
+// (< 1 cm/s; measured 3.8 mm/s, the settling of Bullet's contacts).
+TEST(Fracture, ACrackedBodyThatHoldsTogetherTurnsRigidInItsDentedShape) {
+  HybridWorld w;
+  w.addStaticPlane(Vec3::UnitY(), 0.0f);
+  BodyDef d = boxDef(Vec3::Constant(0.2f), 2.0f, Vec3(0, 0.4f, 0), Representation::Particles);
+  d.cluster.model = bridge::ClusterModel::DistanceNetwork;
+  d.cluster.breakable = true;
+  d.cluster.breakStrain = 0.02f;
+  d.policies.fracture.enabled = true;
+  d.policies.rest.enabled = true;
+  const BodyId box = w.createBody(d);
+  const auto before = w.clusterTemplate(box);
+  std::uint32_t broken = 0;
+  double undamaged = 0.0;
+  int fractures = 0, at = -1;
+  SwitchEvent e;
+  for (int i = 0; i < 300 && at < 0 && w.contains(box); ++i) {
+    if (w.representation(box) == Representation::Particles) {
+      const pbd::GroupHandle g = w.particleGroup(box);
+      broken = 0;
+      for (std::uint32_t l = 0; l < before->links.size(); ++l)
+        broken += w.particleWorld().isBroken(g, l);
+      undamaged = bridge::clusterToRigid(*before, w.particleWorld().positions(g),
+                                         w.particleWorld().velocities(g))
+                      .report.rmsFitDistance;
+    }
+    const HybridStepReport& rep = w.step();
+    fractures += int(rep.fractures.size());
+    for (const SwitchEvent& s : rep.switches)
+      if (s.body == box) {
+        e = s;
+        at = i;
+      }
+  }
+  std::printf(
+      "[ cracked ] %u broken links, %d fractures; rest switch at step %d: fit RMS %.3g m "
+      "(undamaged shape %.3g m)\n",
+      broken, fractures, at, e.report.rmsFitDistance, undamaged);
+  ASSERT_EQ(fractures, 0) << "the box split: choose a gentler drop";
+  ASSERT_GT(broken, 0u) << "the landing broke no link: choose a harder drop";
+  ASSERT_GE(at, 0) << "the box never came to rest";
+  EXPECT_EQ(e.cause, SwitchCause::Rest);
+  EXPECT_GT(undamaged, 5e-4);
+  EXPECT_LT(e.report.rmsFitDistance, 1e-5);
+  EXPECT_LE((e.report.linearMomentumAfter - e.report.linearMomentumBefore).norm(),
+            1e-5 * std::max(1e-3, e.report.linearMomentumBefore.norm()));
+  EXPECT_FALSE(e.report.energyGained);
+  const auto after = w.clusterTemplate(box);
+  ASSERT_NE(after, before);
+  EXPECT_EQ(after->shape.type, bridge::ShapeType::ConvexHull);
+  EXPECT_EQ(after->size(), before->size());
+  EXPECT_EQ(after->links.size(), before->links.size());
+  const Vec3 rested = w.transform(box).position;
+  float fastest = 0.0f, moved = 0.0f;
+  for (int i = 0; i < 60; ++i) {
+    w.step();
+    fastest = std::max(fastest, w.linearVelocity(box).norm());
+    moved = std::max(moved, (w.transform(box).position - rested).norm());
+  }
+  std::printf("[ cracked ] after the switch: moved %.3g m, fastest %.3g m/s\n", moved, fastest);
+  EXPECT_EQ(w.representation(box), Representation::Rigid);
+  EXPECT_LT(moved, 2e-3f);
+  EXPECT_LT(fastest, 0.01f);
+}
+
 // Merge mode, a piece that has already flown apart (issue 9, point 2): the same brick spinning at
 // 150 rad/s instead of 15. The corner's weak links break in the first sub-steps and by the end of
 // that step every one of them is longer than its rest length plus a particle diameter (the

@@ -18,7 +18,9 @@ struct Fragment {
   RigidState state;
   ShapeDesc shape;  ///< Convex hull of the particles (margin = particle radius); a sphere of
                     ///< the particle radius for a single particle.
-  /// Template for turning the fragment back into particles; null when the fragment is flat
+  /// Template for turning the fragment back into particles (every link between its particles,
+  /// broken ones inside it included, rest length = length at the split: a solid); null when the
+  /// fragment is flat
   /// (fewer than 4 particles, or coplanar), whose inertia then includes each particle's solid
   /// sphere inertia 2/5 m r^2 so the rigid body is well posed.
   std::shared_ptr<const ClusterTemplate> cluster;
