@@ -102,12 +102,13 @@ void HybridWorld::Impl::policyRest() {
     speed = std::sqrt(speed);
     // Hysteresis (Mercier-Aubin et al. 2022): count below the thresholds, reset above twice
     // them, hold in between.
-    // A cracked body (a broken link) is judged by its motion only: it comes to rest in the
-    // shape its cracks left, which is no longer its template's, and turns rigid in that shape
-    // (toRigid; hybrid/README.md, "Cracked bodies").
-    const bool broke = cracked(b);
-    const bool shapeHolds = rms < rp.residual || broke;
-    const bool shapeLost = rms > 2.0f * rp.residual && !broke;
+    // A cracked body (a broken link) or a distance network of hard links is judged by its
+    // motion only: it comes to rest in the shape its cracks or slack left, which is no longer
+    // its template's, and turns rigid in that shape (toRigid; hybrid/README.md, "Cracked
+    // bodies").
+    const bool keeps = keepsItsShape(b);
+    const bool shapeHolds = rms < rp.residual || keeps;
+    const bool shapeLost = rms > 2.0f * rp.residual && !keeps;
     const bool below = shapeHolds && rate < rp.strainRate && speed < rp.speed;
     const bool above = shapeLost || rate > 2.0f * rp.strainRate || speed > 2.0f * rp.speed;
     if (below)

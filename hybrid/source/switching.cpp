@@ -277,14 +277,26 @@ bool HybridWorld::Impl::toParticles(std::uint32_t index, SwitchCause cause) {
 bool HybridWorld::Impl::toRigid(std::uint32_t index, SwitchCause cause) {
   Body& b = bodies[index];
   SwitchEvent e = switchEvent(idOf(index), Representation::Particles, Representation::Rigid, cause);
-  // A cracked body keeps the shape its cracks left; one whose pieces have come apart since its
-  // links broke (a piece merged back at the fracture, then drifted off) fractures now, when its
-  // fracture policy is on (hybrid/README.md, "Cracked bodies").
-  if (b.joints == 0 && cracked(b) && reshapeCracked(index) == Reshape::Apart &&
-      b.def.policies.fracture.enabled) {
-    const std::size_t before = fractureEvents.size();
-    fracture(index);
-    return fractureEvents.size() > before;
+  // A cracked body, or a hard distance network bent out of its template's shape, keeps the
+  // shape it has; a cracked one whose pieces have come apart since its links broke (a piece
+  // merged back at the fracture, then drifted off) fractures now, when its fracture policy is
+  // on (hybrid/README.md, "Cracked bodies").
+  if (b.joints == 0 && keepsItsShape(b)) {
+    bool reshape = cracked(b);
+    if (!reshape) {
+      try {
+        reshape = bridge::clusterToRigid(*b.cluster, particles.positions(b.particle.group),
+                                         particles.velocities(b.particle.group))
+                      .report.rmsFitDistance > b.def.policies.rest.residual;
+      } catch (const Error&) {
+        reshape = false;  // non-finite: the conversion below refuses it
+      }
+    }
+    if (reshape && reshapeCracked(index) == Reshape::Apart && b.def.policies.fracture.enabled) {
+      const std::size_t before = fractureEvents.size();
+      fracture(index);
+      return fractureEvents.size() > before;
+    }
   }
   try {
     bridge::FitOptions fit;
@@ -361,13 +373,20 @@ bool HybridWorld::Impl::cracked(const Body& b) const {
   return false;
 }
 
+bool HybridWorld::Impl::keepsItsShape(const Body& b) const {
+  if (!b.cluster) return false;
+  const bridge::ClusterSettings& c = b.cluster->settings;
+  return (c.model == bridge::ClusterModel::DistanceNetwork && c.linkCompliance == 0.0f &&
+          !b.cluster->links.empty()) ||
+         cracked(b);
+}
+
 HybridWorld::Impl::Reshape HybridWorld::Impl::reshapeCracked(std::uint32_t index) {
   Body& b = bodies[index];
   const pbd::GroupHandle g = b.particle.group;
   scratch.clear();
   for (std::uint32_t l = 0; l < b.cluster->links.size(); ++l)
     if (particles.isBroken(g, l)) scratch.push_back(l);
-  if (scratch.empty()) return Reshape::Unchanged;
   std::vector<bridge::Fragment> pieces;
   bridge::BulletShape shape;
   try {

@@ -365,6 +365,9 @@ struct HybridWorld::Impl {
                      pbd::GroupHandle self) const;
   // A particle body with a broken link (switching.cpp).
   bool cracked(const detail::Body& b) const;
+  // A cracked body or a distance network of hard links: a shape away from its template is
+  // damage or slack, not elastic, and it turns rigid in the shape it has (switching.cpp).
+  bool keepsItsShape(const detail::Body& b) const;
   // Before a cracked body turns rigid: its template and rigid shape become the solid its
   // particles form now, when they still hold together (switching.cpp).
   enum class Reshape : std::uint8_t { Reshaped, Apart, Unchanged };

@@ -181,6 +181,14 @@ Collider Collider::convexHull(std::vector<Eigen::Vector4f> planes, const Pose& p
 }
 
 SurfacePoint closestSurface(const Collider& c, const Pose& pose, const Vec3& p, float maxDistance) {
+  if (c.type == ColliderType::Sphere) {
+    // A sphere's distance and normal do not depend on its orientation: no rotation to its frame
+    // and back (a compound proxy of particle spheres, a fragment's, asks this per particle per
+    // pre-stabilisation sweep: two of the three quaternion products per call).
+    const Vec3 d = p - pose.position;
+    const float len = d.norm();
+    return {len - c.radius, len > 0.0f ? Vec3(d / len) : Vec3(pose.orientation * Vec3::UnitY())};
+  }
   const Vec3 local = pose.orientation.conjugate() * (p - pose.position);
   const SurfacePoint s = localSurface(c, local, maxDistance);
   return {s.distance, pose.orientation * s.normal};

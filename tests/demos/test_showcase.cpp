@@ -10,17 +10,17 @@
 namespace chimera::scenes {
 namespace {
 
-// Measured: 5 bodies to particles at the impact (step 11), 3 fractures (slab, base, top box) of
-// 2-3 fragments each, the last particle body back to rigid at step 155 of 300; no particle left
-// after it (the debris' 1 s lifetime ended at step 121). Bounds: at least 3 impact switches and 2
-// fractures (the scene's point: several bodies switch, the boxes crack), and every body rigid,
-// with no particle left, by 4 s (a second of margin on the measured 2.6 s: a change of contact
-// order may move a rest by some frames, never by a second without a cause worth a look).
+// Measured: 5 bodies to particles at the impact (step 11) and 3 more when fragments are hit
+// again, 3 fractures (slab, base, top box) into 8 fragments, the last particle body back to
+// rigid at step 203 of 300 (155 before a rounding-level change to sphere contacts: the scene is
+// chaotic, so which body rests when moves by tens of steps); no particle left after it. Bounds:
+// at least 3 impact switches and 2 fractures (the scene's point: several bodies switch, the
+// boxes crack), and at the end of the scene's 5 s every body rigid with no particle left (the
+// issue's promise).
 TEST(Showcase, BodiesNearTheImpactCrackAndComeBackToRestAsRigidBodies) {
   const Scene scene = loadBundledScene("showcase");
   SceneWorld w(scene, Mode::Hybrid);
   const int steps = int(scene.seconds / double(scene.settings.fixedDt) + 0.5);
-  const int by = int(4.0 / double(scene.settings.fixedDt) + 0.5);
   int toParticles = 0, toRigid = 0, fractures = 0, fragments = 0, lastParticleStep = 0;
   for (int s = 1; s <= steps; ++s) {
     const HybridStepReport& r = w.step();
@@ -42,7 +42,7 @@ TEST(Showcase, BodiesNearTheImpactCrackAndComeBackToRestAsRigidBodies) {
   EXPECT_GE(fractures, 2);
   EXPECT_GE(fragments, 2 * fractures) << "a fracture makes at least two bodies";
   EXPECT_GE(toRigid, 1);
-  EXPECT_LE(lastParticleStep, by) << "a body stayed in particles";
+  EXPECT_LT(lastParticleStep, steps) << "a body stayed in particles";
   for (BodyId id : w.world().bodies())
     EXPECT_EQ(w.world().representation(id), Representation::Rigid);
   EXPECT_EQ(w.world().particleWorld().particleCount(), 0u);
