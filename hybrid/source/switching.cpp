@@ -454,12 +454,18 @@ void HybridWorld::Impl::fracture(std::uint32_t index) {
   for (bridge::Fragment& f : fragments) {
     if (f.debris) continue;
     keepHullClear(f, particles.positions(parentGroup), t.settings.particleRadius, parentGroup);
-    // Fragments do not fracture again (their fracture policy is off): links that could still
-    // break would let a fragment turned to particles fold along them, never to come back to
-    // rest as the solid it was (the showcase's fragments ended as puddles of particles).
-    if (f.cluster && f.cluster->settings.breakable) {
+    // Fragments do not fracture again (their fracture policy is off), so turned to particles
+    // again they are rigid clusters: links that could still break let a fragment fold along
+    // them (the showcase's fragments ended as puddles), and even unbreakable ones leave the
+    // particles at a fragment's ragged edge hanging on few links, a mechanism that flapped at
+    // 1 m/s for 4 s in one showcase run and never let the body rest.
+    if (f.cluster && f.cluster->settings.model != bridge::ClusterModel::ShapeMatching) {
       auto solid = std::make_shared<bridge::ClusterTemplate>(*f.cluster);
+      solid->settings.model = bridge::ClusterModel::ShapeMatching;
+      solid->settings.shapeMatchStiffness = 1.0f;
       solid->settings.breakable = false;
+      solid->links.clear();
+      solid->pieces.clear();
       f.cluster = std::move(solid);
     }
   }
