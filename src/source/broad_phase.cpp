@@ -1,5 +1,6 @@
 // Broad phase: contact candidates once per step (particle pairs, colliders, rigid proxies).
 #include <algorithm>
+#include <bit>
 
 #include "world_state.h"
 
@@ -9,6 +10,14 @@ namespace {
 // First particles per chunk of the threaded pair search (fixed: the chunks, and so the merged
 // order, never depend on the thread count).
 constexpr std::uint32_t kPairGrain = 1024;
+
+bool sameBits(const Material& a, const Material& b) {
+  return std::bit_cast<std::uint32_t>(a.staticFriction) ==
+             std::bit_cast<std::uint32_t>(b.staticFriction) &&
+         std::bit_cast<std::uint32_t>(a.kineticFriction) ==
+             std::bit_cast<std::uint32_t>(b.kineticFriction) &&
+         std::bit_cast<std::uint32_t>(a.restitution) == std::bit_cast<std::uint32_t>(b.restitution);
+}
 }  // namespace
 
 void ParticleWorld::Impl::findCandidates(float dt) {
@@ -23,14 +32,30 @@ void ParticleWorld::Impl::findCandidates(float dt) {
   const float margin = settings.contactMargin + 2.0f * travel;
 
   pairs.clear();
-  // Pairs need two groups that collide with groups.
+  // Pairs need two groups that collide with groups. When all of those have one filter that
+  // collides with itself and no owner pairs are ignored, every pair of different groups is
+  // accepted: the test below then reads no group record (two random reads per candidate, a
+  // cache miss each in a world of 100k grains). The same for one material in the contacts.
   std::uint32_t colliding = 0;
-  for (const GroupRec& g : groups) colliding += g.collideGroups ? 1u : 0u;
+  bool oneFilter = true;
+  const CollisionFilter* first = nullptr;
+  oneMaterial = !groups.empty();
+  for (const GroupRec& g : groups) {
+    oneMaterial = oneMaterial && sameBits(g.material, groups.front().material);
+    if (!g.collideGroups) continue;
+    ++colliding;
+    if (first == nullptr) first = &g.filter;
+    oneFilter = oneFilter && g.filter == *first;
+  }
+  if (oneMaterial) sharedMaterial = groups.front().material;
+  const bool acceptAll =
+      oneFilter && first != nullptr && first->collides(*first) && ignoredPairs.empty();
   if (colliding > 1) {
     hash.build(x, hashActive, 2.0f * rmax + margin);
-    auto accept = [this](std::uint32_t a, std::uint32_t b) {
-      return owner[a] != owner[b] && (w[a] > 0.0f || w[b] > 0.0f) &&
-             groups[owner[a]].filter.collides(groups[owner[b]].filter) &&
+    auto accept = [this, acceptAll](std::uint32_t a, std::uint32_t b) {
+      if (owner[a] == owner[b] || !(w[a] > 0.0f || w[b] > 0.0f)) return false;
+      if (acceptAll) return true;
+      return groups[owner[a]].filter.collides(groups[owner[b]].filter) &&
              !ignored(groups[owner[a]].owner, groups[owner[b]].owner);
     };
     const std::uint32_t count = static_cast<std::uint32_t>(n);
@@ -139,16 +164,10 @@ void ParticleWorld::Impl::findCandidates(float dt) {
   const std::size_t candidates = pairs.size() + statics.size() + proxyCands.size();
   // Geometric growth: a pile that keeps settling finds a few more candidates now and then, and
   // an exact-size reallocation each time would allocate in steady steps.
-  if (candidates > warmStamp.capacity()) {
-    const std::size_t room = std::max(candidates, 2 * warmStamp.capacity());
-    warmNormal.reserve(room);
-    warmFriction.reserve(room);
-    warmStamp.reserve(room);
-  }
-  warmNormal.resize(candidates);
-  warmFriction.resize(candidates);
-  warmStamp.assign(candidates, 0u);
-  ++warmEpoch;  // makes every stamp stale
+  if (candidates > warmIndex.capacity())
+    warmIndex.reserve(std::max(candidates, 2 * warmIndex.capacity()));
+  warmIndex.resize(candidates);
+  warmPrev.clear();
 }
 
 }  // namespace chimera::pbd

@@ -50,10 +50,19 @@ inline bool clearlyApart(float squaredDistance, float contactDistance) {
 // than the ball (src/README.md, "Energy").
 void ParticleWorld::Impl::preStabilize() {
   if (preMoved.size() < groups.size()) preMoved.resize(groups.size(), 0);
+  // Pairs of two grains (kLoose) are left to the sub-steps: their overlap at a sub-step's start
+  // is resolved without velocity there too (separate()), and a grain has no links in which a
+  // squashed overlap could be stored. Sweeping them here made a settling pile cost 32 full
+  // sweeps per step (tests/bench/README.md, "Particle contacts").
+  preSlots.clear();
+  if (settings.preStabilizationIterations > 0)
+    for (std::uint32_t slot = 0; slot < pairs.size(); ++slot)
+      if (((mayFit[pairs[slot].a] & mayFit[pairs[slot].b]) & kLoose) == 0) preSlots.push_back(slot);
   for (int it = 0; it < settings.preStabilizationIterations; ++it) {
     if (it > 0) solveShapes();
     float deepest = 0.0f;
-    for (const detail::CandidatePair& p : pairs) {
+    for (const std::uint32_t slot : preSlots) {
+      const detail::CandidatePair& p = pairs[slot];
       const float ws = w[p.a] + w[p.b];
       const Vec3 d = x[p.a] - x[p.b];
       const float sq = d.squaredNorm();
@@ -102,7 +111,7 @@ void ParticleWorld::Impl::preStabilize() {
 // group with links or soft shape matching, not a rigid cluster (shape matching moves those),
 // and with every particle free (a pinned or attached body keeps the sweep's moves).
 void ParticleWorld::Impl::preStabilizeRigidly(std::uint32_t i) {
-  if (rigidOf[i] != kNone || !mayFit[i]) return;
+  if (rigidOf[i] != kNone || (mayFit[i] & kFitWhole) == 0) return;
   const std::uint32_t g = owner[i];
   if (preMoved[g] != 0) return;
   const GroupRec& rec = groups[g];
@@ -181,8 +190,8 @@ void ParticleWorld::Impl::solveContacts(float h) {
     const float old = std::clamp(radius[a] + radius[b] - (xHome[a] - xHome[b]).norm(), 0.0f, pen);
     separate(a, (pen * sa) * n, (old * sa) * n);
     separate(b, (-pen * sb) * n, (-old * sb) * n);
-    const Material& ma = groups[owner[a]].material;
-    const Material& mb = groups[owner[b]].material;
+    const Material& ma = materialOf(a);
+    const Material& mb = materialOf(b);
     const Vec3 rel = (x[a] - xPrev[a]) - (x[b] - xPrev[b]);
     const Vec3 tangential = rel - n.dot(rel) * n;
     const float vnBefore = n.dot(vSub[a] - vSub[b]);
@@ -220,7 +229,7 @@ void ParticleWorld::Impl::solveContacts(float h) {
             : std::clamp(radius[i] - closestSurface(col, col.pose, xHome[i], radius[i]).distance,
                          0.0f, pen);
     separate(i, pen * n, old * n);
-    const Material& m = groups[owner[i]].material;
+    const Material& m = materialOf(i);
     const Vec3 rel = x[i] - xPrev[i];
     const Vec3 tangential = rel - n.dot(rel) * n;
     Vec3 stick = Vec3::Zero();
@@ -263,7 +272,7 @@ void ParticleWorld::Impl::solveContacts(float h) {
     // Both sides take the positional impulse at the particle's corrected position, where the
     // velocity pass will see it on a rigid cluster.
     proxyCorrection(pr, x[i], (-(pen - old) / ws) * n, h);
-    const Material& m = groups[owner[i]].material;
+    const Material& m = materialOf(i);
     const Vec3 rel = (x[i] - xPrev[i]) - h * proxyVelocity(pr, point);
     const Vec3 tangential = rel - n.dot(rel) * n;
     const float vnBefore = n.dot(vSub[i] - proxyVelocity(pr, point));
@@ -356,7 +365,6 @@ void ParticleWorld::Impl::velocityPass(float h) {
     ct.vnBefore = ct.n.dot(rel);
   }
 
-  ++warmEpoch;
   if (!active.empty()) {
     islandsOfContacts();
     snapshotIslands(h);
@@ -372,11 +380,14 @@ void ParticleWorld::Impl::velocityPass(float h) {
       return static_cast<float>(k);
     };
     for (ActiveContact& ct : active) {
-      if (warmStamp[ct.slot] + 1 != warmEpoch || std::fabs(ct.vnBefore) > threshold) continue;
-      ct.normalImpulse = std::max(warmNormal[ct.slot], -ct.positionImpulse);
+      const std::uint32_t k = warmIndex[ct.slot];
+      if (k >= warmPrev.size() || warmPrev[k].slot != ct.slot || std::fabs(ct.vnBefore) > threshold)
+        continue;
+      const WarmContact& warm = warmPrev[k];
+      ct.normalImpulse = std::max(warm.normal, -ct.positionImpulse);
       const float limit =
           ct.kineticFriction * std::max(ct.positionImpulse + ct.normalImpulse, 0.0f);
-      Vec3 f = warmFriction[ct.slot] - ct.n.dot(warmFriction[ct.slot]) * ct.n;
+      Vec3 f = warm.friction - ct.n.dot(warm.friction) * ct.n;
       if (f.norm() > limit) f *= limit / f.norm();
       ct.frictionImpulse = f;
       const Vec3 impulse = ct.normalImpulse * ct.n + f;
@@ -465,10 +476,14 @@ void ParticleWorld::Impl::velocityPass(float h) {
     guardIslandEnergy(solve);
   }
 
-  for (const ActiveContact& ct : active) {
-    warmNormal[ct.slot] = ct.normalImpulse;
-    warmFriction[ct.slot] = ct.frictionImpulse;
-    warmStamp[ct.slot] = warmEpoch;
+  // Geometric growth, as the candidates' arrays: no allocation in steady steps.
+  if (active.size() > warmPrev.capacity())
+    warmPrev.reserve(std::max(active.size(), 2 * warmPrev.capacity()));
+  warmPrev.clear();
+  for (std::uint32_t q = 0; q < active.size(); ++q) {
+    const ActiveContact& ct = active[q];
+    warmPrev.push_back({ct.slot, ct.normalImpulse, ct.frictionImpulse});
+    warmIndex[ct.slot] = q;
   }
 
   for (std::uint32_t k = 0; k < shapes.size(); ++k) {

@@ -30,6 +30,8 @@ GroupHandle ParticleWorld::Impl::add(const GroupDef& def) {
   const bool mayFitGroup =
       (!def.distances.empty() || !def.shapeMatches.empty() || !def.volumes.empty()) &&
       def.attachments.empty();
+  const bool loose = def.distances.empty() && def.shapeMatches.empty() && def.volumes.empty() &&
+                     def.attachments.empty() && def.generals.empty();
   for (const ParticleDef& p : def.particles) {
     x.push_back(p.position);
     xPrev.push_back(p.position);
@@ -47,7 +49,8 @@ GroupHandle ParticleWorld::Impl::add(const GroupDef& def) {
     owner.push_back(dense);
     rigidOf.push_back(kNone);
     hashActive.push_back(def.collideWithGroups ? 1 : 0);
-    mayFit.push_back(mayFitGroup ? 1 : 0);
+    mayFit.push_back(
+        static_cast<std::uint8_t>((mayFitGroup ? kFitWhole : 0) | (loose ? kLoose : 0)));
   }
 
   rec.distances = {static_cast<std::uint32_t>(distances.size()),

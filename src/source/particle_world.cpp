@@ -184,12 +184,13 @@ MemoryUsage ParticleWorld::memoryUsage() const {
       m.hash.memoryBytes() +
       heapBytes(m.pairs, m.pairChunks, m.statics, m.active, m.sensorPairs, m.sensorStatics,
                 m.sensorProxyCands, m.proxyCands, m.groupCentre, m.groupRadius) +
-      heapBytes(m.summaryAcc, m.summaryHead, m.summaries, m.contactsOfGroup, m.warmNormal,
-                m.warmFriction, m.warmStamp) +
+      heapBytes(m.summaryAcc, m.summaryHead, m.summaries, m.contactsOfGroup, m.warmPrev,
+                m.warmIndex) +
       heapBytes(m.islandParent, m.nodeSlot, m.contactIsland, m.islandNodes, m.islandFlag,
                 m.islandRef, m.islandElastic, m.islandA, m.islandB) +
       heapBytes(m.nodeV, m.nodeW, m.nodeVe, m.nodeWe, m.proxyImpulseEntry, m.proxyImpulseElastic,
-                m.preMoved, m.preMovedGroups, m.contactNormalElastic, m.contactFrictionElastic);
+                m.preMoved, m.preMovedGroups, m.contactNormalElastic, m.contactFrictionElastic) +
+      heapBytes(m.preSlots);
   for (const auto& chunk : m.pairChunks) u.contacts += heapBytes(chunk);
   u.other = heapBytes(m.sweep, m.sweepRanges, m.sweepPhases, m.boundsOfGroup, m.boundsStamp,
                       m.compactShift, m.compactDense, m.report.quarantined);

@@ -260,10 +260,20 @@ struct ParticleWorld::Impl {
   std::vector<std::uint32_t> owner;      // dense group index
   std::vector<std::uint32_t> rigidOf;    // shape constraint index of a rigid cluster, or kNone
   std::vector<std::uint8_t> hashActive;  // enters the spatial hash
-  // Its group has links, shape matching or volumes and no attachments: pre-stabilisation may fit
-  // it as a whole (preStabilizeRigidly). Per particle so that the common "no" (a grain, a rigid
-  // cluster) is decided without reading the group's record.
+  // Flags per particle, so that pre-stabilisation decides without reading the group's record:
+  // kFitWhole, its group has links, shape matching or volumes and no attachments (it may be fitted
+  // as a whole, preStabilizeRigidly); kLoose, its group has no constraints of its own (a grain:
+  // pairs of two loose particles are left to the sub-steps, preStabilize).
+  static constexpr std::uint8_t kFitWhole = 1, kLoose = 2;
   std::vector<std::uint8_t> mayFit;
+  std::vector<std::uint32_t> preSlots;  // pre-stabilisation: the candidate slots it sweeps
+  // Found by each candidate search: every group has the same material, bit for bit (a pile of
+  // one sand): the contacts read it here instead of from two group records per contact.
+  bool oneMaterial = false;
+  Material sharedMaterial;
+  const Material& materialOf(std::uint32_t particle) const {
+    return oneMaterial ? sharedMaterial : groups[owner[particle]].material;
+  }
 
   // Constraints by type.
   std::vector<DistanceC> distances;         // each group's in its colour order
@@ -409,13 +419,19 @@ struct ParticleWorld::Impl {
     active.clear();
     ++activeVersion;
   }
-  // Warm starting of the velocity pass: the impulses each candidate contact ended the last
-  // sub-step with, valid when its stamp is the previous epoch. The epoch advances once per
-  // sub-step's velocity pass and once per candidate search (which makes every stamp stale).
-  std::vector<float> warmNormal;
-  std::vector<Vec3> warmFriction;
-  std::vector<std::uint32_t> warmStamp;
-  std::uint32_t warmEpoch = 0;
+  // Warm starting of the velocity pass: the impulses the last sub-step's contacts ended with,
+  // in their order (warmPrev), and per candidate slot the index its contact had there
+  // (warmIndex; any value for a slot that was not in contact: the slot stored at that index
+  // tells). warmPrev is emptied by each candidate search, so nothing carries over from the
+  // last step. Compact where a stamp and the impulses per candidate were 20 bytes a candidate,
+  // read and written at random (a cache miss each) by every contact of every sub-step.
+  struct WarmContact {
+    std::uint32_t slot;
+    float normal;
+    Vec3 friction;
+  };
+  std::vector<WarmContact> warmPrev;
+  std::vector<std::uint32_t> warmIndex;
   std::uint64_t guardedIslands = 0;  // islands whose restitution the guard scaled (diagnostics)
   // The velocity pass's energy guard (energy_guard.cpp): contact islands over nodes (free
   // particles, rigid clusters, proxies), and the state each node entered the pass with.
@@ -426,7 +442,7 @@ struct ParticleWorld::Impl {
   // in contact, not as the world. contactIsland: per contact, its island's root slot.
   std::vector<std::uint32_t> islandParent, nodeSlot, contactIsland, islandNodes;
   std::vector<std::uint32_t> bodyContacts;  // velocity pass: active contacts per rigid cluster
-  std::vector<std::uint8_t> islandFlag;  // per root slot: 1 = re-solve, 2 = driven (kinematic)
+  std::vector<std::uint8_t> islandFlag;     // per root slot: 1 = re-solve, 2 = driven (kinematic)
   std::vector<double> islandRef, islandElastic, islandA, islandB;
   std::vector<Vec3> nodeV, nodeW, nodeVe, nodeWe;  // entry and elastic velocities per slot
   std::vector<ProxyImpulse> proxyImpulseEntry, proxyImpulseElastic;

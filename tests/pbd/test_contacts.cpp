@@ -3,7 +3,9 @@
 // gain energy.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include "pbd_fixtures.h"
 
@@ -220,6 +222,43 @@ TEST(InitialOverlap, DoesNotInjectEnergy) {
   EXPECT_LT(world.kineticEnergy(g) + world.kineticEnergy(h), 1e-4f);  // was 0: none gained
   const Vec3 c = world.centerOfMass(g);
   EXPECT_GT(std::max({c.x() - 0.5f, c.y() - 0.5f, std::fabs(c.z()) - 0.5f}), 0.0f);  // out
+}
+
+// Grains (groups without constraints) created overlapping: pre-stabilisation leaves pairs of
+// two grains to the sub-steps, whose contacts resolve an overlap present at a sub-step's start
+// without velocity (src/README.md, "Contacts and friction"). 27 grains of radius 5 cm on a
+// lattice of 7 cm (each overlapping its neighbours by 3 cm), zero gravity, e = 1.
+TEST(InitialOverlap, GrainsSeparateWithoutGainingEnergy) {
+  WorldSettings s;
+  s.gravity = Vec3::Zero();
+  ParticleWorld world(s);
+  const float r = 0.05f, spacing = 0.07f;
+  std::vector<GroupHandle> grains;
+  GroupDef def;
+  def.material = material(0.5f, 1.0f);
+  def.particles.resize(1);
+  def.particles[0].radius = r;
+  for (int i = 0; i < 27; ++i) {
+    def.particles[0].position = spacing * Vec3(float(i % 3), float(i / 9), float((i / 3) % 3));
+    grains.push_back(world.addGroup(def));
+  }
+  float largest = 0.0f;
+  for (int step = 0; step < 60; ++step) {
+    world.step(kDt);
+    float e = 0.0f;
+    for (GroupHandle g : grains) e += world.kineticEnergy(g);
+    largest = std::max(largest, e);
+  }
+  // A correction counted as velocity would give 3 cm per sub-step, 18 m/s (~4 kJ in all); the
+  // rounding of a 3 cm move in single precision gives ~1e-9 m, 1e-6 m/s: ~1e-11 J for 27 kg.
+  EXPECT_LT(largest, 1e-6f);
+  float closest = 1.0f;
+  for (std::size_t a = 0; a < grains.size(); ++a)
+    for (std::size_t b = a + 1; b < grains.size(); ++b)
+      closest =
+          std::min(closest, (world.centerOfMass(grains[a]) - world.centerOfMass(grains[b])).norm());
+  // Apart: 0.1 mm is pre-stabilisation's own tolerance (WorldSettings).
+  EXPECT_GT(closest, 2.0f * r - 1e-4f);
 }
 
 TEST(Energy, FallingClusterDoesNotGainEnergyOnImpact) {
