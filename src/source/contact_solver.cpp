@@ -192,7 +192,13 @@ void ParticleWorld::Impl::solveContacts(float h) {
     separate(b, (-pen * sb) * n, (-old * sb) * n);
     const Material& ma = materialOf(a);
     const Material& mb = materialOf(b);
-    const Vec3 rel = (x[a] - xPrev[a]) - (x[b] - xPrev[b]);
+    // The sub-step's relative motion that becomes velocity: from xHome (x* plus the moves that
+    // resolved old overlaps, which give no velocity and so take no friction). From xPrev, the
+    // tangential part of a velocity-free separation by other contacts counted as a slip to
+    // stop, and static friction turned it into velocity: grains created overlapping a fifth
+    // of their diameter gained 8.5 J (InitialOverlap.GrainsSeparateWithoutGainingEnergy).
+    // Equal to xPrev wherever no old overlap was resolved.
+    const Vec3 rel = (x[a] - xHome[a]) - (x[b] - xHome[b]);
     const Vec3 tangential = rel - n.dot(rel) * n;
     const float vnBefore = n.dot(vSub[a] - vSub[b]);
     Vec3 stick = Vec3::Zero();  // the static friction's impulse on a, N s
