@@ -4,6 +4,7 @@ chimera_add_module(hybrid
   source/limits.cpp
   source/hybrid_world.cpp
   source/ccd_world.cpp
+  source/pair_cache.cpp
   source/bodies.cpp
   source/static_geometry.cpp
   source/contact_events.cpp

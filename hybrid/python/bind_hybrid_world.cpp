@@ -256,6 +256,7 @@ void bindHybridWorld(py::module_& m) {
       .def_readonly("write_back", &StepProfile::writeBack)
       .def_readonly("policies", &StepProfile::policies)
       .def_readonly("report", &StepProfile::report)
+      .def_readonly("ledger", &StepProfile::ledger)
       .def_readonly("total", &StepProfile::total);
   py::class_<EnergyLedger>(m, "EnergyLedger", R"doc(
 Where a step's energy went, J: the world's total energy (kinetic + potential -m g.x + elastic)

@@ -59,7 +59,35 @@ double HybridWorld::Impl::ledgerSample(const char* stage) {
     total += e;
   }
   for (const pbd::GroupHandle g : debrisGroups) total += groupEnergy(g);  // no body: no rise
+  ledgerLayout = nb;
   return total;
+}
+
+double HybridWorld::Impl::ledgerCommands(double before) {
+  // A step of switches only changed the switched bodies: the others' energies are the bits of
+  // the sample before stage 1 (a rise of exactly 0, never the largest), so re-evaluating the
+  // switched ones, in ascending slot order as the full sample would, gives the same entries and
+  // the same largest rise. Fractures and debris removal add and drop bodies and groups: those
+  // steps take the full sample.
+  if (!fractureEvents.empty() || report.debris.removedPieces > 0 || ledgerLayout != bodies.size())
+    return ledgerSample("commands");
+  ledgerChanged.clear();
+  for (const SwitchEvent& s : switchEvents) ledgerChanged.push_back(s.body.index);
+  std::sort(ledgerChanged.begin(), ledgerChanged.end());
+  ledgerChanged.erase(std::unique(ledgerChanged.begin(), ledgerChanged.end()), ledgerChanged.end());
+  EnergyLedger& l = report.energy;
+  double delta = 0.0;
+  for (std::uint32_t k : ledgerChanged) {
+    const double e = bodyEnergy(k);
+    if (bodies[k].alive && e - ledgerBody[k] > l.largestRise) {
+      l.largestRise = e - ledgerBody[k];
+      l.largestRiseBody = idOf(k);
+      l.largestRiseStage = "commands";
+    }
+    delta += e - ledgerBody[k];
+    ledgerBody[k] = e;
+  }
+  return before + delta;
 }
 
 }  // namespace chimera

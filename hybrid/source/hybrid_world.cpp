@@ -57,7 +57,10 @@ HybridWorld::Impl::Impl(const HybridSettings& s) : settings(s), particles(partic
   // Dynamic triangle-mesh bodies are btGImpactMeshShape: without its algorithm registered
   // they collide with nothing. Only GImpact pairs are affected (rigid parity is unchanged).
   btGImpactCollisionAlgorithm::registerAlgorithm(dispatcher.get());
-  broadphase = std::make_unique<btDbvtBroadphase>();
+  // Bullet's hashed pair cache, but removing a body visits only its own pairs (pair_cache.h):
+  // the same pair order, so still bit for bit the plain program.
+  pairCache = std::make_unique<detail::ProxyPairCache>();
+  broadphase = std::make_unique<btDbvtBroadphase>(pairCache.get());
   solver = std::make_unique<btSequentialImpulseConstraintSolver>();
   // Bullet's world with time-of-impact CCD (ccd_world.h): bodies without a ccd threshold
   // integrate exactly as in btDiscreteDynamicsWorld.

@@ -27,23 +27,40 @@ const HybridStepReport& HybridWorld::step() {
   };
   // The energy ledger samples the world where a stage can change its state; stages that did
   // nothing this step (no switch, no particle) reuse the previous sample.
+  // Its samples are timed apart (StepProfile::ledger): each is O(bodies and particles), a
+  // diagnostic's cost, not the stage's; the stage laps skip them.
   const bool ledger = w.settings.energyLedger;
   EnergyLedger& e = w.report.energy;
   double at = 0.0;
+  p.ledger = 0.0;
+  auto timed = [&](auto&& sample) {
+    const Clock::time_point t0 = Clock::now();
+    sample();
+    const Clock::time_point t1 = Clock::now();
+    p.ledger += std::chrono::duration<double, std::milli>(t1 - t0).count();
+    t += t1 - t0;  // the running stage's lap excludes the sample
+  };
   auto account = [&](double& into, const char* stage) {
-    const double now = w.ledgerSample(stage);
-    into = now - at;
-    at = now;
+    timed([&] {
+      const double now = w.ledgerSample(stage);
+      into = now - at;
+      at = now;
+    });
   };
   if (ledger) {
     e = EnergyLedger{};
-    e.start = at = w.ledgerSample(nullptr);
+    timed([&] { e.start = at = w.ledgerSample(nullptr); });
     e.external = w.ledgerValid ? e.start - w.ledgerEnd : 0.0;
   }
   w.stageCommands();
   if (ledger &&
       (!w.switchEvents.empty() || !w.fractureEvents.empty() || w.report.debris.removedPieces > 0))
-    account(e.commands, "commands");
+    timed([&] {
+      // Only the bodies stage 1 touched changed (energy_ledger.cpp): O(those), not O(world).
+      const double now = w.ledgerCommands(at);
+      e.commands = now - at;
+      at = now;
+    });
   lap(p.commands);
   w.stageRigidStep();
   if (ledger) account(e.rigidStep, "rigidStep");

@@ -11,13 +11,18 @@ using detail::fail;
 using detail::fromBt;
 using detail::inflate;
 using detail::overlap;
+using detail::TouchProbe;
 
 namespace {
 
 // Overlap, in particle radii, above which a hull fragment collides as its spheres (fracture()).
 constexpr float kCoverTolerance = 0.25f;
 
-// Any contact point of the probed body nearer than the slop.
+}  // namespace
+
+namespace detail {
+
+// Any contact point of the probed body nearer than the slop, and the nearest.
 struct TouchProbe : btCollisionWorld::ContactResultCallback {
   const btCollisionObject* self = nullptr;
   float slop = 0.0f;
@@ -42,6 +47,26 @@ struct TouchProbe : btCollisionWorld::ContactResultCallback {
   float closest = std::numeric_limits<float>::infinity();
   Vec3 towardOther = Vec3::Zero();  // unit direction from the probed body to its nearest contact
 };
+
+// The objects btCollisionWorld::contactTest would test the probed body against, in the order it
+// would (the broadphase's AABB query of the body's current bounds, the probe's filter, not
+// itself), so the caller can run the narrow phase pair by pair and stop once its answer is
+// decided.
+struct Candidates : btBroadphaseAabbCallback {
+  const btCollisionObject* self = nullptr;
+  const TouchProbe* probe = nullptr;
+  std::vector<const btCollisionObject*>* out = nullptr;
+  bool process(const btBroadphaseProxy* proxy) override {
+    const auto* o = static_cast<const btCollisionObject*>(proxy->m_clientObject);
+    if (o != self && probe->needsCollision(const_cast<btBroadphaseProxy*>(proxy)))
+      out->push_back(o);
+    return true;
+  }
+};
+
+}  // namespace detail
+
+namespace {
 
 // The event of a switch, its conversion figures filled in by the caller.
 SwitchEvent switchEvent(BodyId body, Representation from, Representation to, SwitchCause cause) {
@@ -199,13 +224,35 @@ void HybridWorld::Impl::queueSwitch(std::uint32_t index, Representation to, Swit
   b.pending.cause = cause;
 }
 
-bool HybridWorld::Impl::rigidTouching(btRigidBody& body, std::uint32_t self) const {
-  TouchProbe probe;
+void HybridWorld::Impl::probeContacts(btRigidBody& body, std::uint32_t self, TouchProbe& probe,
+                                      bool untilTouching) const {
+  // btCollisionWorld::contactTest tests every candidate; the same candidates in the same order,
+  // each through contactPairTest (the same closest-point algorithm and result), give the same
+  // answer, and the loop stops as soon as later pairs cannot change it: at the first contact
+  // nearer than the slop (touching), or at the first one at distance <= 0 (closeGap moves only
+  // a body whose nearest contact is in (0, slop)). A resting box decides on its first
+  // neighbour instead of running the narrow phase against all of them.
   probe.self = &body;
   probe.slop = settings.contactSlop;
   probe.m_collisionFilterGroup = int(bodies[self].def.filter.layer);  // what it collides with
   probe.m_collisionFilterMask = int(bodies[self].def.filter.mask);
-  world->contactTest(&body, probe);
+  probeCandidates.clear();
+  detail::Candidates c;
+  c.self = &body;
+  c.probe = &probe;
+  c.out = &probeCandidates;
+  btVector3 lo, hi;
+  body.getCollisionShape()->getAabb(body.getWorldTransform(), lo, hi);
+  world->getBroadphase()->aabbTest(lo, hi, c);
+  for (const btCollisionObject* other : probeCandidates) {
+    world->contactPairTest(&body, const_cast<btCollisionObject*>(other), probe);
+    if (untilTouching ? probe.touching : !(probe.closest > 0.0f)) return;
+  }
+}
+
+bool HybridWorld::Impl::rigidTouching(btRigidBody& body, std::uint32_t self) const {
+  TouchProbe probe;
+  probeContacts(body, self, probe, true);
   if (probe.touching) return true;
   btVector3 lo, hi;
   body.getAabb(lo, hi);
@@ -218,11 +265,7 @@ void HybridWorld::Impl::closeGap(btRigidBody& body, std::uint32_t self) const {
   // would hang that far above its support as a rigid body, and drop. A gap below the contact
   // slop is closed by moving the body onto its nearest static or rigid contact.
   TouchProbe probe;
-  probe.self = &body;
-  probe.slop = settings.contactSlop;
-  probe.m_collisionFilterGroup = int(bodies[self].def.filter.layer);
-  probe.m_collisionFilterMask = int(bodies[self].def.filter.mask);
-  world->contactTest(&body, probe);
+  probeContacts(body, self, probe, false);
   if (!(probe.closest > 0.0f && probe.closest < settings.contactSlop)) return;
   btTransform t = body.getWorldTransform();
   t.setOrigin(t.getOrigin() + detail::bt(probe.closest * probe.towardOther));

@@ -12,6 +12,7 @@
 
 #include "body_record.h"
 #include "ccd_world.h"
+#include "pair_cache.h"
 
 #include <btBulletDynamicsCommon.h>
 
@@ -96,6 +97,8 @@ inline pbd::Material particleMaterial(const Material& m) {
 }
 
 // Static geometry: a Bullet static body plus (for planes and boxes) a particle collider.
+struct TouchProbe;  // switching.cpp
+
 struct StaticGeometry {
   std::unique_ptr<btTriangleMesh> mesh;
   std::unique_ptr<btCollisionShape> shape;
@@ -199,6 +202,8 @@ struct HybridWorld::Impl {
   // Bullet, in construction order (destroyed in reverse, after the bodies leave the world).
   std::unique_ptr<btDefaultCollisionConfiguration> config;
   std::unique_ptr<btCollisionDispatcher> dispatcher;
+  // The broadphase's pair cache: Bullet's, with per-proxy pair lists (pair_cache.h).
+  std::unique_ptr<detail::ProxyPairCache> pairCache;
   std::unique_ptr<btBroadphaseInterface> broadphase;
   std::unique_ptr<btSequentialImpulseConstraintSolver> solver;
   std::unique_ptr<btDiscreteDynamicsWorld> world;
@@ -227,7 +232,12 @@ struct HybridWorld::Impl {
   // Samples the world's energy; returns the total, and when `stage` is set attributes each
   // body's rise since the previous sample to it.
   double ledgerSample(const char* stage);
-  std::vector<detail::Joint> joints;  // by slot; a removed joint is not alive
+  // The sample after stage 1, given the one before it: O(switched bodies) in a step of switches
+  // only, a full sample otherwise.
+  double ledgerCommands(double before);
+  std::size_t ledgerLayout = 0;              // bodies.size() at the last full sample
+  std::vector<std::uint32_t> ledgerChanged;  // ledgerCommands' scratch
+  std::vector<detail::Joint> joints;         // by slot; a removed joint is not alive
   chimera::detail::SlotPool<JointTag> jointSlots;
   std::size_t liveJoints = 0;
   // ---- joints (joints.cpp) ----
@@ -351,6 +361,11 @@ struct HybridWorld::Impl {
   // ---- switching, stage 1 (switching.cpp) ----
   void stageCommands();
   void queueSwitch(std::uint32_t index, Representation to, SwitchCause cause);
+  // Runs `probe` (switching.cpp) over the body's contact candidates, stopping once touching
+  // (untilTouching) or once a contact at distance <= 0 is found.
+  void probeContacts(btRigidBody& body, std::uint32_t self, detail::TouchProbe& probe,
+                     bool untilTouching) const;
+  mutable std::vector<const btCollisionObject*> probeCandidates;  // probeContacts' scratch
   bool rigidTouching(btRigidBody& body, std::uint32_t self) const;
   void closeGap(btRigidBody& body, std::uint32_t self) const;
   bool boundsTouchParticles(const Aabb& box, std::uint32_t self) const;

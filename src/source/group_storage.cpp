@@ -1,6 +1,7 @@
 // Group storage: adding and removing groups, each owning contiguous ranges of every array.
 #include <algorithm>
 #include <cmath>
+#include <initializer_list>
 #include <utility>
 
 #include "world_state.h"
@@ -30,25 +31,30 @@ GroupHandle ParticleWorld::Impl::add(const GroupDef& def) {
   const bool mayFitGroup =
       (!def.distances.empty() || !def.shapeMatches.empty() || !def.volumes.empty()) &&
       def.attachments.empty();
-  for (const ParticleDef& p : def.particles) {
-    x.push_back(p.position);
-    xPrev.push_back(p.position);
-    corr.push_back(Vec3::Zero());
-    xHome.push_back(p.position);
-    v.push_back(p.pinned ? Vec3::Zero() : p.velocity);
-    vSub.push_back(Vec3::Zero());
-    contactCorr.push_back(Vec3::Zero());
-    xStart.push_back(p.position);
-    mass.push_back(p.mass);
-    invMassBase.push_back(p.pinned ? 0.0f : 1.0f / p.mass);
-    w.push_back(invMassBase.back());
-    hotDirty = true;
-    radius.push_back(p.radius);
-    owner.push_back(dense);
-    rigidOf.push_back(kNone);
-    hashActive.push_back(def.collideWithGroups ? 1 : 0);
-    mayFit.push_back(mayFitGroup ? 1 : 0);
+  // One attribute array at a time (sized once, then written): a switch adds a 125-particle
+  // group, and 17 push_backs per particle were a quarter of a switch to particles.
+  const std::size_t end = std::size_t(base) + n;
+  for (std::vector<Vec3>* a : {&x, &xPrev, &xHome, &xStart, &v}) a->resize(end);
+  for (std::vector<float>* a : {&mass, &invMassBase, &w, &radius}) a->resize(end);
+  for (std::uint32_t i = 0; i < n; ++i) {
+    const ParticleDef& p = def.particles[i];
+    const std::size_t k = std::size_t(base) + i;
+    x[k] = p.position;
+    xPrev[k] = p.position;
+    xHome[k] = p.position;
+    xStart[k] = p.position;
+    v[k] = p.pinned ? Vec3::Zero() : p.velocity;
+    mass[k] = p.mass;
+    invMassBase[k] = p.pinned ? 0.0f : 1.0f / p.mass;
+    w[k] = invMassBase[k];
+    radius[k] = p.radius;
   }
+  for (std::vector<Vec3>* a : {&corr, &vSub, &contactCorr}) a->resize(end, Vec3::Zero());
+  owner.resize(end, dense);
+  rigidOf.resize(end, kNone);
+  hashActive.resize(end, def.collideWithGroups ? 1 : 0);
+  mayFit.resize(end, mayFitGroup ? 1 : 0);
+  if (n > 0) hotDirty = true;
 
   rec.distances = {static_cast<std::uint32_t>(distances.size()),
                    static_cast<std::uint32_t>(def.distances.size())};

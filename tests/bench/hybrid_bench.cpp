@@ -332,12 +332,14 @@ void BM_HybridMixed(benchmark::State& state) {
 
 // 100 switches a step in a 1000-body pile: bodies k, k+10, ... alternate representation. The
 // first 10 rounds turn every body into particles (125 each), the next 10 turn them back, so the
-// removals of groups come from a world of up to 125,000 particles.
+// removals of groups come from a world of up to 125,000 particles. `us_per_switch` is the
+// commands stage's wall time per switch (StepProfile::commands, which excludes the energy
+// ledger's samples: `ledger_ms_per_step`).
 void BM_SwitchStorm(benchmark::State& state) {
   std::vector<BodyId> ids;
   auto w = hybridPile(int(state.range(0)), 0, &ids);
   for (int s = 0; s < 60; ++s) w->step();  // into the pile first
-  double commands[2] = {0.0, 0.0}, switches[2] = {0.0, 0.0};
+  double commands[2] = {0.0, 0.0}, switches[2] = {0.0, 0.0}, ledger = 0.0;
   int round = 0;
   for (auto _ : state) {
     const int dir = (round / 10) % 2;  // 0: to particles, 1: to rigid
@@ -350,12 +352,15 @@ void BM_SwitchStorm(benchmark::State& state) {
     const HybridStepReport& rep = w->step();
     commands[dir] += rep.profile.commands;
     switches[dir] += double(rep.switches.size());
+    ledger += rep.profile.ledger;
   }
   const double all = switches[0] + switches[1];
   state.counters["us_per_switch"] = all > 0 ? 1e3 * (commands[0] + commands[1]) / all : 0.0;
   state.counters["us_to_particles"] = switches[0] > 0 ? 1e3 * commands[0] / switches[0] : 0.0;
   state.counters["us_to_rigid"] = switches[1] > 0 ? 1e3 * commands[1] / switches[1] : 0.0;
   state.counters["switches_per_step"] = all / double(state.iterations());
+  // The energy ledger's samples (on by default), which `commands` excludes: O(world) per step.
+  state.counters["ledger_ms_per_step"] = ledger / double(state.iterations());
 }
 
 BENCHMARK(BM_BulletPlain)->Arg(1000)->Iterations(3)->Unit(benchmark::kMillisecond);

@@ -21,8 +21,11 @@ add_executable(chimera_hybrid_tests
   test_joints.cpp
   test_contact_events.cpp
   test_debug_draw.cpp
-  test_snapshot.cpp)
+  test_snapshot.cpp
+  test_pair_cache.cpp)
 target_link_libraries(chimera_hybrid_tests PRIVATE chimera::hybrid GTest::gtest_main)
+# test_pair_cache.cpp tests an internal class of the module (hybrid/source/pair_cache.h).
+target_include_directories(chimera_hybrid_tests PRIVATE ${PROJECT_SOURCE_DIR}/hybrid/source)
 chimera_target_options(chimera_hybrid_tests)
 gtest_discover_tests(chimera_hybrid_tests DISCOVERY_TIMEOUT 60)
 

@@ -112,7 +112,10 @@ struct StepProfile {
   double writeBack = 0.0;     ///< 5. Proxy impulses onto Bullet bodies.
   double policies = 0.0;      ///< 6. Evaluate policies, queue switches.
   double report = 0.0;        ///< 7. Cluster poses, quarantine, events.
-  double total = 0.0;
+  /// The energy ledger's samples (HybridSettings::energyLedger), which the stage times above
+  /// exclude: each full sample is O(bodies + particles).
+  double ledger = 0.0;
+  double total = 0.0;  ///< The whole step, ledger included.
 };
 
 /// Everything the last step reported. Spans stay valid until the next step.
