@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <cmath>
 #include <initializer_list>
+#include <type_traits>
 #include <utility>
 
 #include "world_state.h"
@@ -181,10 +182,20 @@ void ParticleWorld::Impl::remove(GroupHandle g) {
 
 namespace {
 
+static_assert(sizeof(Vec3) == 3 * sizeof(float), "Vec3 is three packed floats");
+
 // Moves [from, from + n) of `v` down to `to` (to <= from); overlapping ranges are fine.
 template <class T>
 void moveDown(std::vector<T>& v, std::uint32_t from, std::uint32_t n, std::uint32_t to) {
-  if (from != to) std::move(v.begin() + from, v.begin() + from + n, v.begin() + to);
+  if (from == to) return;
+  if constexpr (std::is_same_v<T, Vec3>) {
+    // Eigen declares Vec3's copy, so std::move copied it float by float (most of compact()'s
+    // instructions); moved as the floats it is made of, it is one memmove. Same bytes.
+    float* f = v.data()->data();
+    std::move(f + 3 * std::size_t(from), f + 3 * (std::size_t(from) + n), f + 3 * std::size_t(to));
+  } else {
+    std::move(v.begin() + from, v.begin() + from + n, v.begin() + to);
+  }
 }
 
 template <class T>

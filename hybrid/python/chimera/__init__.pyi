@@ -1913,6 +1913,9 @@ class StepProfile:
     def report(self) -> float:
         ...
     @property
+    def ledger(self) -> float:
+        ...
+    @property
     def total(self) -> float:
         ...
 
