@@ -1,6 +1,8 @@
 // Group storage: adding and removing groups, each owning contiguous ranges of every array.
 #include <algorithm>
 #include <cmath>
+#include <initializer_list>
+#include <type_traits>
 #include <utility>
 
 #include "world_state.h"
@@ -32,26 +34,31 @@ GroupHandle ParticleWorld::Impl::add(const GroupDef& def) {
       def.attachments.empty();
   const bool loose = def.distances.empty() && def.shapeMatches.empty() && def.volumes.empty() &&
                      def.attachments.empty() && def.generals.empty();
-  for (const ParticleDef& p : def.particles) {
-    x.push_back(p.position);
-    xPrev.push_back(p.position);
-    corr.push_back(Vec3::Zero());
-    xHome.push_back(p.position);
-    v.push_back(p.pinned ? Vec3::Zero() : p.velocity);
-    vSub.push_back(Vec3::Zero());
-    contactCorr.push_back(Vec3::Zero());
-    xStart.push_back(p.position);
-    mass.push_back(p.mass);
-    invMassBase.push_back(p.pinned ? 0.0f : 1.0f / p.mass);
-    w.push_back(invMassBase.back());
-    hotDirty = true;
-    radius.push_back(p.radius);
-    owner.push_back(dense);
-    rigidOf.push_back(kNone);
-    hashActive.push_back(def.collideWithGroups ? 1 : 0);
-    mayFit.push_back(
-        static_cast<std::uint8_t>((mayFitGroup ? kFitWhole : 0) | (loose ? kLoose : 0)));
+  // One attribute array at a time (sized once, then written): a switch adds a 125-particle
+  // group, and 17 push_backs per particle were a quarter of a switch to particles.
+  const std::size_t end = std::size_t(base) + n;
+  for (std::vector<Vec3>* a : {&x, &xPrev, &xHome, &xStart, &v}) a->resize(end);
+  for (std::vector<float>* a : {&mass, &invMassBase, &w, &radius}) a->resize(end);
+  for (std::uint32_t i = 0; i < n; ++i) {
+    const ParticleDef& p = def.particles[i];
+    const std::size_t k = std::size_t(base) + i;
+    x[k] = p.position;
+    xPrev[k] = p.position;
+    xHome[k] = p.position;
+    xStart[k] = p.position;
+    v[k] = p.pinned ? Vec3::Zero() : p.velocity;
+    mass[k] = p.mass;
+    invMassBase[k] = p.pinned ? 0.0f : 1.0f / p.mass;
+    w[k] = invMassBase[k];
+    radius[k] = p.radius;
   }
+  for (std::vector<Vec3>* a : {&corr, &vSub, &contactCorr}) a->resize(end, Vec3::Zero());
+  owner.resize(end, dense);
+  rigidOf.resize(end, kNone);
+  hashActive.resize(end, def.collideWithGroups ? 1 : 0);
+  mayFit.resize(end,
+                static_cast<std::uint8_t>((mayFitGroup ? kFitWhole : 0) | (loose ? kLoose : 0)));
+  if (n > 0) hotDirty = true;
 
   rec.distances = {static_cast<std::uint32_t>(distances.size()),
                    static_cast<std::uint32_t>(def.distances.size())};
@@ -178,10 +185,20 @@ void ParticleWorld::Impl::remove(GroupHandle g) {
 
 namespace {
 
+static_assert(sizeof(Vec3) == 3 * sizeof(float), "Vec3 is three packed floats");
+
 // Moves [from, from + n) of `v` down to `to` (to <= from); overlapping ranges are fine.
 template <class T>
 void moveDown(std::vector<T>& v, std::uint32_t from, std::uint32_t n, std::uint32_t to) {
-  if (from != to) std::move(v.begin() + from, v.begin() + from + n, v.begin() + to);
+  if (from == to) return;
+  if constexpr (std::is_same_v<T, Vec3>) {
+    // Eigen declares Vec3's copy, so std::move copied it float by float (most of compact()'s
+    // instructions); moved as the floats it is made of, it is one memmove. Same bytes.
+    float* f = v.data()->data();
+    std::move(f + 3 * std::size_t(from), f + 3 * (std::size_t(from) + n), f + 3 * std::size_t(to));
+  } else {
+    std::move(v.begin() + from, v.begin() + from + n, v.begin() + to);
+  }
 }
 
 template <class T>
