@@ -137,14 +137,12 @@ void ParticleWorld::Impl::findCandidates(float dt) {
   }
   // Candidates are new each step: no warm start carries over from the last one.
   const std::size_t candidates = pairs.size() + statics.size() + proxyCands.size();
-  // Geometric growth: a pile that keeps settling finds a few more candidates now and then, and
-  // an exact-size reallocation each time would allocate in steady steps.
-  if (candidates > warmStamp.capacity()) {
-    const std::size_t room = std::max(candidates, 2 * warmStamp.capacity());
-    warmNormal.reserve(room);
-    warmFriction.reserve(room);
-    warmStamp.reserve(room);
-  }
+  // Geometric growth by a quarter (makeRoom): a pile that keeps settling finds a few more
+  // candidates now and then, and an exact-size reallocation each time would allocate in steady
+  // steps.
+  makeRoom(warmNormal, candidates);
+  makeRoom(warmFriction, candidates);
+  makeRoom(warmStamp, candidates);
   warmNormal.resize(candidates);
   warmFriction.resize(candidates);
   warmStamp.assign(candidates, 0u);

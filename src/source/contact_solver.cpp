@@ -102,7 +102,7 @@ void ParticleWorld::Impl::preStabilize() {
 // group with links or soft shape matching, not a rigid cluster (shape matching moves those),
 // and with every particle free (a pinned or attached body keeps the sweep's moves).
 void ParticleWorld::Impl::preStabilizeRigidly(std::uint32_t i) {
-  if (rigidOf[i] != kNone || !mayFit[i]) return;
+  if (rigidOf[i] != kNone || (particleFlags[i] & kMayFit) == 0) return;
   const std::uint32_t g = owner[i];
   if (preMoved[g] != 0) return;
   const GroupRec& rec = groups[g];
@@ -193,10 +193,10 @@ void ParticleWorld::Impl::solveContacts(float h) {
       contactMove(b, sb * tangential);
       stick = -tangential / (h * ws);
     }
-    active.push_back({a, b, n, n.dot(vSub[a] - vSub[b]),
-                      combineRestitution(ma.restitution, mb.restitution),
-                      combineFriction(ma.kineticFriction, mb.kineticFriction),
-                      (pen - old) / (h * ws), 0.0f, Vec3::Zero(), slot, kNone, pen, stick});
+    pushActive({a, b, n, n.dot(vSub[a] - vSub[b]),
+                combineRestitution(ma.restitution, mb.restitution),
+                combineFriction(ma.kineticFriction, mb.kineticFriction), (pen - old) / (h * ws),
+                0.0f, Vec3::Zero(), slot, kNone, pen, stick});
   }
   // Static geometry: particles of rigid clusters before the proxies (the cluster takes a
   // proxy's correction as one body), the others after them (when there are proxies), so a
@@ -229,7 +229,7 @@ void ParticleWorld::Impl::solveContacts(float h) {
       contactMove(i, -tangential);
       stick = -tangential / (h * w[i]);
     }
-    active.push_back(
+    pushActive(
         {i, kNone, n, n.dot(vSub[i]), combineRestitution(m.restitution, col.material.restitution),
          combineFriction(m.kineticFriction, col.material.kineticFriction), (pen - old) / (h * w[i]),
          0.0f, Vec3::Zero(), static_cast<std::uint32_t>(pairs.size()) + k, kNone, pen, stick});
@@ -276,10 +276,9 @@ void ParticleWorld::Impl::solveContacts(float h) {
       proxyCorrection(pr, x[i], tangential / wt, h);
       stick = -tangential / (h * wt);
     }
-    active.push_back(
-        {i, kNone, n, vnBefore, combineRestitution(m.restitution, pr.material.restitution),
-         combineFriction(m.kineticFriction, pr.material.kineticFriction), (pen - old) / (h * ws),
-         0.0f, Vec3::Zero(), proxyBase + k, c.proxy, pen, stick});
+    pushActive({i, kNone, n, vnBefore, combineRestitution(m.restitution, pr.material.restitution),
+                combineFriction(m.kineticFriction, pr.material.kineticFriction),
+                (pen - old) / (h * ws), 0.0f, Vec3::Zero(), proxyBase + k, c.proxy, pen, stick});
   }
   if (split)
     for (std::uint32_t k = 0; k < statics.size(); ++k)

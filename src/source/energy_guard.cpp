@@ -20,9 +20,13 @@ namespace chimera::pbd {
 // touched by a kinematic proxy are driven from outside and not guarded.
 void ParticleWorld::Impl::islandsOfContacts() {
   const std::uint32_t nodes = nodeCount();
+  // Per node: exactly the nodes (resize would double); per contact and per slot: room for a
+  // quarter more than the most seen (makeRoom, src/README.md "Memory").
+  makeRoomExactly(islandParent, nodes);
   islandParent.resize(nodes);
   std::iota(islandParent.begin(), islandParent.end(), 0u);
   nodeSlot.assign(nodes, kNone);
+  makeRoom(contactIsland, active.size());
   contactIsland.resize(active.size());
   for (const ActiveContact& ct : active) {
     const std::uint32_t a = islandRoot(nodeOfParticle(ct.a));
@@ -48,12 +52,23 @@ void ParticleWorld::Impl::islandsOfContacts() {
   // Every scratch array at its full size here, so that the rare steps in which the guard acts
   // allocate nothing either.
   const std::size_t slots = islandNodes.size();
+  makeRoom(islandFlag, slots);
   islandFlag.assign(slots, 0);
-  for (auto* arr : {&nodeV, &nodeW, &nodeVe, &nodeWe}) arr->resize(slots);
-  for (auto* arr : {&islandRef, &islandElastic, &islandA, &islandB}) arr->resize(slots);
-  proxyImpulseEntry.resize(proxies.size());
-  proxyImpulseElastic.resize(proxies.size());
+  for (auto* arr : {&nodeV, &nodeW, &nodeVe, &nodeWe}) {
+    makeRoom(*arr, slots);
+    arr->resize(slots);
+  }
+  for (auto* arr : {&islandRef, &islandElastic, &islandA, &islandB}) {
+    makeRoom(*arr, slots);
+    arr->resize(slots);
+  }
+  for (auto* arr : {&proxyImpulseEntry, &proxyImpulseElastic}) {
+    makeRoomExactly(*arr, proxies.size());
+    arr->resize(proxies.size());
+  }
+  makeRoom(contactNormalElastic, active.size());
   contactNormalElastic.resize(active.size());
+  makeRoom(contactFrictionElastic, active.size());
   contactFrictionElastic.resize(active.size());
   // Every island's root is a node some contact touches (the lowest node of the island).
   for (std::size_t q = 0; q < active.size(); ++q) {

@@ -40,14 +40,14 @@ GroupHandle ParticleWorld::Impl::add(const GroupDef& def) {
     contactCorr.push_back(Vec3::Zero());
     xStart.push_back(p.position);
     mass.push_back(p.mass);
-    invMassBase.push_back(p.pinned ? 0.0f : 1.0f / p.mass);
-    w.push_back(invMassBase.back());
+    w.push_back(p.pinned ? 0.0f : 1.0f / p.mass);
     hotDirty = true;
     radius.push_back(p.radius);
     owner.push_back(dense);
     rigidOf.push_back(kNone);
     hashActive.push_back(def.collideWithGroups ? 1 : 0);
-    mayFit.push_back(mayFitGroup ? 1 : 0);
+    particleFlags.push_back(
+        static_cast<std::uint8_t>((mayFitGroup ? kMayFit : 0) | (p.pinned ? kPinned : 0)));
   }
 
   rec.distances = {static_cast<std::uint32_t>(distances.size()),
@@ -225,11 +225,11 @@ void ParticleWorld::Impl::compact() {
     const Range p = r.particles;
     for (auto* arr : {&x, &xPrev, &xHome, &corr, &v, &vSub, &contactCorr, &xStart})
       moveDown(*arr, p.first, p.count, pW);
-    for (auto* arr : {&mass, &invMassBase, &w, &radius}) moveDown(*arr, p.first, p.count, pW);
+    for (auto* arr : {&mass, &w, &radius}) moveDown(*arr, p.first, p.count, pW);
     moveDown(owner, p.first, p.count, pW);
     moveDown(rigidOf, p.first, p.count, pW);
     moveDown(hashActive, p.first, p.count, pW);
-    moveDown(mayFit, p.first, p.count, pW);
+    moveDown(particleFlags, p.first, p.count, pW);
     for (std::uint32_t i = pW; i < pW + p.count; ++i) {
       owner[i] = dense;
       if (rigidOf[i] != kNone) rigidOf[i] -= sShift;
@@ -290,11 +290,11 @@ void ParticleWorld::Impl::compact() {
 
   for (auto* arr : {&x, &xPrev, &xHome, &corr, &v, &vSub, &contactCorr, &xStart})
     truncate(*arr, pW);
-  for (auto* arr : {&mass, &invMassBase, &w, &radius}) truncate(*arr, pW);
+  for (auto* arr : {&mass, &w, &radius}) truncate(*arr, pW);
   truncate(owner, pW);
   truncate(rigidOf, pW);
   truncate(hashActive, pW);
-  truncate(mayFit, pW);
+  truncate(particleFlags, pW);
   truncate(distances, dW);
   truncate(distanceSlot, dW);
   truncate(volumes, vW);

@@ -164,8 +164,8 @@ MemoryUsage ParticleWorld::memoryUsage() const {
   const Impl& m = *impl_;
   MemoryUsage u;
   u.particles = heapBytes(m.x, m.xPrev, m.xHome, m.corr, m.v, m.vSub, m.xStart) +
-                heapBytes(m.mass, m.invMassBase, m.w, m.radius, m.owner, m.rigidOf, m.hashActive,
-                          m.mayFit, m.contactCorr);
+                heapBytes(m.mass, m.w, m.radius, m.owner, m.rigidOf, m.hashActive, m.particleFlags,
+                          m.contactCorr);
   u.constraints =
       heapBytes(m.distances, m.distanceSlot, m.hotOffA, m.hotOffB, m.hotRest, m.hotKa, m.hotKb,
                 m.hotInvDenom, m.hotLambda, m.sweepSegments, m.volumes, m.attachments, m.shapes,
@@ -190,6 +190,7 @@ MemoryUsage ParticleWorld::memoryUsage() const {
                 m.islandRef, m.islandElastic, m.islandA, m.islandB) +
       heapBytes(m.nodeV, m.nodeW, m.nodeVe, m.nodeWe, m.proxyImpulseEntry, m.proxyImpulseElastic,
                 m.preMoved, m.preMovedGroups, m.contactNormalElastic, m.contactFrictionElastic);
+  u.contacts += heapBytes(m.bodyContacts);  // the velocity pass's contacts per rigid cluster
   for (const auto& chunk : m.pairChunks) u.contacts += heapBytes(chunk);
   u.other = heapBytes(m.sweep, m.sweepRanges, m.sweepPhases, m.boundsOfGroup, m.boundsStamp,
                       m.compactShift, m.compactDense, m.report.quarantined);
@@ -222,7 +223,7 @@ void ParticleWorld::setPositions(GroupHandle g, std::span<const Vec3> x) {
     const std::uint32_t i = rec.particles.first + k;
     impl_->x[i] = x[k];
     impl_->xPrev[i] = x[k];
-    impl_->w[i] = impl_->invMassBase[i];
+    impl_->w[i] = impl_->baseInvMass(i);
     impl_->hotDirty = true;
   }
   rec.quarantined = false;
@@ -239,7 +240,7 @@ void ParticleWorld::setVelocities(GroupHandle g, std::span<const Vec3> v) {
       fail("setVelocities: v[", i, "] must be finite, got ", detail::str(v[i]));
   for (std::uint32_t k = 0; k < rec.particles.count; ++k) {
     const std::uint32_t i = rec.particles.first + k;
-    impl_->w[i] = impl_->invMassBase[i];
+    impl_->w[i] = impl_->baseInvMass(i);
     impl_->hotDirty = true;
     impl_->v[i] = impl_->w[i] > 0.0f ? v[k] : Vec3::Zero();
   }

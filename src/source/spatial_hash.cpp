@@ -28,18 +28,19 @@ void SpatialHash::build(std::span<const Vec3> x, std::span<const std::uint8_t> a
       std::bit_ceil(static_cast<std::uint32_t>(std::max<std::size_t>(2 * n, 16)));
   mask_ = table - 1;
   bucketStart_.assign(table + 1, 0);
+  // Exactly the particles (resize would double; the count changes only with the groups).
+  if (n > cell_.capacity()) cell_.reserve(n);
+  if (n > sorted_.capacity()) sorted_.reserve(n);
   cell_.resize(n);
-  bucket_.resize(n);
   sorted_.resize(n);
   for (std::size_t i = 0; i < n; ++i) {
     if (!active[i]) {
-      bucket_[i] = ~0u;
+      cell_[i] = Eigen::Vector3i::Constant(kInactive);
       continue;
     }
     const Vec3 s = x[i] * invCell_;
     cell_[i] = Eigen::Vector3i(cellIndex(s.x()), cellIndex(s.y()), cellIndex(s.z()));
-    bucket_[i] = bucketOf(cell_[i].x(), cell_[i].y(), cell_[i].z());
-    ++bucketStart_[bucket_[i]];
+    ++bucketStart_[bucketOf(cell_[i].x(), cell_[i].y(), cell_[i].z())];
   }
   // Inclusive prefix sums: bucketStart_[b] is where bucket b ends (and [table], the total, where
   // the last one does).
@@ -47,15 +48,16 @@ void SpatialHash::build(std::span<const Vec3> x, std::span<const std::uint8_t> a
   // Stable counting sort without a cursor array: particles in descending index order, each put
   // just below its bucket's end, which walks each bucket's end down to its start. Every bucket
   // ends up holding its particles in ascending index order, [bucketStart_[b], bucketStart_[b+1]).
+  // The bucket is hashed again from the cell rather than kept per particle (4 bytes each).
   for (std::size_t i = n; i-- > 0;) {
-    if (bucket_[i] == ~0u) continue;
-    sorted_[--bucketStart_[bucket_[i]]] = static_cast<std::uint32_t>(i);
+    const Eigen::Vector3i& c = cell_[i];
+    if (c.x() == kInactive) continue;
+    sorted_[--bucketStart_[bucketOf(c.x(), c.y(), c.z())]] = static_cast<std::uint32_t>(i);
   }
 }
 
 std::size_t SpatialHash::memoryBytes() const {
-  return (bucketStart_.capacity() + sorted_.capacity() + bucket_.capacity()) *
-             sizeof(std::uint32_t) +
+  return (bucketStart_.capacity() + sorted_.capacity()) * sizeof(std::uint32_t) +
          cell_.capacity() * sizeof(Eigen::Vector3i);
 }
 

@@ -9,6 +9,7 @@
 #include <chimera/pbd/types.h>
 
 #include <cstdint>
+#include <limits>
 #include <span>
 #include <vector>
 
@@ -48,8 +49,10 @@ class SpatialHash {
   std::uint32_t mask_ = 0;
   std::vector<std::uint32_t> bucketStart_;  // size table + 1
   std::vector<std::uint32_t> sorted_;       // particle indices by bucket
-  std::vector<Eigen::Vector3i> cell_;       // cell coordinates per particle
-  std::vector<std::uint32_t> bucket_;       // bucket per particle (~0u when inactive)
+  // Cell coordinates per particle; an inactive particle's are kInactive, which cellIndex never
+  // returns (it clamps to +-2^30).
+  std::vector<Eigen::Vector3i> cell_;
+  static constexpr int kInactive = std::numeric_limits<int>::min();
 };
 
 template <class Accept>
@@ -57,8 +60,8 @@ void SpatialHash::findPairs(std::span<const Vec3> x, std::span<const float> radi
                             std::uint32_t aBegin, std::uint32_t aEnd, Accept&& accept,
                             std::vector<CandidatePair>& out) const {
   for (std::uint32_t a = aBegin; a < aEnd; ++a) {
-    if (bucket_[a] == ~0u) continue;
     const Eigen::Vector3i ca = cell_[a];
+    if (ca.x() == kInactive) continue;
     for (int dz = -1; dz <= 1; ++dz)
       for (int dy = -1; dy <= 1; ++dy)
         for (int dx = -1; dx <= 1; ++dx) {

@@ -30,6 +30,21 @@ using chimera::detail::str;
 
 inline constexpr std::uint32_t kNone = ~0u;
 
+// Step scratch that grows with what the steps need (src/README.md, "Memory"): when `v` must grow
+// to hold `n`, it gets room for a quarter more, instead of the standard library's doubling (the
+// growth of push_back and resize), so a settled world holds at most 1.25x the most it needed,
+// and a count that creeps up by a few per step still reallocates only now and then.
+template <class V>
+void makeRoom(V& v, std::size_t n) {
+  if (n > v.capacity()) v.reserve(n + n / 4);
+}
+// Arrays sized by the particle or node count, which steps do not change: exactly that, where
+// resize would double.
+template <class V>
+void makeRoomExactly(V& v, std::size_t n) {
+  if (n > v.capacity()) v.reserve(n);
+}
+
 struct Range {
   std::uint32_t first = 0, count = 0;
   std::uint32_t end() const { return first + count; }
@@ -223,6 +238,8 @@ using detail::GroupRec;
 using detail::JointBody;
 using detail::JointEndC;
 using detail::kNone;
+using detail::makeRoom;
+using detail::makeRoomExactly;
 using detail::ProxyAttachC;
 using detail::ProxyCandidate;
 using detail::ProxyRec;
@@ -253,17 +270,23 @@ struct ParticleWorld::Impl {
   // xHome: where the particle would be without this sub-step's motion (x*, moved by the
   // velocity-free parts of contact corrections); overlaps there are old overlaps.
   std::vector<Vec3> x, xPrev, xHome, corr, v, vSub, xStart;
-  // invMassBase: the inverse mass as defined (0 when pinned). w: the one the solver uses, equal
-  // to invMassBase except 0 while the group is quarantined (setPositions / setVelocities
-  // restore it).
-  std::vector<float> mass, invMassBase, w, radius;
+  // w: the inverse mass the solver uses: the defined one (baseInvMass: 1 / mass, 0 when pinned)
+  // except 0 while the group is quarantined (setPositions / setVelocities restore it).
+  std::vector<float> mass, w, radius;
   std::vector<std::uint32_t> owner;      // dense group index
   std::vector<std::uint32_t> rigidOf;    // shape constraint index of a rigid cluster, or kNone
   std::vector<std::uint8_t> hashActive;  // enters the spatial hash
-  // Its group has links, shape matching or volumes and no attachments: pre-stabilisation may fit
-  // it as a whole (preStabilizeRigidly). Per particle so that the common "no" (a grain, a rigid
-  // cluster) is decided without reading the group's record.
-  std::vector<std::uint8_t> mayFit;
+  // kMayFit: its group has links, shape matching or volumes and no attachments, so
+  // pre-stabilisation may fit it as a whole (preStabilizeRigidly); per particle so that the
+  // common "no" (a grain, a rigid cluster) is decided without reading the group's record.
+  // kPinned: defined pinned (inverse mass 0). One byte for both, where a per-particle copy of
+  // the defined inverse mass took four.
+  static constexpr std::uint8_t kMayFit = 1, kPinned = 2;
+  std::vector<std::uint8_t> particleFlags;
+  // The inverse mass as defined: the same 1 / mass the group's creation computed, bit for bit.
+  float baseInvMass(std::uint32_t i) const {
+    return (particleFlags[i] & kPinned) != 0 ? 0.0f : 1.0f / mass[i];
+  }
 
   // Constraints by type.
   std::vector<DistanceC> distances;         // each group's in its colour order
@@ -409,6 +432,11 @@ struct ParticleWorld::Impl {
     active.clear();
     ++activeVersion;
   }
+  // Active contacts grow as step scratch does (makeRoom), not by push_back's doubling.
+  void pushActive(const ActiveContact& c) {
+    if (active.size() == active.capacity()) makeRoom(active, active.size() + 1);
+    active.push_back(c);
+  }
   // Warm starting of the velocity pass: the impulses each candidate contact ended the last
   // sub-step with, valid when its stamp is the previous epoch. The epoch advances once per
   // sub-step's velocity pass and once per candidate search (which makes every stamp stale).
@@ -426,7 +454,7 @@ struct ParticleWorld::Impl {
   // in contact, not as the world. contactIsland: per contact, its island's root slot.
   std::vector<std::uint32_t> islandParent, nodeSlot, contactIsland, islandNodes;
   std::vector<std::uint32_t> bodyContacts;  // velocity pass: active contacts per rigid cluster
-  std::vector<std::uint8_t> islandFlag;  // per root slot: 1 = re-solve, 2 = driven (kinematic)
+  std::vector<std::uint8_t> islandFlag;     // per root slot: 1 = re-solve, 2 = driven (kinematic)
   std::vector<double> islandRef, islandElastic, islandA, islandB;
   std::vector<Vec3> nodeV, nodeW, nodeVe, nodeWe;  // entry and elastic velocities per slot
   std::vector<ProxyImpulse> proxyImpulseEntry, proxyImpulseElastic;

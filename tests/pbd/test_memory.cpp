@@ -53,10 +53,10 @@ void addGrains(ParticleWorld& world, int n) {
 }
 
 // Every per-particle attribute (src/README.md, "Data layout"): positions x, xPrev, xHome,
-// corrections corr and contactCorr, velocities v and vSub, the step's start xStart; mass,
-// invMassBase, w and radius; owner and rigidOf; the hash and fit flags.
+// corrections corr and contactCorr, velocities v and vSub, the step's start xStart; mass, w and
+// radius; owner and rigidOf; the hash flag and the fit and pinned flags (one byte).
 constexpr std::size_t kParticleAttributes =
-    8 * sizeof(Vec3) + 4 * sizeof(float) + 2 * sizeof(std::uint32_t) + 2;
+    8 * sizeof(Vec3) + 3 * sizeof(float) + 2 * sizeof(std::uint32_t) + 2;
 
 TEST(Memory, UsageIsTheHeapTheWorldHolds) {
   // Grains, rigid clusters and a hanging lattice (distance constraints and the sweep's copy):
