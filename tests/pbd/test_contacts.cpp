@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
+#include <vector>
 
 #include "pbd_fixtures.h"
 
@@ -169,6 +171,46 @@ TEST(GroupContacts, ManySmallGroupsFindEachOtherThroughTheSpatialHash) {
       worst = std::max(worst, 0.06f - (all[i] - all[j]).norm());
   EXPECT_LT(worst, 3e-3f);  // overlap below 5% of a diameter
   for (const Vec3& x : all) EXPECT_GT(x.y(), 0.03f - 3e-3f);
+}
+
+TEST(GroupContacts, TheSpatialHashFindsExactlyThePairsThatMayTouch) {
+  // 700 single-particle groups of radii 2-5 cm scattered in a 0.6 m cube, every third one not
+  // colliding with groups (it stays out of the hash). At rest without gravity the candidate
+  // margin is contactMargin alone, so the candidates of the first step (particleContacts) are
+  // exactly the pairs of colliding groups closer than r_a + r_b + margin: counted here by brute
+  // force. A particle wrongly left out of the hash, or a non-colliding one let in, or a pair
+  // found twice, changes the count.
+  WorldSettings settings;
+  settings.gravity = Vec3::Zero();
+  ParticleWorld world(settings);
+  std::uint32_t seed = 12345u;
+  auto uniform = [&seed] {
+    seed = seed * 1664525u + 1013904223u;
+    return float(seed >> 8) / 16777216.0f;
+  };
+  std::vector<Vec3> x;
+  std::vector<float> r;
+  std::vector<bool> collides;
+  for (int i = 0; i < 700; ++i) {
+    GroupDef def;
+    ParticleDef p;
+    p.radius = 0.02f + 0.03f * uniform();
+    p.position = 0.6f * Vec3(uniform(), uniform(), uniform());
+    def.particles.push_back(p);
+    def.collideWithGroups = i % 3 != 1;
+    world.addGroup(def);
+    x.push_back(p.position);
+    r.push_back(p.radius);
+    collides.push_back(def.collideWithGroups);
+  }
+  std::uint32_t expected = 0;
+  for (std::size_t i = 0; i < x.size(); ++i)
+    for (std::size_t j = i + 1; j < x.size(); ++j) {
+      const float cutoff = r[i] + r[j] + settings.contactMargin;
+      if (collides[i] && collides[j] && (x[i] - x[j]).squaredNorm() < cutoff * cutoff) ++expected;
+    }
+  ASSERT_GT(expected, 500u);  // the scene has plenty of close pairs to miss
+  EXPECT_EQ(world.step(kDt).particleContacts, expected);
 }
 
 TEST(StaticShapes, ParticlesRestOnEveryShapeType) {

@@ -92,6 +92,31 @@ TEST(Memory, UsageIsTheHeapTheWorldHolds) {
       << "held " << held << " bytes, counted " << u.total();
 }
 
+TEST(Memory, ARestingPileOfRigidClustersHoldsLittleMoreThanItsParticles) {
+  // 27 rigid clusters of 125 particles (3375) dropped in a 3 x 3 x 3 stack onto the ground and
+  // settled: the layout of the settled mixed pile of tests/bench ("Scale"), without the boxes.
+  ParticleWorld world;
+  world.addCollider(Collider::plane(Vec3::UnitY(), 0.0f));
+  for (int k = 0; k < 27; ++k)
+    world.addGroup(test::cube(
+        5, 0.05f,
+        Vec3(0.52f * float(k % 3), 0.3f + 0.55f * float(k / 9), 0.52f * float((k / 3) % 3)), 1.0f,
+        1.0f));
+  for (int s = 0; s < 120; ++s) world.step(1.0f / 60.0f);
+  const double n = double(world.particleCount());
+  const MemoryUsage u = world.memoryUsage();
+  std::printf(
+      "[ memory ] %.1f bytes per particle (particles %.1f, constraints %.1f, contacts %.1f)\n",
+      double(u.total()) / n, double(u.particles) / n, double(u.constraints) / n,
+      double(u.contacts) / n);
+  // Measured: 280.2 bytes per particle (particles 143.2 of it: the arrays hold 4096 for 3375;
+  // contacts 114.1), and 319.5 with the library before step scratch stopped doubling and the
+  // per-particle `invMassBase` and hash bucket went (src/README.md, "Memory"). The bound sits
+  // between the two: 20 bytes of room for a change in the contacts a pile keeps (0.26 contact
+  // records of 76 bytes per particle), less than what a return to doubling would add.
+  EXPECT_LE(double(u.total()) / n, 300.0);
+}
+
 TEST(Memory, GrowsWithTheParticles) {
   MemoryUsage small, large;
   for (int n : {1000, 4000}) {
