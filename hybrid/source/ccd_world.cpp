@@ -343,12 +343,36 @@ void CcdDynamicsWorld::createPredictiveContacts(btScalar) {
 void CcdDynamicsWorld::solveConstraints(btContactSolverInfo& solverInfo) {
   btDispatcher& dispatcher = *getDispatcher();
   const btScalar dt = solverInfo.m_timeStep;
-  for (int m = 0; getDispatchInfo().m_useContinuous && m < dispatcher.getNumManifolds(); ++m) {
+  // Only a manifold between a plane (one of planes_, the static planes added as rigid bodies,
+  // which the sweep and the depth records use too) and a body bouncing on it is changed, and
+  // only when impacts bounce at all. The planes are recognised by their address in planes_ (one
+  // or two), not by reading each manifold's two bodies and their shapes: in a pile most
+  // manifolds are between two boxes, and those reads were a cache miss per body (3.8 % of the
+  // samples of an all-rigid 10,000-box step; tests/bench/README.md, "Scale"). The manifolds are
+  // read 8 ahead (as world_impl.h's kPrefetchAhead), at the end of the object, where its two
+  // body pointers are.
+  const int planes = planes_.size();
+  auto isPlane = [this, planes](const btCollisionObject* o) {
+    for (int p = 0; p < planes; ++p)
+      if (planes_[p] == o) return true;
+    return false;
+  };
+  const int manifolds = getDispatchInfo().m_useContinuous && planes > 0 && bounceAtImpact_
+                            ? dispatcher.getNumManifolds()
+                            : 0;
+  constexpr int kAhead = 8;
+  for (int m = 0; m < manifolds; ++m) {
+    if (m + kAhead < manifolds) {
+      const char* p =
+          reinterpret_cast<const char*>(dispatcher.getManifoldByIndexInternal(m + kAhead));
+      __builtin_prefetch(p + sizeof(btPersistentManifold) - 64);
+      __builtin_prefetch(p + sizeof(btPersistentManifold) - 1);
+    }
     btPersistentManifold& manifold = *dispatcher.getManifoldByIndexInternal(m);
     const btCollisionObject* a = manifold.getBody0();
     const btCollisionObject* b = manifold.getBody1();
-    const bool planeA = a->getCollisionShape()->getShapeType() == STATIC_PLANE_PROXYTYPE;
-    const bool planeB = b->getCollisionShape()->getShapeType() == STATIC_PLANE_PROXYTYPE;
+    const bool planeA = isPlane(a);
+    const bool planeB = isPlane(b);
     if (planeA == planeB) continue;
     const btRigidBody* body = btRigidBody::upcast(planeA ? b : a);
     if (!body || body->isStaticOrKinematicObject() || !bouncing(*body, planeA ? *a : *b)) continue;
