@@ -344,20 +344,23 @@ void CcdDynamicsWorld::solveConstraints(btContactSolverInfo& solverInfo) {
   btDispatcher& dispatcher = *getDispatcher();
   const btScalar dt = solverInfo.m_timeStep;
   // Only a manifold between a plane (one of planes_, the static planes added as rigid bodies,
-  // which the sweep and the depth records use too) and a body bouncing on it is changed, and
-  // only when impacts bounce at all. The planes are recognised by their address in planes_ (one
-  // or two), not by reading each manifold's two bodies and their shapes: in a pile most
-  // manifolds are between two boxes, and those reads were a cache miss per body (3.8 % of the
-  // samples of an all-rigid 10,000-box step; tests/bench/README.md, "Scale"). The manifolds are
-  // read 8 ahead (as world_impl.h's kPrefetchAhead), at the end of the object, where its two
-  // body pointers are.
+  // which the sweep and the depth records use too) and a body bouncing on it is changed: none
+  // when impacts do not bounce, or when no plane has a positive restitution (the combined one is
+  // the product, so no body bounces on such a plane; the default materials have 0). Otherwise
+  // the planes are recognised by their address in planes_ (one or two), not by reading each
+  // manifold's two bodies and their shapes: in a pile most manifolds are between two boxes, and
+  // those reads were a cache miss per body (3.7 % of the samples of an all-rigid 10,000-box run;
+  // tests/bench/README.md, "Scale"). The manifolds are read 8 ahead (as world_impl.h's
+  // kPrefetchAhead), at the end of the object, where its two body pointers are.
   const int planes = planes_.size();
+  bool bouncyPlane = false;
+  for (int p = 0; p < planes; ++p) bouncyPlane = bouncyPlane || planes_[p]->getRestitution() > 0;
   auto isPlane = [this, planes](const btCollisionObject* o) {
     for (int p = 0; p < planes; ++p)
       if (planes_[p] == o) return true;
     return false;
   };
-  const int manifolds = getDispatchInfo().m_useContinuous && planes > 0 && bounceAtImpact_
+  const int manifolds = getDispatchInfo().m_useContinuous && bouncyPlane && bounceAtImpact_
                             ? dispatcher.getNumManifolds()
                             : 0;
   constexpr int kAhead = 8;
