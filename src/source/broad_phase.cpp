@@ -162,10 +162,10 @@ void ParticleWorld::Impl::findCandidates(float dt) {
   }
   // Candidates are new each step: no warm start carries over from the last one.
   const std::size_t candidates = pairs.size() + statics.size() + proxyCands.size();
-  // Geometric growth: a pile that keeps settling finds a few more candidates now and then, and
-  // an exact-size reallocation each time would allocate in steady steps.
-  if (candidates > warmIndex.capacity())
-    warmIndex.reserve(std::max(candidates, 2 * warmIndex.capacity()));
+  // Geometric growth by a quarter (makeRoom): a pile that keeps settling finds a few more
+  // candidates now and then, and an exact-size reallocation each time would allocate in steady
+  // steps.
+  makeRoom(warmIndex, candidates);
   warmIndex.resize(candidates);
   warmPrev.clear();
 }

@@ -38,7 +38,7 @@ GroupHandle ParticleWorld::Impl::add(const GroupDef& def) {
   // group, and 17 push_backs per particle were a quarter of a switch to particles.
   const std::size_t end = std::size_t(base) + n;
   for (std::vector<Vec3>* a : {&x, &xPrev, &xHome, &xStart, &v}) a->resize(end);
-  for (std::vector<float>* a : {&mass, &invMassBase, &w, &radius}) a->resize(end);
+  for (std::vector<float>* a : {&mass, &w, &radius}) a->resize(end);
   for (std::uint32_t i = 0; i < n; ++i) {
     const ParticleDef& p = def.particles[i];
     const std::size_t k = std::size_t(base) + i;
@@ -48,16 +48,17 @@ GroupHandle ParticleWorld::Impl::add(const GroupDef& def) {
     xStart[k] = p.position;
     v[k] = p.pinned ? Vec3::Zero() : p.velocity;
     mass[k] = p.mass;
-    invMassBase[k] = p.pinned ? 0.0f : 1.0f / p.mass;
-    w[k] = invMassBase[k];
+    w[k] = p.pinned ? 0.0f : 1.0f / p.mass;
     radius[k] = p.radius;
   }
   for (std::vector<Vec3>* a : {&corr, &vSub, &contactCorr}) a->resize(end, Vec3::Zero());
   owner.resize(end, dense);
   rigidOf.resize(end, kNone);
   hashActive.resize(end, def.collideWithGroups ? 1 : 0);
-  mayFit.resize(end,
-                static_cast<std::uint8_t>((mayFitGroup ? kFitWhole : 0) | (loose ? kLoose : 0)));
+  particleFlags.resize(end, static_cast<std::uint8_t>((mayFitGroup ? kMayFit : 0) |
+                                                     (loose ? kLoose : 0)));
+  for (std::uint32_t i = 0; i < n; ++i)
+    if (def.particles[i].pinned) particleFlags[std::size_t(base) + i] |= kPinned;
   if (n > 0) hotDirty = true;
 
   rec.distances = {static_cast<std::uint32_t>(distances.size()),
@@ -245,11 +246,11 @@ void ParticleWorld::Impl::compact() {
     const Range p = r.particles;
     for (auto* arr : {&x, &xPrev, &xHome, &corr, &v, &vSub, &contactCorr, &xStart})
       moveDown(*arr, p.first, p.count, pW);
-    for (auto* arr : {&mass, &invMassBase, &w, &radius}) moveDown(*arr, p.first, p.count, pW);
+    for (auto* arr : {&mass, &w, &radius}) moveDown(*arr, p.first, p.count, pW);
     moveDown(owner, p.first, p.count, pW);
     moveDown(rigidOf, p.first, p.count, pW);
     moveDown(hashActive, p.first, p.count, pW);
-    moveDown(mayFit, p.first, p.count, pW);
+    moveDown(particleFlags, p.first, p.count, pW);
     for (std::uint32_t i = pW; i < pW + p.count; ++i) {
       owner[i] = dense;
       if (rigidOf[i] != kNone) rigidOf[i] -= sShift;
@@ -310,11 +311,11 @@ void ParticleWorld::Impl::compact() {
 
   for (auto* arr : {&x, &xPrev, &xHome, &corr, &v, &vSub, &contactCorr, &xStart})
     truncate(*arr, pW);
-  for (auto* arr : {&mass, &invMassBase, &w, &radius}) truncate(*arr, pW);
+  for (auto* arr : {&mass, &w, &radius}) truncate(*arr, pW);
   truncate(owner, pW);
   truncate(rigidOf, pW);
   truncate(hashActive, pW);
-  truncate(mayFit, pW);
+  truncate(particleFlags, pW);
   truncate(distances, dW);
   truncate(distanceSlot, dW);
   truncate(volumes, vW);

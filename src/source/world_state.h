@@ -30,6 +30,21 @@ using chimera::detail::str;
 
 inline constexpr std::uint32_t kNone = ~0u;
 
+// Step scratch that grows with what the steps need (src/README.md, "Memory"): when `v` must grow
+// to hold `n`, it gets room for a quarter more, instead of the standard library's doubling (the
+// growth of push_back and resize), so a settled world holds at most 1.25x the most it needed,
+// and a count that creeps up by a few per step still reallocates only now and then.
+template <class V>
+void makeRoom(V& v, std::size_t n) {
+  if (n > v.capacity()) v.reserve(n + n / 4);
+}
+// Arrays sized by the particle or node count, which steps do not change: exactly that, where
+// resize would double.
+template <class V>
+void makeRoomExactly(V& v, std::size_t n) {
+  if (n > v.capacity()) v.reserve(n);
+}
+
 struct Range {
   std::uint32_t first = 0, count = 0;
   std::uint32_t end() const { return first + count; }
@@ -223,6 +238,8 @@ using detail::GroupRec;
 using detail::JointBody;
 using detail::JointEndC;
 using detail::kNone;
+using detail::makeRoom;
+using detail::makeRoomExactly;
 using detail::ProxyAttachC;
 using detail::ProxyCandidate;
 using detail::ProxyRec;
@@ -253,19 +270,24 @@ struct ParticleWorld::Impl {
   // xHome: where the particle would be without this sub-step's motion (x*, moved by the
   // velocity-free parts of contact corrections); overlaps there are old overlaps.
   std::vector<Vec3> x, xPrev, xHome, corr, v, vSub, xStart;
-  // invMassBase: the inverse mass as defined (0 when pinned). w: the one the solver uses, equal
-  // to invMassBase except 0 while the group is quarantined (setPositions / setVelocities
-  // restore it).
-  std::vector<float> mass, invMassBase, w, radius;
+  // w: the inverse mass the solver uses: the defined one (baseInvMass: 1 / mass, 0 when pinned)
+  // except 0 while the group is quarantined (setPositions / setVelocities restore it).
+  std::vector<float> mass, w, radius;
   std::vector<std::uint32_t> owner;      // dense group index
   std::vector<std::uint32_t> rigidOf;    // shape constraint index of a rigid cluster, or kNone
   std::vector<std::uint8_t> hashActive;  // enters the spatial hash
-  // Flags per particle, so that pre-stabilisation decides without reading the group's record:
-  // kFitWhole, its group has links, shape matching or volumes and no attachments (it may be fitted
-  // as a whole, preStabilizeRigidly); kLoose, its group has no constraints of its own (a grain:
-  // pairs of two loose particles are left to the sub-steps, preStabilize).
-  static constexpr std::uint8_t kFitWhole = 1, kLoose = 2;
-  std::vector<std::uint8_t> mayFit;
+  // Flags per particle, so that pre-stabilisation decides without reading the group's record.
+  // kMayFit: its group has links, shape matching or volumes and no attachments, so
+  // pre-stabilisation may fit it as a whole (preStabilizeRigidly). kPinned: defined pinned
+  // (inverse mass 0; one byte for both, where a per-particle copy of the defined inverse mass
+  // took four). kLoose: its group has no constraints of its own (a grain: pairs of two loose
+  // particles are left to the sub-steps, preStabilize).
+  static constexpr std::uint8_t kMayFit = 1, kPinned = 2, kLoose = 4;
+  std::vector<std::uint8_t> particleFlags;
+  // The inverse mass as defined: the same 1 / mass the group's creation computed, bit for bit.
+  float baseInvMass(std::uint32_t i) const {
+    return (particleFlags[i] & kPinned) != 0 ? 0.0f : 1.0f / mass[i];
+  }
   std::vector<std::uint32_t> preSlots;  // pre-stabilisation: the candidate slots it sweeps
   // Found by each candidate search: every group has the same material, bit for bit (a pile of
   // one sand): the contacts read it here instead of from two group records per contact.
@@ -418,6 +440,11 @@ struct ParticleWorld::Impl {
   void clearActive() {
     active.clear();
     ++activeVersion;
+  }
+  // Active contacts grow as step scratch does (makeRoom), not by push_back's doubling.
+  void pushActive(const ActiveContact& c) {
+    if (active.size() == active.capacity()) makeRoom(active, active.size() + 1);
+    active.push_back(c);
   }
   // Warm starting of the velocity pass: the impulses the last sub-step's contacts ended with,
   // in their order (warmPrev), and per candidate slot the index its contact had there
