@@ -6,7 +6,7 @@
 //
 // Measured (mm, rigid / particles / hybrid; every scene body has "ccd": true):
 //   drop 2.0 / 0 / 0.20   lod 2.0 / 0 / 0.08   pile 2.0 / 0 / 2.0   rope 1.1 / 0 / 2.0
-//   showcase 2.0 / 0 / 6.1   wall 2.0 / 0 / 2.0
+//   showcase 2.0 / 0 / 4.8   wall 2.0 / 0 / 2.0
 // (before the plane impacts: drop 13.4 / 0 / 0.2, lod 16.7 / 0 / 0.1, pile 63.7 / 0 / 63.7,
 // rope 1.3 / 0 / 8.7, showcase 43.9 / 0 / 27.6, wall 97.4 / 0 / 125; before any sweep up to
 // 112 mm). The time-of-impact sweep (hybrid/README.md, "Continuous collision detection") stops
@@ -57,10 +57,11 @@ INSTANTIATE_TEST_SUITE_P(BundledScenes, Penetration, ::testing::ValuesIn(bundled
 
 // 1 cm in the rigid and hybrid runs of every scene too (particles: above), the issue's bound;
 // they measure at most 2.0 mm (the CCD's 2 mm allowance) but for the showcase's hybrid run,
-// 6.1 mm: a column that came to rest tilted as particles turns rigid with its rim 6 mm in the
-// ground (its particles lie inside its surface, the rim does not), and is moved out over the
-// next 30 steps (3.4 mm by then). Before issue 9's fragment rule (hybrid/README.md, "Fracture")
-// the same run measured 2.2 mm: which bodies come to rest, and how, changed.
+// 4.8 mm: a body that comes to rest as particles turns rigid with part of its surface (a
+// column's rim, a hull's margin) a few millimetres in the ground (its particles lie inside that
+// surface), and is moved out over the next steps. It was 6.1 mm (a tilted column) before the
+// cracked bodies' rule (hybrid/README.md, "Cracked bodies") and 2.2 mm before issue 9's fragment
+// rules: which bodies come to rest, and how, changed.
 TEST_P(Penetration, EveryModeStaysUnderOneCentimetre) {
   for (Mode mode : {Mode::Rigid, Mode::Hybrid})
     EXPECT_LT(worstPenetration(GetParam(), mode), 0.01) << toString(mode);
